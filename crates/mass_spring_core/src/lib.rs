@@ -1,0 +1,28 @@
+//! # mass_spring_core
+//!
+//! The dense mass-interaction solver behind `bevy_mass_spring`, with no Bevy dependency.
+//!
+//! A model is the seed's two tables: masses ([`MassTable`]: mobile particles and fixed points)
+//! and links ([`LinkTable`]: two mass indices and a [`LinkLaw`]). One step is
+//! clear forces → macro-links ([`macro_links`]) → link forces and their per-mass gather →
+//! integration ([`Integrator`]). Every stage is a loop over one table with independent
+//! iterations, so it runs on any number of threads ([`Parallelism`]) with the same bits.
+//!
+//! The model is generic over its [`Vector`] type: `f32` (1D), `glam::Vec2`, `glam::Vec3`.
+
+pub mod integrator;
+pub mod law;
+pub mod macro_links;
+pub mod model;
+pub mod parallel;
+pub mod stages;
+pub mod units;
+pub mod vector;
+
+pub use glam;
+pub use integrator::Integrator;
+pub use law::LinkLaw;
+pub use model::{Incidence, LinkTable, MassTable, Model, ModelError, State, validate_mass};
+pub use parallel::Parallelism;
+pub use units::Param;
+pub use vector::Vector;

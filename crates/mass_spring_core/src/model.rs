@@ -1,0 +1,332 @@
+//! The model: the seed's two tables, one of masses and one of links, stored densely.
+//!
+//! Masses are stored as structure-of-arrays (state, force, mass); links as their two end indices
+//! and a law. A mass knows nothing of its links; the incidence table (which links touch which
+//! mass, in link order) exists only so that forces can be gathered per mass in parallel without
+//! two threads ever writing the same mass.
+
+use crate::law::LinkLaw;
+use crate::vector::Vector;
+
+/// Position and velocity of one mass, stored together because links read both.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct State<V> {
+    /// Position `x`.
+    pub position: V,
+    /// Velocity `v`, as the integrator defines it (LeapFrog: the half step behind `x`).
+    pub velocity: V,
+}
+
+/// The masses (PMats) of a model.
+#[derive(Clone, Debug, Default)]
+pub struct MassTable<V> {
+    /// Position and velocity of each mass.
+    pub state: Vec<State<V>>,
+    /// Force accumulated on each mass during the current step.
+    pub force: Vec<V>,
+    /// Mass of each PMat; `f32::INFINITY` for a fixed point.
+    pub mass: Vec<f32>,
+    /// `1/m`; 0 for a fixed point, which the integrator then leaves where it is.
+    pub inv_mass: Vec<f32>,
+}
+
+impl<V: Vector> MassTable<V> {
+    /// Number of masses.
+    pub fn len(&self) -> usize {
+        self.state.len()
+    }
+
+    /// True when the table holds no mass.
+    pub fn is_empty(&self) -> bool {
+        self.state.is_empty()
+    }
+
+    /// True when mass `i` is a fixed point.
+    pub fn is_fixed(&self, i: usize) -> bool {
+        self.inv_mass[i] == 0.0
+    }
+}
+
+/// The links of a model.
+#[derive(Clone, Debug, Default)]
+pub struct LinkTable<V> {
+    /// Indices of the two masses of each link (`a`, `b`).
+    pub ends: Vec<[u32; 2]>,
+    /// Force law of each link.
+    pub law: Vec<LinkLaw>,
+    /// Force on end `a` computed by each link at the last step (end `b` received the opposite).
+    pub force: Vec<V>,
+}
+
+impl<V> LinkTable<V> {
+    /// Number of links.
+    pub fn len(&self) -> usize {
+        self.ends.len()
+    }
+
+    /// True when the table holds no link.
+    pub fn is_empty(&self) -> bool {
+        self.ends.is_empty()
+    }
+}
+
+/// For each mass, the links that touch it, in increasing link order, as `link << 1 | side`
+/// (`side` 0 for end `a`, 1 for end `b`). Compressed rows: mass `i` owns
+/// `entries[start[i]..start[i + 1]]`.
+#[derive(Clone, Debug, Default)]
+pub struct Incidence {
+    start: Vec<u32>,
+    entries: Vec<u32>,
+}
+
+impl Incidence {
+    /// Builds the incidence of `ends` over `masses` masses.
+    pub fn new(masses: usize, ends: &[[u32; 2]]) -> Self {
+        let mut start = vec![0u32; masses + 1];
+        for &[a, b] in ends {
+            start[a as usize + 1] += 1;
+            start[b as usize + 1] += 1;
+        }
+        for i in 0..masses {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut entries = vec![0u32; ends.len() * 2];
+        // Links in increasing order, so each row is sorted: the gather sums in link order.
+        for (l, &[a, b]) in ends.iter().enumerate() {
+            let l = l as u32;
+            entries[fill[a as usize] as usize] = l << 1;
+            fill[a as usize] += 1;
+            entries[fill[b as usize] as usize] = (l << 1) | 1;
+            fill[b as usize] += 1;
+        }
+        Incidence { start, entries }
+    }
+
+    /// The entries of mass `i`.
+    #[inline]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.entries[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+
+    /// Number of masses the incidence was built for.
+    pub fn masses(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+}
+
+/// Why a mass or link cannot enter a model.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ModelError {
+    /// A mass must be positive and not NaN (infinite means fixed).
+    InvalidMass(f32),
+    /// A position or velocity has a NaN or infinite coordinate.
+    NonFiniteState,
+    /// A link names a mass index the table does not have.
+    NoSuchMass(u32),
+    /// A link from a mass to itself.
+    SelfLink(u32),
+    /// A link parameter is negative, NaN or infinite.
+    InvalidLaw(LinkLaw),
+}
+
+impl core::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ModelError::InvalidMass(m) => write!(
+                f,
+                "mass {m} is invalid: a mass must be > 0 (use a fixed point for an immobile one)"
+            ),
+            ModelError::NonFiniteState => write!(f, "position or velocity is not finite"),
+            ModelError::NoSuchMass(i) => write!(f, "link end {i} is not a mass of the model"),
+            ModelError::SelfLink(i) => write!(f, "link from mass {i} to itself"),
+            ModelError::InvalidLaw(law) => write!(
+                f,
+                "link parameters must be finite and non-negative, got {law:?}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+/// Checks a mass value: positive, or `f32::INFINITY` for a fixed point.
+pub fn validate_mass(mass: f32) -> Result<(), ModelError> {
+    if mass > 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidMass(mass))
+    }
+}
+
+/// A mass-interaction model: masses, links, and the incidence that joins them.
+#[derive(Clone, Debug, Default)]
+pub struct Model<V> {
+    /// The PMat table.
+    pub masses: MassTable<V>,
+    /// The Link table.
+    pub links: LinkTable<V>,
+    incidence: Incidence,
+    incidence_stale: bool,
+}
+
+impl<V: Vector> Model<V> {
+    /// An empty model (it simulates: nothing happens).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a mobile particle of mass `mass` and returns its index.
+    pub fn add_particle(&mut self, mass: f32, position: V, velocity: V) -> Result<u32, ModelError> {
+        if !mass.is_finite() {
+            return Err(ModelError::InvalidMass(mass));
+        }
+        self.add_mass(mass, position, velocity)
+    }
+
+    /// Adds a fixed point (infinite mass) and returns its index.
+    pub fn add_fixed(&mut self, position: V) -> Result<u32, ModelError> {
+        self.add_mass(f32::INFINITY, position, V::ZERO)
+    }
+
+    /// Adds a mass (`f32::INFINITY` for a fixed point) and returns its index.
+    pub fn add_mass(&mut self, mass: f32, position: V, velocity: V) -> Result<u32, ModelError> {
+        validate_mass(mass)?;
+        if !position.is_finite() || !velocity.is_finite() {
+            return Err(ModelError::NonFiniteState);
+        }
+        let i = self.masses.len() as u32;
+        self.masses.state.push(State { position, velocity });
+        self.masses.force.push(V::ZERO);
+        self.masses.mass.push(mass);
+        self.masses.inv_mass.push(1.0 / mass);
+        self.incidence_stale = true;
+        Ok(i)
+    }
+
+    /// Adds a link between masses `a` and `b` and returns its index.
+    pub fn add_link(&mut self, a: u32, b: u32, law: LinkLaw) -> Result<u32, ModelError> {
+        let n = self.masses.len() as u32;
+        for end in [a, b] {
+            if end >= n {
+                return Err(ModelError::NoSuchMass(end));
+            }
+        }
+        if a == b {
+            return Err(ModelError::SelfLink(a));
+        }
+        if !law.is_valid() {
+            return Err(ModelError::InvalidLaw(law));
+        }
+        let l = self.links.len() as u32;
+        self.links.ends.push([a, b]);
+        self.links.law.push(law);
+        self.links.force.push(V::ZERO);
+        self.incidence_stale = true;
+        Ok(l)
+    }
+
+    /// Distance between the two ends of link `l`.
+    pub fn link_length(&self, l: usize) -> f32 {
+        let [a, b] = self.links.ends[l];
+        (self.masses.state[b as usize].position - self.masses.state[a as usize].position).length()
+    }
+
+    /// The incidence table, rebuilt first if masses or links were added since.
+    pub fn incidence(&mut self) -> &Incidence {
+        self.refresh_incidence();
+        &self.incidence
+    }
+
+    pub(crate) fn refresh_incidence(&mut self) {
+        if self.incidence_stale || self.incidence.masses() != self.masses.len() {
+            self.incidence = Incidence::new(self.masses.len(), &self.links.ends);
+            self.incidence_stale = false;
+        }
+    }
+
+    pub(crate) fn parts_mut(&mut self) -> (&mut MassTable<V>, &mut LinkTable<V>, &Incidence) {
+        self.refresh_incidence();
+        (&mut self.masses, &mut self.links, &self.incidence)
+    }
+
+    /// Kinetic energy `Σ m v² / 2` of the mobile masses.
+    pub fn kinetic_energy(&self) -> f32 {
+        self.masses
+            .state
+            .iter()
+            .zip(&self.masses.mass)
+            .filter(|(_, m)| m.is_finite())
+            .map(|(s, m)| 0.5 * m * s.velocity.length_squared())
+            .sum()
+    }
+
+    /// Potential energy stored in the links.
+    pub fn link_potential_energy(&self) -> f32 {
+        self.links
+            .ends
+            .iter()
+            .zip(&self.links.law)
+            .map(|(&[a, b], law)| {
+                let s = &self.masses.state;
+                law.potential_energy(s[b as usize].position - s[a as usize].position)
+            })
+            .sum()
+    }
+
+    /// Total momentum `Σ m v` of the mobile masses.
+    pub fn momentum(&self) -> V {
+        let mut p = V::ZERO;
+        for (s, &m) in self.masses.state.iter().zip(&self.masses.mass) {
+            if m.is_finite() {
+                p += s.velocity * m;
+            }
+        }
+        p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn incidence_rows_are_in_link_order() {
+        let inc = Incidence::new(3, &[[0, 1], [1, 2], [2, 0]]);
+        assert_eq!(inc.of(0), &[0 << 1, (2 << 1) | 1]);
+        assert_eq!(inc.of(1), &[(0 << 1) | 1, 1 << 1]);
+        assert_eq!(inc.of(2), &[(1 << 1) | 1, 2 << 1]);
+    }
+
+    #[test]
+    fn bad_input_is_refused_with_a_reason() {
+        let mut m = Model::<f32>::new();
+        assert_eq!(
+            m.add_particle(0.0, 0.0, 0.0),
+            Err(ModelError::InvalidMass(0.0))
+        );
+        assert_eq!(
+            m.add_particle(-1.0, 0.0, 0.0),
+            Err(ModelError::InvalidMass(-1.0))
+        );
+        assert!(m.add_particle(f32::NAN, 0.0, 0.0).is_err());
+        assert_eq!(
+            m.add_particle(1.0, f32::NAN, 0.0),
+            Err(ModelError::NonFiniteState)
+        );
+        let a = m.add_fixed(0.0).unwrap();
+        assert_eq!(
+            m.add_link(a, a, LinkLaw::Damper { damping: 1.0 }),
+            Err(ModelError::SelfLink(a))
+        );
+        assert_eq!(
+            m.add_link(a, 7, LinkLaw::Damper { damping: 1.0 }),
+            Err(ModelError::NoSuchMass(7))
+        );
+        let b = m.add_particle(1.0, 1.0, 0.0).unwrap();
+        let bad = LinkLaw::Damper { damping: -1.0 };
+        assert_eq!(m.add_link(a, b, bad), Err(ModelError::InvalidLaw(bad)));
+        assert_eq!(m.masses.len(), 2);
+        assert!(m.links.is_empty(), "a refused link leaves the table as it was");
+    }
+}

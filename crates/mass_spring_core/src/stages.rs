@@ -1,0 +1,145 @@
+//! The stages of one step, as functions over the dense tables (Box2D v3 style):
+//! clear forces → macro-links → link forces → gather → integrate.
+//!
+//! The link stage is split in two so that it parallelises without locks and stays
+//! deterministic: every link writes its own force, then every mass sums the forces of its links
+//! in link order. No element is written by two threads, and the sums do not depend on the
+//! thread count.
+
+use crate::integrator::Integrator;
+use crate::macro_links::apply_gravity;
+use crate::model::Model;
+use crate::parallel::Parallelism;
+use crate::vector::Vector;
+
+impl<V: Vector> Model<V> {
+    /// Resets every mass's force accumulator to zero (start of a step).
+    pub fn clear_forces(&mut self, par: &Parallelism) {
+        par.for_each(&mut self.masses.force, |_, f| *f = V::ZERO);
+    }
+
+    /// Every link computes its force from the current state; every mass adds the forces of its
+    /// links (`+F` at end `a`, `-F` at end `b`) to what the macro-links already put there.
+    pub fn distribute_link_forces(&mut self, par: &Parallelism) {
+        let (masses, links, incidence) = self.parts_mut();
+        let state = &masses.state;
+        let (ends, law) = (&links.ends, &links.law);
+        par.for_each(&mut links.force, |l, f| {
+            let [a, b] = ends[l];
+            let (sa, sb) = (state[a as usize], state[b as usize]);
+            *f = law[l].force(sb.position - sa.position, sb.velocity - sa.velocity);
+        });
+        let link_force = &links.force;
+        par.for_each(&mut masses.force, |i, f| {
+            let mut acc = *f;
+            for &entry in incidence.of(i) {
+                let lf = link_force[(entry >> 1) as usize];
+                if entry & 1 == 0 {
+                    acc += lf;
+                } else {
+                    acc -= lf;
+                }
+            }
+            *f = acc;
+        });
+    }
+
+    /// One whole step without Bevy: forces (gravity `g` if given, then links) and integration.
+    /// Returns false if the state became non-finite.
+    pub fn step(
+        &mut self,
+        h: f32,
+        integrator: Integrator,
+        par: &Parallelism,
+        gravity: Option<V>,
+    ) -> bool {
+        self.clear_forces(par);
+        if let Some(g) = gravity {
+            apply_gravity(&mut self.masses, g, par);
+        }
+        self.distribute_link_forces(par);
+        integrator.integrate(&mut self.masses, h, par)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::law::LinkLaw;
+    use crate::model::Model;
+    use crate::parallel::Parallelism;
+    use crate::Integrator;
+    use glam::Vec3;
+
+    /// A 1D mass on a spring to a fixed point follows the seed's recurrence
+    /// `x(n+1) = (2 - Ka - Za) x(n) - (1 - Za) x(n-1)` (displacements from rest).
+    #[test]
+    fn leapfrog_follows_the_seed_recurrence() {
+        let (ka, za, h) = (0.3_f32, 0.05_f32, 1e-3_f32);
+        let mut m = Model::<f32>::new();
+        let anchor = m.add_fixed(0.0).unwrap();
+        let bob = m.add_particle(1.0, 1.0, 0.0).unwrap();
+        let law = LinkLaw::SpringDamper {
+            stiffness: ka / (h * h),
+            damping: za / h,
+            rest_length: 1.0,
+        };
+        m.add_link(anchor, bob, law).unwrap();
+        m.masses.state[1].position = 1.1;
+        let par = Parallelism::Sequential;
+        let mut x = vec![0.1_f64];
+        for _ in 0..40 {
+            m.step(h, Integrator::LeapFrog, &par, None);
+            x.push(f64::from(m.masses.state[1].position) - 1.0);
+        }
+        for n in 1..x.len() - 1 {
+            let predicted =
+                (2.0 - f64::from(ka) - f64::from(za)) * x[n] - (1.0 - f64::from(za)) * x[n - 1];
+            assert!(
+                (x[n + 1] - predicted).abs() < 2e-6,
+                "step {n}: {} vs {predicted}",
+                x[n + 1]
+            );
+        }
+    }
+
+    #[test]
+    fn one_and_two_threads_give_the_same_bits() {
+        let build = || {
+            let mut m = Model::<Vec3>::new();
+            let n = 4000;
+            for i in 0..n {
+                let x = Vec3::new(i as f32 * 0.1, (i % 7) as f32 * 0.01, 0.0);
+                if i == 0 {
+                    m.add_fixed(x).unwrap();
+                } else {
+                    m.add_particle(1.0 + (i % 3) as f32, x, Vec3::ZERO).unwrap();
+                }
+            }
+            for i in 0..n - 1 {
+                let law = LinkLaw::SpringDamper {
+                    stiffness: 100.0,
+                    damping: 0.1,
+                    rest_length: 0.09,
+                };
+                m.add_link(i, i + 1, law).unwrap();
+                if i + 5 < n {
+                    m.add_link(i, i + 5, law).unwrap();
+                }
+            }
+            m
+        };
+        let run = |par: Parallelism| {
+            let mut m = build();
+            for _ in 0..200 {
+                m.step(1e-3, Integrator::LeapFrog, &par, Some(Vec3::NEG_Y * 9.81));
+            }
+            m.masses.state
+        };
+        let one = run(Parallelism::Sequential);
+        let two = run(Parallelism::with_threads(2).unwrap());
+        assert!(one.iter().zip(&two).all(|(a, b)| {
+            a.position.to_array().map(f32::to_bits) == b.position.to_array().map(f32::to_bits)
+                && a.velocity.to_array().map(f32::to_bits) == b.velocity.to_array().map(f32::to_bits)
+        }));
+    }
+}

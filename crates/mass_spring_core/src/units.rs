@@ -1,0 +1,99 @@
+//! Physical and algorithmic parameters.
+//!
+//! With `h = 1/Fe` the algorithmic stiffness and damping of a link are `Ka = h² k / m` and
+//! `Za = h z / m`; hence `k = Ka m / h²` and `z = Za m / h`. (The seed prints `k = Ka*m*h^2`: that
+//! inversion is a typo, and the tests hold this one.) Keeping `Ka`, `Za` constant while changing
+//! `Fe` keeps a model's discrete behaviour, which is why links may be given in either unit.
+
+/// Physical stiffness `k` (N/m) from the algorithmic `Ka`, for mass `m` and step `h`.
+#[inline]
+pub fn stiffness_from_ka(ka: f32, mass: f32, h: f32) -> f32 {
+    ka * mass / (h * h)
+}
+
+/// Physical damping `z` (N·s/m) from the algorithmic `Za`, for mass `m` and step `h`.
+#[inline]
+pub fn damping_from_za(za: f32, mass: f32, h: f32) -> f32 {
+    za * mass / h
+}
+
+/// Algorithmic stiffness `Ka = h² k / m`.
+#[inline]
+pub fn ka_from_stiffness(stiffness: f32, mass: f32, h: f32) -> f32 {
+    h * h * stiffness / mass
+}
+
+/// Algorithmic damping `Za = h z / m`.
+#[inline]
+pub fn za_from_damping(damping: f32, mass: f32, h: f32) -> f32 {
+    h * damping / mass
+}
+
+/// A link parameter as the user gave it: in physical units, or in algorithmic units resolved
+/// against the step `h` and the mass the link drives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Param {
+    /// `k` in N/m, or `z` in N·s/m.
+    Physical(f32),
+    /// `Ka` or `Za`, dimensionless.
+    Algorithmic(f32),
+}
+
+impl Param {
+    /// The stiffness `k` this parameter stands for.
+    #[inline]
+    pub fn stiffness(self, mass: f32, h: f32) -> f32 {
+        match self {
+            Param::Physical(k) => k,
+            Param::Algorithmic(ka) => stiffness_from_ka(ka, mass, h),
+        }
+    }
+
+    /// The damping `z` this parameter stands for.
+    #[inline]
+    pub fn damping(self, mass: f32, h: f32) -> f32 {
+        match self {
+            Param::Physical(z) => z,
+            Param::Algorithmic(za) => damping_from_za(za, mass, h),
+        }
+    }
+
+    /// The number as given, whatever its unit.
+    #[inline]
+    pub fn value(self) -> f32 {
+        match self {
+            Param::Physical(v) | Param::Algorithmic(v) => v,
+        }
+    }
+}
+
+/// The mass a link's algorithmic parameters refer to: the mobile end's, or the lighter one when
+/// both ends are mobile (a fixed point has infinite mass). `None` when both ends are fixed.
+#[inline]
+pub fn reference_mass(mass_a: f32, mass_b: f32) -> Option<f32> {
+    let m = mass_a.min(mass_b);
+    m.is_finite().then_some(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn conversions_invert_each_other() {
+        let (m, h) = (2.0_f32, 1.0 / 1000.0);
+        let k = stiffness_from_ka(0.1, m, h);
+        assert!((k - 200_000.0).abs() / 200_000.0 < 1e-6, "k = Ka m / h^2, got {k}");
+        assert!((ka_from_stiffness(k, m, h) - 0.1).abs() < 1e-7);
+        let z = damping_from_za(0.01, m, h);
+        assert!((z - 20.0).abs() < 1e-4, "z = Za m / h, got {z}");
+        assert!((za_from_damping(z, m, h) - 0.01).abs() < 1e-8);
+    }
+
+    #[test]
+    fn reference_mass_is_the_mobile_or_lighter_end() {
+        assert_eq!(reference_mass(f32::INFINITY, 3.0), Some(3.0));
+        assert_eq!(reference_mass(2.0, 3.0), Some(2.0));
+        assert_eq!(reference_mass(f32::INFINITY, f32::INFINITY), None);
+    }
+}
