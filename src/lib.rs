@@ -1,1 +1,41 @@
-//! placeholder
+//! # bevy_mass_spring
+//!
+//! Mass-interaction physics for Bevy 0.19 — masses and springs, particles, ropes, cloth — in the
+//! CORDIS-ANIMA tradition. This is the facade crate a game depends on: it re-exports the physics
+//! plugin ([`bevy_mass_spring_physics`]), the Bevy-free solver ([`mass_spring_core`]) and, with the
+//! `render` feature (on by default), the renderer systems ([`render`]).
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_mass_spring::prelude::*;
+//!
+//! App::new()
+//!     .add_plugins((MinimalPlugins, MassSpringPlugin3d::default().sample_rate(1000.0)))
+//!     .insert_resource(Gravity(Vec3::NEG_Y * 9.81)) // a macro-link: present = active
+//!     .add_systems(Startup, |mut commands: Commands| {
+//!         let top = commands.spawn(PMat::fixed(Vec3::ZERO)).id();
+//!         let bob = commands.spawn(PMat::particle(1.0, Vec3::new(0.0, -1.0, 0.0))).id();
+//!         commands.spawn(Link::spring_damper(top, bob).ka(0.1).za(0.01));
+//!     })
+//!     .run();
+//! ```
+
+pub use bevy_mass_spring_physics::{
+    Gravity, Integrator, Link, MassSpringClock, MassSpringPlugin, MassSpringPlugin1d,
+    MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver,
+    MassSpringSystems, ModelError, ModelErrorKind, PMat, Param, PhysicsVector, SimulationBehind,
+    SimulationDiverged, StepMode, StepSimulation, clock, errors, gravity, link, pmat, run_steps,
+    schedule, solver,
+};
+pub use mass_spring_core;
+
+/// Renderer systems: they read PMat state and link topology, never write physics.
+#[cfg(feature = "render")]
+pub use bevy_mass_spring_render as render;
+
+/// Everything a game needs to build, run and draw a model.
+pub mod prelude {
+    pub use bevy_mass_spring_physics::prelude::*;
+    #[cfg(feature = "render")]
+    pub use bevy_mass_spring_render::prelude::*;
+}

@@ -1,1 +1,59 @@
-//! placeholder
+//! # bevy_mass_spring_physics
+//!
+//! Mass-interaction physics for Bevy 0.19, in the CORDIS-ANIMA tradition: two kinds of bricks,
+//! [`PMat`] (a mobile particle with a mass, or a fixed point) and [`Link`] (a force law between two
+//! PMats), both ECS components. [`MassSpringPlugin`] compiles them into the dense two-table model
+//! of [`mass_spring_core`] and runs it at the sample rate `Fe` ([`MassSpringClock`]), in the
+//! ordered stages of [`MassSpringSystems`] inside [`MassSpringSchedule`]. Macro-links such as
+//! [`Gravity`] are resources: present, they act; absent, they cost nothing.
+//!
+//! This crate uses bevy with minimal features (no render, window, audio or gamepad): it builds
+//! and tests headless.
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_mass_spring_physics::prelude::*;
+//!
+//! App::new()
+//!     .add_plugins((MinimalPlugins, MassSpringPlugin::<Vec3>::default().sample_rate(1000.0)))
+//!     .insert_resource(Gravity(Vec3::NEG_Y * 9.81))
+//!     .add_systems(Startup, |mut commands: Commands| {
+//!         let top = commands.spawn(PMat::fixed(Vec3::ZERO)).id();
+//!         let bob = commands.spawn(PMat::particle(1.0, Vec3::new(0.0, -1.0, 0.0))).id();
+//!         commands.spawn(Link::spring_damper(top, bob).ka(0.1).za(0.01));
+//!     })
+//!     .run();
+//! ```
+
+pub mod clock;
+pub mod dimension;
+pub mod errors;
+pub mod gravity;
+pub mod link;
+pub mod plugin;
+pub mod pmat;
+pub mod schedule;
+pub mod solver;
+
+pub use clock::{MassSpringClock, SimulationBehind, StepMode};
+pub use dimension::PhysicsVector;
+pub use errors::{ModelError, ModelErrorKind, SimulationDiverged};
+pub use gravity::Gravity;
+pub use link::{Link, Param};
+pub use mass_spring_core;
+pub use mass_spring_core::Integrator;
+pub use plugin::{MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d};
+pub use pmat::PMat;
+pub use schedule::{MassSpringSchedule, MassSpringSystems, StepSimulation, run_steps};
+pub use solver::MassSpringSolver;
+
+/// Everything a game needs to build and run a model.
+pub mod prelude {
+    pub use crate::{
+        Gravity, Integrator, Link, MassSpringClock, MassSpringPlugin, MassSpringPlugin1d,
+        MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver,
+        MassSpringSystems, ModelError, PMat, Param, PhysicsVector, SimulationBehind,
+        SimulationDiverged, StepMode, StepSimulation,
+    };
+    pub use mass_spring_core::Vector;
+}

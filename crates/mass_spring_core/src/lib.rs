@@ -24,5 +24,4 @@ pub use integrator::Integrator;
 pub use law::LinkLaw;
 pub use model::{Incidence, LinkTable, MassTable, Model, ModelError, State, validate_mass};
 pub use parallel::Parallelism;
-pub use units::Param;
 pub use vector::Vector;

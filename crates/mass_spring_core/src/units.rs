@@ -29,44 +29,6 @@ pub fn za_from_damping(damping: f32, mass: f32, h: f32) -> f32 {
     h * damping / mass
 }
 
-/// A link parameter as the user gave it: in physical units, or in algorithmic units resolved
-/// against the step `h` and the mass the link drives.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Param {
-    /// `k` in N/m, or `z` in N·s/m.
-    Physical(f32),
-    /// `Ka` or `Za`, dimensionless.
-    Algorithmic(f32),
-}
-
-impl Param {
-    /// The stiffness `k` this parameter stands for.
-    #[inline]
-    pub fn stiffness(self, mass: f32, h: f32) -> f32 {
-        match self {
-            Param::Physical(k) => k,
-            Param::Algorithmic(ka) => stiffness_from_ka(ka, mass, h),
-        }
-    }
-
-    /// The damping `z` this parameter stands for.
-    #[inline]
-    pub fn damping(self, mass: f32, h: f32) -> f32 {
-        match self {
-            Param::Physical(z) => z,
-            Param::Algorithmic(za) => damping_from_za(za, mass, h),
-        }
-    }
-
-    /// The number as given, whatever its unit.
-    #[inline]
-    pub fn value(self) -> f32 {
-        match self {
-            Param::Physical(v) | Param::Algorithmic(v) => v,
-        }
-    }
-}
-
 /// The mass a link's algorithmic parameters refer to: the mobile end's, or the lighter one when
 /// both ends are mobile (a fixed point has infinite mass). `None` when both ends are fixed.
 #[inline]

@@ -1,0 +1,186 @@
+//! The simulation clock: sample rate `Fe`, how many steps each run owes, pause and single-step.
+
+use bevy::prelude::*;
+
+/// How the driver decides how many steps to run each time its schedule runs.
+#[derive(Reflect, Clone, Copy, Debug, PartialEq)]
+pub enum StepMode {
+    /// Exactly `Fe` steps per second of the host schedule's clock (`FixedUpdate`'s by default),
+    /// whatever the frame rate, up to [`MassSpringClock::max_steps_per_frame`].
+    RealTime,
+    /// A fixed number of steps per run, as fast as the machine goes (offline runs, tests).
+    Headless {
+        /// Steps run each time the host schedule runs.
+        steps_per_run: u32,
+    },
+}
+
+/// The clock of the mass-spring simulation (a resource).
+///
+/// The sample rate `Fe` (steps per simulated second) is the model's first parameter: `h = 1/Fe`
+/// enters every algorithmic parameter (`Ka = h² k/m`, `Za = h z/m`). Change it here at any time;
+/// links given in algorithmic units are re-resolved at the next step.
+#[derive(Resource, Reflect, Clone, Debug)]
+#[reflect(Resource, Debug)]
+pub struct MassSpringClock {
+    /// `Fe`, steps per simulated second.
+    pub sample_rate: f32,
+    /// Real time or headless.
+    pub mode: StepMode,
+    /// At most this many steps in one frame (real-time mode). Past it the owed time is dropped
+    /// and [`SimulationBehind`] is written, instead of spiralling.
+    pub max_steps_per_frame: u32,
+    /// While paused, only steps requested with [`MassSpringClock::single_step`] run.
+    pub paused: bool,
+    pending_single_steps: u32,
+    owed_steps: f64,
+    steps: u64,
+    steps_this_frame: u32,
+    dropped_steps: u64,
+    dropped_this_frame: bool,
+    behind: bool,
+    last_in_run: bool,
+}
+
+impl MassSpringClock {
+    /// A real-time clock at `sample_rate` Hz, allowed to catch up a tenth of a second per frame.
+    pub fn new(sample_rate: f32) -> Self {
+        MassSpringClock {
+            sample_rate,
+            mode: StepMode::RealTime,
+            max_steps_per_frame: (sample_rate / 10.0).ceil().max(1.0) as u32,
+            paused: false,
+            pending_single_steps: 0,
+            owed_steps: 0.0,
+            steps: 0,
+            steps_this_frame: 0,
+            dropped_steps: 0,
+            dropped_this_frame: false,
+            behind: false,
+            last_in_run: true,
+        }
+    }
+
+    /// The step `h = 1/Fe`, in seconds.
+    pub fn h(&self) -> f32 {
+        1.0 / self.sample_rate
+    }
+
+    /// Steps run since the start.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Simulated time `steps × h`, in seconds.
+    pub fn simulated_seconds(&self) -> f64 {
+        self.steps as f64 / f64::from(self.sample_rate)
+    }
+
+    /// Steps dropped since the start because a frame would have needed more than
+    /// `max_steps_per_frame`.
+    pub fn dropped_steps(&self) -> u64 {
+        self.dropped_steps
+    }
+
+    /// True while the simulation runs slower than real time: the current or the last frame had
+    /// to drop steps.
+    pub fn is_behind(&self) -> bool {
+        self.behind || self.dropped_this_frame
+    }
+
+    /// Steps run in the current frame.
+    pub fn steps_this_frame(&self) -> u32 {
+        self.steps_this_frame
+    }
+
+    /// True during the last step of a run (write-back to `Transform` happens then only).
+    pub fn is_last_step_of_run(&self) -> bool {
+        self.last_in_run
+    }
+
+    /// Pauses the simulation.
+    pub fn pause(&mut self) {
+        self.paused = true;
+    }
+
+    /// Resumes the simulation (the time spent paused is not owed).
+    pub fn resume(&mut self) {
+        self.paused = false;
+        self.owed_steps = 0.0;
+    }
+
+    /// Requests one step at the next run, even while paused.
+    pub fn single_step(&mut self) {
+        self.pending_single_steps += 1;
+    }
+
+    /// True when `sample_rate` is a usable number (finite and positive).
+    pub fn is_valid(&self) -> bool {
+        self.sample_rate.is_finite() && self.sample_rate > 0.0
+    }
+
+    /// How many steps this run owes after `delta` seconds of the host clock; records lag.
+    /// Returns `(steps, dropped)`.
+    pub(crate) fn steps_due(&mut self, delta: f64) -> (u32, u64) {
+        if !self.is_valid() {
+            return (0, 0);
+        }
+        let single = core::mem::take(&mut self.pending_single_steps);
+        if self.paused {
+            self.owed_steps = 0.0;
+            return (single, 0);
+        }
+        match self.mode {
+            StepMode::Headless { steps_per_run } => (steps_per_run.saturating_add(single), 0),
+            StepMode::RealTime => {
+                self.owed_steps += delta * f64::from(self.sample_rate);
+                let due = self.owed_steps.floor();
+                self.owed_steps -= due;
+                let budget = self.max_steps_per_frame.saturating_sub(self.steps_this_frame);
+                let due = due as u64 + u64::from(single);
+                if due > u64::from(budget) {
+                    let dropped = due - u64::from(budget);
+                    self.dropped_steps += dropped;
+                    self.dropped_this_frame = true;
+                    (budget, dropped)
+                } else {
+                    (due as u32, 0)
+                }
+            }
+        }
+    }
+
+    pub(crate) fn begin_step(&mut self, last_in_run: bool) {
+        self.last_in_run = last_in_run;
+    }
+
+    pub(crate) fn end_step(&mut self) {
+        self.steps += 1;
+        self.steps_this_frame += 1;
+    }
+
+    /// Called at the start of each frame. Returns `Some(true)` when the simulation just fell
+    /// behind, `Some(false)` when it just caught up, `None` when nothing changed.
+    pub(crate) fn new_frame(&mut self) -> Option<bool> {
+        self.steps_this_frame = 0;
+        let was = self.behind;
+        self.behind = core::mem::take(&mut self.dropped_this_frame);
+        (was != self.behind).then_some(self.behind)
+    }
+}
+
+impl Default for MassSpringClock {
+    fn default() -> Self {
+        MassSpringClock::new(1000.0)
+    }
+}
+
+/// Written when a frame would have needed more steps than
+/// [`MassSpringClock::max_steps_per_frame`]: the simulation runs slower than real time.
+#[derive(Message, Clone, Copy, Debug, PartialEq)]
+pub struct SimulationBehind {
+    /// Steps dropped in this frame.
+    pub dropped_steps: u64,
+    /// Step count when it happened.
+    pub step: u64,
+}

@@ -1,0 +1,65 @@
+//! Errors in user data, reported as messages (and logged) instead of panics.
+
+use bevy::prelude::*;
+
+/// What is wrong with a PMat or Link entity. The entity is left out of the simulation, untouched,
+/// until it is fixed; the rest of the model simulates.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ModelErrorKind {
+    /// A PMat's mass is zero, negative or NaN.
+    InvalidMass(f32),
+    /// A PMat's position or velocity is not finite.
+    NonFiniteState,
+    /// A link end is not a PMat of this world's dimension.
+    EndNotAPMat(Entity),
+    /// A link whose two ends are the same PMat.
+    SelfLink,
+    /// A link's end is left out of the simulation (see that PMat's own error).
+    EndInvalid(Entity),
+    /// A link with neither stiffness nor damping.
+    NoLaw,
+    /// A link parameter resolves to a negative, NaN or infinite value.
+    InvalidParameter(String),
+}
+
+/// A model error on one entity, written once when it is found.
+#[derive(Message, Clone, Debug, PartialEq)]
+pub struct ModelError {
+    /// The PMat or Link entity at fault.
+    pub entity: Entity,
+    /// What is wrong.
+    pub kind: ModelErrorKind,
+}
+
+impl core::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let e = self.entity;
+        match &self.kind {
+            ModelErrorKind::InvalidMass(m) => write!(
+                f,
+                "PMat {e}: mass {m} is invalid (must be > 0; use PMat::fixed for an immobile point)"
+            ),
+            ModelErrorKind::NonFiniteState => {
+                write!(f, "PMat {e}: position or velocity is not finite")
+            }
+            ModelErrorKind::EndNotAPMat(end) => write!(
+                f,
+                "Link {e}: end {end} has no PMat component of this world's dimension"
+            ),
+            ModelErrorKind::SelfLink => write!(f, "Link {e}: both ends are the same PMat"),
+            ModelErrorKind::EndInvalid(end) => {
+                write!(f, "Link {e}: end {end} is an invalid PMat, left out")
+            }
+            ModelErrorKind::NoLaw => write!(f, "Link {e}: neither stiffness nor damping is set"),
+            ModelErrorKind::InvalidParameter(what) => write!(f, "Link {e}: {what}"),
+        }
+    }
+}
+
+/// Written when a step produced a non-finite state. The simulation pauses; components keep the
+/// last finite state (no NaN reaches them or a `Transform`), and resuming restarts from it.
+#[derive(Message, Clone, Copy, Debug, PartialEq)]
+pub struct SimulationDiverged {
+    /// The step that produced the non-finite state.
+    pub step: u64,
+}

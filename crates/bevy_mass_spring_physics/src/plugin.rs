@@ -1,0 +1,150 @@
+//! `MassSpringPlugin`: adds the clock, the physics schedule and its stages, and the systems of
+//! one world's dimension.
+
+use core::marker::PhantomData;
+
+use bevy::app::FixedUpdate;
+use bevy::ecs::schedule::{InternedScheduleLabel, ScheduleLabel, SingleThreadedExecutor};
+use bevy::prelude::*;
+
+use crate::clock::{MassSpringClock, SimulationBehind, StepMode};
+use crate::dimension::PhysicsVector;
+use crate::errors::{ModelError, SimulationDiverged};
+use crate::gravity::{Gravity, apply_gravity_system};
+use crate::link::{Link, Param};
+use crate::pmat::PMat;
+use crate::schedule::{
+    MassSpringSchedule, MassSpringSystems, StepSimulation, run_simulation, start_frame,
+};
+use crate::solver::{MassSpringSolver, distribute_link_forces, integrate, sync_in, writeback};
+
+/// The mass-spring physics of one dimension `V` (`f32`, `Vec2` or `Vec3`).
+///
+/// ```
+/// # use bevy::prelude::*;
+/// # use bevy_mass_spring_physics::prelude::*;
+/// App::new().add_plugins((
+///     MinimalPlugins,
+///     MassSpringPlugin3d::default().sample_rate(2000.0).threads(2),
+/// ));
+/// ```
+pub struct MassSpringPlugin<V: PhysicsVector> {
+    schedule: InternedScheduleLabel,
+    sample_rate: f32,
+    threads: usize,
+    mode: StepMode,
+    max_steps_per_frame: Option<u32>,
+    _dimension: PhantomData<fn() -> V>,
+}
+
+/// The plugin for 1D models (`f32` coordinates).
+pub type MassSpringPlugin1d = MassSpringPlugin<f32>;
+/// The plugin for 2D models (`Vec2` coordinates).
+pub type MassSpringPlugin2d = MassSpringPlugin<Vec2>;
+/// The plugin for 3D models (`Vec3` coordinates).
+pub type MassSpringPlugin3d = MassSpringPlugin<Vec3>;
+
+impl<V: PhysicsVector> MassSpringPlugin<V> {
+    /// The plugin with its driver in `schedule` (whose `Time` clocks the simulation).
+    pub fn new(schedule: impl ScheduleLabel) -> Self {
+        MassSpringPlugin {
+            schedule: schedule.intern(),
+            sample_rate: 1000.0,
+            threads: 1,
+            mode: StepMode::RealTime,
+            max_steps_per_frame: None,
+            _dimension: PhantomData,
+        }
+    }
+
+    /// Sets the sample rate `Fe` (steps per simulated second; default 1000).
+    pub fn sample_rate(mut self, sample_rate: f32) -> Self {
+        self.sample_rate = sample_rate;
+        self
+    }
+
+    /// Worker threads for the link and mass stages (default 1; 0 = one per core). Results are
+    /// the same bits for any count.
+    pub fn threads(mut self, threads: usize) -> Self {
+        self.threads = threads;
+        self
+    }
+
+    /// Runs `steps_per_run` steps each time the host schedule runs, as fast as possible,
+    /// instead of following its clock.
+    pub fn headless(mut self, steps_per_run: u32) -> Self {
+        self.mode = StepMode::Headless { steps_per_run };
+        self
+    }
+
+    /// Caps the steps run in one frame (default: `Fe / 10`, a tenth of a second).
+    pub fn max_steps_per_frame(mut self, steps: u32) -> Self {
+        self.max_steps_per_frame = Some(steps);
+        self
+    }
+}
+
+impl<V: PhysicsVector> Default for MassSpringPlugin<V> {
+    /// Driven from `FixedUpdate`, at 1000 Hz, on one thread.
+    fn default() -> Self {
+        MassSpringPlugin::new(FixedUpdate)
+    }
+}
+
+impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
+    fn build(&self, app: &mut App) {
+        // The clock and the schedule are shared by every dimension's plugin.
+        if !app.world().contains_resource::<MassSpringClock>() {
+            if !(self.sample_rate.is_finite() && self.sample_rate > 0.0) {
+                error!(
+                    "mass-spring: sample rate {} is not a positive number; the simulation will not step until MassSpringClock::sample_rate is set",
+                    self.sample_rate
+                );
+            }
+            let mut clock = MassSpringClock::new(self.sample_rate);
+            clock.mode = self.mode;
+            if let Some(cap) = self.max_steps_per_frame {
+                clock.max_steps_per_frame = cap;
+            }
+            let mut schedule = Schedule::new(MassSpringSchedule);
+            // The stages run one after the other; parallelism lives inside them (rayon).
+            schedule.set_executor(SingleThreadedExecutor::new());
+            schedule.configure_sets(
+                (
+                    MassSpringSystems::SyncIn,
+                    MassSpringSystems::MacroLinks,
+                    MassSpringSystems::Links,
+                    MassSpringSystems::Integrate,
+                    MassSpringSystems::Topology,
+                    MassSpringSystems::Writeback,
+                )
+                    .chain(),
+            );
+            app.insert_resource(clock)
+                .add_schedule(schedule)
+                .add_message::<ModelError>()
+                .add_message::<SimulationBehind>()
+                .add_message::<SimulationDiverged>()
+                .register_type::<MassSpringClock>()
+                .register_type::<Link>()
+                .register_type::<Param>()
+                .add_systems(First, start_frame)
+                .add_systems(self.schedule, run_simulation.in_set(StepSimulation));
+        }
+        app.insert_resource(MassSpringSolver::<V>::new(self.threads))
+            .register_type::<PMat<V>>()
+            .register_type::<Gravity<V>>()
+            .add_systems(
+                MassSpringSchedule,
+                (
+                    sync_in::<V>.in_set(MassSpringSystems::SyncIn),
+                    apply_gravity_system::<V>
+                        .in_set(MassSpringSystems::MacroLinks)
+                        .run_if(resource_exists::<Gravity<V>>),
+                    distribute_link_forces::<V>.in_set(MassSpringSystems::Links),
+                    integrate::<V>.in_set(MassSpringSystems::Integrate),
+                    writeback::<V>.in_set(MassSpringSystems::Writeback),
+                ),
+            );
+    }
+}

@@ -1,0 +1,65 @@
+//! `PMat`, the material point: a mobile particle with a mass, or a fixed point.
+
+use bevy::prelude::*;
+
+use crate::dimension::PhysicsVector;
+
+/// A material point (the seed's PMat): a mobile particle of mass `m`, or its degenerate form, the
+/// fixed point (infinite mass), which no force moves.
+///
+/// The component is the truth between steps: read `position` and `velocity` from it, or write
+/// them to teleport or drive a mass; the solver picks the edit up at the next step
+/// ([`MassSpringSystems::SyncIn`](crate::MassSpringSystems::SyncIn)). The solver's own write-back
+/// bypasses change detection, so `Changed<PMat<V>>` means an edit by the user.
+///
+/// With the LeapFrog integrator the velocity is the half step behind the position (the backward
+/// difference `(x(n) - x(n-1)) / h`).
+#[derive(Component, Reflect, Clone, Copy, Debug, PartialEq)]
+#[reflect(Component, Debug)]
+pub struct PMat<V: PhysicsVector> {
+    /// Position `x`.
+    pub position: V,
+    /// Velocity `v`.
+    pub velocity: V,
+    /// Mass `m` (kg); `f32::INFINITY` for a fixed point. Zero, negative or NaN is refused with
+    /// an error message (the mass is then left out of the simulation, untouched).
+    pub mass: f32,
+}
+
+impl<V: PhysicsVector> PMat<V> {
+    /// A mobile particle of mass `mass` at rest at `position`.
+    pub fn particle(mass: f32, position: V) -> Self {
+        PMat {
+            position,
+            velocity: V::ZERO,
+            mass,
+        }
+    }
+
+    /// A fixed point at `position`.
+    pub fn fixed(position: V) -> Self {
+        PMat {
+            position,
+            velocity: V::ZERO,
+            mass: f32::INFINITY,
+        }
+    }
+
+    /// The same PMat with initial velocity `velocity`.
+    pub fn with_velocity(mut self, velocity: V) -> Self {
+        self.velocity = velocity;
+        self
+    }
+
+    /// True for a fixed point.
+    pub fn is_fixed(&self) -> bool {
+        self.mass == f32::INFINITY
+    }
+}
+
+impl<V: PhysicsVector> Default for PMat<V> {
+    /// A particle of the default mass `m = 1` at the origin.
+    fn default() -> Self {
+        PMat::particle(1.0, V::ZERO)
+    }
+}
