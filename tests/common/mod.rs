@@ -111,3 +111,28 @@ pub fn state_hash<V: PhysicsVector>(app: &mut App) -> u64 {
     }
     h
 }
+
+/// Runs at least `n` more physics steps.
+pub fn run_more(app: &mut App, n: u64) {
+    let target = steps(app) + n;
+    run_until(app, target);
+}
+
+/// Every message of type `M` written so far (messages only live two frames; this keeps them).
+#[derive(Resource)]
+pub struct Collected<M: Message>(pub Vec<M>);
+
+fn collect<M: Message + Clone>(mut reader: MessageReader<M>, mut out: ResMut<Collected<M>>) {
+    out.0.extend(reader.read().cloned());
+}
+
+/// Starts collecting messages of type `M` at the end of every frame.
+pub fn collect_messages<M: Message + Clone>(app: &mut App) {
+    app.insert_resource(Collected::<M>(Vec::new()))
+        .add_systems(Last, collect::<M>);
+}
+
+/// The messages of type `M` collected so far.
+pub fn collected<M: Message + Clone>(app: &App) -> Vec<M> {
+    app.world().resource::<Collected<M>>().0.clone()
+}

@@ -1,0 +1,63 @@
+//! Parallel and deterministic: the state after 500 steps has the same hash on 1 and 2 threads,
+//! on a model large enough that the stages really split across threads.
+
+mod common;
+
+use bevy::prelude::*;
+use bevy_mass_spring::mass_spring_core::parallel::MIN_PARALLEL_LEN;
+use bevy_mass_spring::prelude::*;
+use common::*;
+
+/// A 64 × 64 cloth pinned along its top edge, under gravity.
+fn cloth(threads: usize) -> App {
+    let mut app = headless_app::<Vec3>(1000.0, threads);
+    app.insert_resource(Gravity(Vec3::NEG_Y * 9.81));
+    let n = 64;
+    let mut ids = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let x = Vec3::new(i as f32 * 0.02, 0.0, j as f32 * 0.02);
+            let pmat = if j == 0 {
+                PMat::fixed(x)
+            } else {
+                PMat::particle(0.01, x)
+            };
+            ids.push(spawn(&mut app, pmat));
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let here = ids[j * n + i];
+            if i + 1 < n {
+                spawn(&mut app, Link::spring_damper(here, ids[j * n + i + 1]).ka(0.2).za(0.01));
+            }
+            if j + 1 < n {
+                spawn(&mut app, Link::spring_damper(here, ids[(j + 1) * n + i]).ka(0.2).za(0.01));
+            }
+            if i + 1 < n && j + 1 < n {
+                spawn(&mut app, Link::spring(here, ids[(j + 1) * n + i + 1]).ka(0.05));
+            }
+        }
+    }
+    app
+}
+
+#[test]
+fn state_hash_is_the_same_for_1_and_2_threads() {
+    let mut one = cloth(1);
+    let mut two = cloth(2);
+    run_until(&mut one, 500);
+    run_until(&mut two, 500);
+    assert_eq!(steps(&one), steps(&two));
+    let solver = two.world().resource::<MassSpringSolver<Vec3>>();
+    assert_eq!(solver.threads(), 2);
+    assert!(solver.model().masses.len() >= 2 * MIN_PARALLEL_LEN, "large enough to split");
+    let moved = two
+        .world_mut()
+        .query::<&PMat<Vec3>>()
+        .iter(two.world())
+        .map(|p| p.position.y)
+        .fold(0.0_f32, f32::min);
+    assert!(moved < -0.01, "the cloth fell ({moved})");
+    assert_eq!(state_hash::<Vec3>(&mut one), state_hash::<Vec3>(&mut two));
+}

@@ -1,0 +1,75 @@
+//! Physical (`k`, `z`) or algorithmic (`Ka`, `Za`) parameters: `k = Ka m / h²`, `z = Za m / h`
+//! with `h = 1/Fe` and `m` the mobile end's mass (the seed's `k = Ka*m*h^2` is a typo).
+
+mod common;
+
+use bevy::prelude::*;
+use bevy_mass_spring::mass_spring_core::LinkLaw;
+use bevy_mass_spring::prelude::*;
+use common::*;
+
+fn law(app: &App) -> LinkLaw {
+    app.world().resource::<MassSpringSolver<Vec2>>().model().links.law[0]
+}
+
+#[test]
+fn algorithmic_parameters_resolve_with_the_right_formula() {
+    let mut app = headless_app::<Vec2>(1000.0, 1);
+    let anchor = spawn(&mut app, PMat::fixed(Vec2::ZERO));
+    let bob = spawn(&mut app, PMat::particle(2.0, Vec2::X));
+    spawn(&mut app, Link::spring_damper(anchor, bob).ka(0.1).za(0.01));
+    run_until(&mut app, 1);
+    let LinkLaw::SpringDamper { stiffness, damping, rest_length } = law(&app) else {
+        panic!("a spring-damper")
+    };
+    // k = 0.1 * 2 / (1e-3)^2 = 2e5 (not 0.1 * 2 * 1e-6); z = 0.01 * 2 / 1e-3 = 20.
+    assert!((stiffness - 2.0e5).abs() < 0.5, "k = {stiffness}");
+    assert!((damping - 20.0).abs() < 1e-4, "z = {damping}");
+    assert_eq!(rest_length, 1.0, "rest length = initial distance");
+
+    // Doubling Fe keeps Ka and Za: k grows 4x, z 2x.
+    app.world_mut().resource_mut::<MassSpringClock>().sample_rate = 2000.0;
+    run_more(&mut app, 1);
+    assert!((law(&app).stiffness() - 8.0e5).abs() < 2.0);
+    assert!((law(&app).damping() - 40.0).abs() < 1e-3);
+
+    // Changing the mass re-resolves too.
+    app.world_mut().get_mut::<PMat<Vec2>>(bob).unwrap().mass = 4.0;
+    run_more(&mut app, 1);
+    assert!((law(&app).stiffness() - 1.6e6).abs() < 4.0);
+}
+
+#[test]
+fn physical_parameters_stay_as_given() {
+    let mut app = headless_app::<Vec2>(500.0, 1);
+    let a = spawn(&mut app, PMat::particle(3.0, Vec2::ZERO));
+    let b = spawn(&mut app, PMat::particle(5.0, Vec2::Y * 2.0));
+    let link = spawn(&mut app, Link::spring(a, b).stiffness(400.0).damping(0.2));
+    run_until(&mut app, 1);
+    assert_eq!(law(&app).stiffness(), 400.0);
+    assert_eq!(law(&app).damping(), 0.2);
+    assert_eq!(app.world().get::<Link>(link).unwrap().rest_length, Some(2.0));
+    // Editing the component reaches the solver at the next step.
+    app.world_mut().get_mut::<Link>(link).unwrap().stiffness = Some(Param::Physical(10.0));
+    run_more(&mut app, 1);
+    assert_eq!(law(&app).stiffness(), 10.0);
+}
+
+#[test]
+fn both_mobile_ends_use_the_lighter_mass() {
+    let mut app = headless_app::<Vec2>(100.0, 1);
+    let a = spawn(&mut app, PMat::particle(3.0, Vec2::ZERO));
+    let b = spawn(&mut app, PMat::particle(0.5, Vec2::X));
+    spawn(&mut app, Link::spring(a, b).ka(0.2));
+    run_until(&mut app, 1);
+    // 0.2 * 0.5 / 0.01^2 = 1000.
+    assert!((law(&app).stiffness() - 1000.0).abs() < 1e-2);
+}
+
+#[test]
+fn a_2d_model_stores_two_coordinates() {
+    use bevy_mass_spring::mass_spring_core::State;
+    assert_eq!(size_of::<State<Vec2>>(), 4 * size_of::<f32>());
+    assert_eq!(size_of::<State<f32>>(), 2 * size_of::<f32>());
+    assert_eq!(size_of::<PMat<Vec2>>(), 5 * size_of::<f32>());
+}

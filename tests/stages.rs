@@ -1,0 +1,71 @@
+//! Stage order: a user system placed between two sets sees the state of that point of the step.
+
+mod common;
+
+use bevy::prelude::*;
+use bevy_mass_spring::prelude::*;
+use common::*;
+
+#[derive(Resource, Default)]
+struct Seen {
+    /// (stage, solver force on the bob, solver position, component position)
+    log: Vec<(&'static str, f32, f32, f32)>,
+    bob: Option<Entity>,
+}
+
+fn probe(stage: &'static str) -> impl FnMut(ResMut<Seen>, Res<MassSpringSolver<f32>>, Query<&PMat<f32>>) {
+    move |mut seen, solver, pmats| {
+        let bob = seen.bob.unwrap();
+        let force = solver.force(bob).unwrap();
+        let state = solver.state(bob).unwrap();
+        let component = pmats.get(bob).unwrap().position;
+        seen.log.push((stage, force, state.position, component));
+    }
+}
+
+#[test]
+fn systems_between_sets_see_each_stage() {
+    use MassSpringSystems::*;
+    let (fe, k, m, g) = (1000.0_f32, 50.0_f32, 2.0_f32, -9.81_f32);
+    let mut app = headless_app::<f32>(fe, 1);
+    app.insert_resource(Gravity(g)).init_resource::<Seen>();
+    app.add_systems(
+        MassSpringSchedule,
+        (
+            probe("after SyncIn").after(SyncIn).before(MacroLinks),
+            probe("after MacroLinks").after(MacroLinks).before(Links),
+            probe("after Links").after(Links).before(Integrate),
+            probe("after Integrate").after(Integrate).before(Topology),
+            probe("after Writeback").after(Writeback),
+        )
+            .chain(),
+    );
+    let anchor = spawn(&mut app, PMat::fixed(0.0_f32));
+    let bob = spawn(&mut app, PMat::particle(m, 1.25_f32));
+    spawn(&mut app, Link::spring(anchor, bob).stiffness(k).rest_length(1.0));
+    app.world_mut().resource_mut::<Seen>().bob = Some(bob);
+    run_until(&mut app, 1);
+
+    let log = &app.world().resource::<Seen>().log;
+    let first: Vec<_> = log.iter().take(5).collect();
+    let names: Vec<_> = first.iter().map(|e| e.0).collect();
+    assert_eq!(
+        names,
+        ["after SyncIn", "after MacroLinks", "after Links", "after Integrate", "after Writeback"]
+    );
+    let x0 = 1.25_f32;
+    // SyncIn: state copied in, forces cleared.
+    assert_eq!(*first[0], ("after SyncIn", 0.0, x0, x0));
+    // MacroLinks: the weight only.
+    assert_eq!(first[1].1, m * g);
+    // Links: weight + spring, F = -k (d - l0) on the bob (end b).
+    let spring = -k * (x0 - 1.0);
+    assert!((first[2].1 - (m * g + spring)).abs() < 1e-4);
+    // Integrate: the solver moved, the component has not yet.
+    let h = 1.0 / fe;
+    let v = h * (m * g + spring) / m;
+    assert!((first[3].2 - (x0 + h * v)).abs() < 1e-6);
+    assert_eq!(first[3].3, x0);
+    // Writeback: the component caught up.
+    assert_eq!(first[4].3, first[4].2);
+}
