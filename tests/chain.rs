@@ -24,7 +24,10 @@ fn lowest_mode_of_a_fixed_fixed_chain() {
     }
     ends.push(spawn(&mut app, PMat::fixed((n + 1) as f32 * spacing)));
     for w in ends.windows(2) {
-        spawn(&mut app, Link::spring(w[0], w[1]).ka(ka).rest_length(spacing));
+        spawn(
+            &mut app,
+            Link::spring(w[0], w[1]).ka(ka).rest_length(spacing),
+        );
     }
     let middle = ends[4];
     trace::<f32>(&mut app, middle);

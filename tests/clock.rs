@@ -12,8 +12,11 @@ use common::*;
 
 fn app_in_update(fe: f32, frame: Duration) -> App {
     let mut app = App::new();
-    app.add_plugins((MinimalPlugins, MassSpringPlugin1d::new(Update).sample_rate(fe)))
-        .insert_resource(TimeUpdateStrategy::ManualDuration(frame));
+    app.add_plugins((
+        MinimalPlugins,
+        MassSpringPlugin1d::new(Update).sample_rate(fe),
+    ))
+    .insert_resource(TimeUpdateStrategy::ManualDuration(frame));
     app
 }
 
@@ -23,7 +26,11 @@ fn fe_steps_per_second_of_fixed_update() {
     for _ in 0..200 {
         app.update();
     }
-    let fixed = app.world().resource::<Time<Fixed>>().elapsed().as_secs_f64();
+    let fixed = app
+        .world()
+        .resource::<Time<Fixed>>()
+        .elapsed()
+        .as_secs_f64();
     assert!(fixed > 3.0);
     assert_eq!(steps(&app), (fixed * 1000.0).floor() as u64);
 }
@@ -40,11 +47,18 @@ fn step_count_does_not_depend_on_the_frame_rate() {
             app.update();
         }
         let elapsed = app.world().resource::<Time>().elapsed().as_secs_f64();
-        assert_eq!(steps(&app), (elapsed * f64::from(fe)).floor() as u64, "{fps} fps");
+        assert_eq!(
+            steps(&app),
+            (elapsed * f64::from(fe)).floor() as u64,
+            "{fps} fps"
+        );
         counts.push(steps(&app));
     }
     // Duration rounding of 1/fps (1 ns per frame) may cost one step at most.
-    assert!(counts.iter().all(|&c| c.abs_diff(2 * 997) <= 1), "{counts:?}");
+    assert!(
+        counts.iter().all(|&c| c.abs_diff(2 * 997) <= 1),
+        "{counts:?}"
+    );
 }
 
 #[test]
@@ -52,9 +66,13 @@ fn a_frame_runs_at_most_max_steps_and_reports_falling_behind() {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
-        MassSpringPlugin1d::new(Update).sample_rate(1000.0).max_steps_per_frame(5),
+        MassSpringPlugin1d::new(Update)
+            .sample_rate(1000.0)
+            .max_steps_per_frame(5),
     ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(20)));
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(
+        20,
+    )));
     collect_messages::<SimulationBehind>(&mut app);
     app.update();
     let before = steps(&app);
@@ -90,12 +108,17 @@ fn pause_and_single_step() {
     }
     assert_eq!(steps(&app), paused_at, "no step while paused");
     let x = app.world().get::<PMat<f32>>(ball).unwrap().position;
-    app.world_mut().resource_mut::<MassSpringClock>().single_step();
+    app.world_mut()
+        .resource_mut::<MassSpringClock>()
+        .single_step();
     app.update();
     app.update();
     assert_eq!(steps(&app), paused_at + 1, "exactly one step");
     let x1 = app.world().get::<PMat<f32>>(ball).unwrap().position;
-    assert!((x1 - x - 1e-3).abs() < 1e-6, "that step moved the ball by h v");
+    assert!(
+        (x1 - x - 1e-3).abs() < 1e-6,
+        "that step moved the ball by h v"
+    );
     app.world_mut().resource_mut::<MassSpringClock>().resume();
     app.update();
     assert!(steps(&app) - paused_at - 1 <= 16, "no burst after resuming");

@@ -29,13 +29,26 @@ fn cloth(threads: usize) -> App {
         for i in 0..n {
             let here = ids[j * n + i];
             if i + 1 < n {
-                spawn(&mut app, Link::spring_damper(here, ids[j * n + i + 1]).ka(0.2).za(0.01));
+                spawn(
+                    &mut app,
+                    Link::spring_damper(here, ids[j * n + i + 1])
+                        .ka(0.2)
+                        .za(0.01),
+                );
             }
             if j + 1 < n {
-                spawn(&mut app, Link::spring_damper(here, ids[(j + 1) * n + i]).ka(0.2).za(0.01));
+                spawn(
+                    &mut app,
+                    Link::spring_damper(here, ids[(j + 1) * n + i])
+                        .ka(0.2)
+                        .za(0.01),
+                );
             }
             if i + 1 < n && j + 1 < n {
-                spawn(&mut app, Link::spring(here, ids[(j + 1) * n + i + 1]).ka(0.05));
+                spawn(
+                    &mut app,
+                    Link::spring(here, ids[(j + 1) * n + i + 1]).ka(0.05),
+                );
             }
         }
     }
@@ -51,7 +64,10 @@ fn state_hash_is_the_same_for_1_and_2_threads() {
     assert_eq!(steps(&one), steps(&two));
     let solver = two.world().resource::<MassSpringSolver<Vec3>>();
     assert_eq!(solver.threads(), 2);
-    assert!(solver.model().masses.len() >= 2 * MIN_PARALLEL_LEN, "large enough to split");
+    assert!(
+        solver.model().masses.len() >= 2 * MIN_PARALLEL_LEN,
+        "large enough to split"
+    );
     let moved = two
         .world_mut()
         .query::<&PMat<Vec3>>()

@@ -12,7 +12,14 @@ fn empty_world_simulates_10k_steps() {
     let mut app = headless_app::<Vec3>(1000.0, 1);
     run_until(&mut app, 10_000);
     assert!(steps(&app) >= 10_000);
-    assert_eq!(app.world().resource::<MassSpringSolver<Vec3>>().model().masses.len(), 0);
+    assert_eq!(
+        app.world()
+            .resource::<MassSpringSolver<Vec3>>()
+            .model()
+            .masses
+            .len(),
+        0
+    );
 }
 
 #[test]
@@ -25,7 +32,11 @@ fn pmat_only_world_simulates_10k_steps() {
     let n = steps(&app) as f32;
     let world = app.world();
     let fixed = world.get::<PMat<Vec2>>(fixed).unwrap();
-    assert_eq!(fixed.position, Vec2::new(0.25, -3.0), "a fixed point never moves");
+    assert_eq!(
+        fixed.position,
+        Vec2::new(0.25, -3.0),
+        "a fixed point never moves"
+    );
     assert_eq!(fixed.velocity, Vec2::ZERO);
     // No link, no gravity resource: uniform motion, x = v t.
     let free = world.get::<PMat<Vec2>>(free).unwrap();
@@ -49,7 +60,16 @@ fn fixed_points_stay_put_under_gravity_and_links() {
     spawn(&mut app, Link::spring_damper(bob, right).ka(0.1).za(0.05));
     run_until(&mut app, 10_000);
     let world = app.world();
-    assert_eq!(world.get::<PMat<Vec3>>(left).unwrap().position, Vec3::new(-1.0, 0.0, 0.0));
-    assert_eq!(world.get::<PMat<Vec3>>(right).unwrap().position, Vec3::new(1.0, 0.0, 0.0));
-    assert!(world.get::<PMat<Vec3>>(bob).unwrap().position.y < 0.0, "the bob sags");
+    assert_eq!(
+        world.get::<PMat<Vec3>>(left).unwrap().position,
+        Vec3::new(-1.0, 0.0, 0.0)
+    );
+    assert_eq!(
+        world.get::<PMat<Vec3>>(right).unwrap().position,
+        Vec3::new(1.0, 0.0, 0.0)
+    );
+    assert!(
+        world.get::<PMat<Vec3>>(bob).unwrap().position.y < 0.0,
+        "the bob sags"
+    );
 }

@@ -45,7 +45,10 @@ fn no_gravity_resource_no_force() {
     let mut app = headless_app::<Vec3>(1000.0, 1);
     let ball = spawn(&mut app, PMat::particle(1.0, Vec3::ONE));
     run_until(&mut app, 500);
-    assert_eq!(app.world().get::<PMat<Vec3>>(ball).unwrap().position, Vec3::ONE);
+    assert_eq!(
+        app.world().get::<PMat<Vec3>>(ball).unwrap().position,
+        Vec3::ONE
+    );
     // Switching it on then off again.
     app.insert_resource(Gravity(Vec3::NEG_Y * 9.81));
     run_until(&mut app, 1000);
@@ -88,7 +91,10 @@ fn damped_rope_settles_with_zero_net_force() {
         );
     let mut chain = vec![spawn(&mut app, PMat::fixed(Vec3::ZERO))];
     for i in 1..=7 {
-        chain.push(spawn(&mut app, PMat::particle(1.0, Vec3::X * i as f32 * 0.25)));
+        chain.push(spawn(
+            &mut app,
+            PMat::particle(1.0, Vec3::X * i as f32 * 0.25),
+        ));
     }
     chain.push(spawn(&mut app, PMat::fixed(Vec3::X * 2.0)));
     for w in chain.windows(2) {
@@ -100,7 +106,11 @@ fn damped_rope_settles_with_zero_net_force() {
     for (e, f) in forces {
         assert!(f.length() < 1e-3 * g, "{e}: net force {f} at rest");
         let p = app.world().get::<PMat<Vec3>>(*e).unwrap();
-        assert!(p.velocity.length() < 1e-5, "{e} still moves at {}", p.velocity);
+        assert!(
+            p.velocity.length() < 1e-5,
+            "{e} still moves at {}",
+            p.velocity
+        );
         assert!(p.position.y < 0.0, "the rope sags under gravity");
     }
     // Symmetric about the middle particle.

@@ -18,7 +18,10 @@ fn two_free_masses_conserve_momentum() {
         &mut app,
         PMat::particle(3.0, Vec3::new(1.0, 0.2, 0.0)).with_velocity(Vec3::new(-1.0, 0.0, 2.0)),
     );
-    spawn(&mut app, Link::spring_damper(a, b).ka(0.2).za(0.02).rest_length(0.6));
+    spawn(
+        &mut app,
+        Link::spring_damper(a, b).ka(0.2).za(0.02).rest_length(0.6),
+    );
     let p0 = Vec3::new(0.5, 1.0, -0.25) * 1.0 + Vec3::new(-1.0, 0.0, 2.0) * 3.0;
     let mut worst = 0.0_f32;
     let mut stretch_seen = 0.0_f32;

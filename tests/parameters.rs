@@ -9,7 +9,11 @@ use bevy_mass_spring::prelude::*;
 use common::*;
 
 fn law(app: &App) -> LinkLaw {
-    app.world().resource::<MassSpringSolver<Vec2>>().model().links.law[0]
+    app.world()
+        .resource::<MassSpringSolver<Vec2>>()
+        .model()
+        .links
+        .law[0]
 }
 
 #[test]
@@ -19,7 +23,12 @@ fn algorithmic_parameters_resolve_with_the_right_formula() {
     let bob = spawn(&mut app, PMat::particle(2.0, Vec2::X));
     spawn(&mut app, Link::spring_damper(anchor, bob).ka(0.1).za(0.01));
     run_until(&mut app, 1);
-    let LinkLaw::SpringDamper { stiffness, damping, rest_length } = law(&app) else {
+    let LinkLaw::SpringDamper {
+        stiffness,
+        damping,
+        rest_length,
+    } = law(&app)
+    else {
         panic!("a spring-damper")
     };
     // k = 0.1 * 2 / (1e-3)^2 = 2e5 (not 0.1 * 2 * 1e-6); z = 0.01 * 2 / 1e-3 = 20.
@@ -28,7 +37,9 @@ fn algorithmic_parameters_resolve_with_the_right_formula() {
     assert_eq!(rest_length, 1.0, "rest length = initial distance");
 
     // Doubling Fe keeps Ka and Za: k grows 4x, z 2x.
-    app.world_mut().resource_mut::<MassSpringClock>().sample_rate = 2000.0;
+    app.world_mut()
+        .resource_mut::<MassSpringClock>()
+        .sample_rate = 2000.0;
     run_more(&mut app, 1);
     assert!((law(&app).stiffness() - 8.0e5).abs() < 2.0);
     assert!((law(&app).damping() - 40.0).abs() < 1e-3);
@@ -48,7 +59,10 @@ fn physical_parameters_stay_as_given() {
     run_until(&mut app, 1);
     assert_eq!(law(&app).stiffness(), 400.0);
     assert_eq!(law(&app).damping(), 0.2);
-    assert_eq!(app.world().get::<Link>(link).unwrap().rest_length, Some(2.0));
+    assert_eq!(
+        app.world().get::<Link>(link).unwrap().rest_length,
+        Some(2.0)
+    );
     // Editing the component reaches the solver at the next step.
     app.world_mut().get_mut::<Link>(link).unwrap().stiffness = Some(Param::Physical(10.0));
     run_more(&mut app, 1);

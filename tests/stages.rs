@@ -13,7 +13,11 @@ struct Seen {
     bob: Option<Entity>,
 }
 
-fn probe(stage: &'static str) -> impl FnMut(ResMut<Seen>, Res<MassSpringSolver<f32>>, Query<&PMat<f32>>) {
+/// A system recording what it sees, labelled `stage`.
+#[allow(clippy::type_complexity)]
+fn probe(
+    stage: &'static str,
+) -> impl FnMut(ResMut<Seen>, Res<MassSpringSolver<f32>>, Query<&PMat<f32>>) {
     move |mut seen, solver, pmats| {
         let bob = seen.bob.unwrap();
         let force = solver.force(bob).unwrap();
@@ -42,7 +46,10 @@ fn systems_between_sets_see_each_stage() {
     );
     let anchor = spawn(&mut app, PMat::fixed(0.0_f32));
     let bob = spawn(&mut app, PMat::particle(m, 1.25_f32));
-    spawn(&mut app, Link::spring(anchor, bob).stiffness(k).rest_length(1.0));
+    spawn(
+        &mut app,
+        Link::spring(anchor, bob).stiffness(k).rest_length(1.0),
+    );
     app.world_mut().resource_mut::<Seen>().bob = Some(bob);
     run_until(&mut app, 1);
 
@@ -51,7 +58,13 @@ fn systems_between_sets_see_each_stage() {
     let names: Vec<_> = first.iter().map(|e| e.0).collect();
     assert_eq!(
         names,
-        ["after SyncIn", "after MacroLinks", "after Links", "after Integrate", "after Writeback"]
+        [
+            "after SyncIn",
+            "after MacroLinks",
+            "after Links",
+            "after Integrate",
+            "after Writeback"
+        ]
     );
     let x0 = 1.25_f32;
     // SyncIn: state copied in, forces cleared.

@@ -15,12 +15,18 @@ fn errors(app: &App) -> Vec<ModelError> {
 fn spawned_mass_moves_from_the_next_step() {
     let mut app = headless_app::<Vec2>(1000.0, 1);
     run_until(&mut app, 10);
-    let ball = spawn(&mut app, PMat::particle(1.0, Vec2::ZERO).with_velocity(Vec2::X));
+    let ball = spawn(
+        &mut app,
+        PMat::particle(1.0, Vec2::ZERO).with_velocity(Vec2::X),
+    );
     let before = steps(&app);
     app.update();
     let ran = steps(&app) - before;
     let x = app.world().get::<PMat<Vec2>>(ball).unwrap().position.x;
-    assert!((x - ran as f32 * 1e-3).abs() < 1e-6, "{x} after {ran} steps");
+    assert!(
+        (x - ran as f32 * 1e-3).abs() < 1e-6,
+        "{x} after {ran} steps"
+    );
 }
 
 #[test]
@@ -35,20 +41,32 @@ fn despawning_a_pmat_removes_its_links() {
     let ac = spawn(&mut app, Link::spring(a, c));
     app.insert_resource(Gravity(Vec3::NEG_Y * 9.81));
     run_until(&mut app, 50);
-    assert_eq!(app.world().resource::<MassSpringSolver<Vec3>>().simulated_links(), 3);
+    assert_eq!(
+        app.world()
+            .resource::<MassSpringSolver<Vec3>>()
+            .simulated_links(),
+        3
+    );
 
     app.world_mut().despawn(b);
     app.update();
     app.update();
     let world = app.world();
-    assert!(world.get_entity(ab).is_err() && world.get_entity(bc).is_err(), "b's links are gone");
+    assert!(
+        world.get_entity(ab).is_err() && world.get_entity(bc).is_err(),
+        "b's links are gone"
+    );
     assert!(world.get_entity(ac).is_ok(), "the other link stays");
     let solver = world.resource::<MassSpringSolver<Vec3>>();
     assert_eq!(solver.simulated_links(), 1);
     assert_eq!(solver.model().masses.len(), 2);
     let y = world.get::<PMat<Vec3>>(c).unwrap().position.y;
     run_more(&mut app, 20);
-    assert_ne!(app.world().get::<PMat<Vec3>>(c).unwrap().position.y, y, "c keeps simulating");
+    assert_ne!(
+        app.world().get::<PMat<Vec3>>(c).unwrap().position.y,
+        y,
+        "c keeps simulating"
+    );
     assert!(errors(&app).is_empty(), "a despawn is not an error");
 }
 
@@ -65,12 +83,23 @@ fn writing_a_component_teleports_a_mass() {
         p.velocity = Vec3::ZERO;
     }
     // Drive the anchor too: it is a fixed point, the user moves it.
-    app.world_mut().get_mut::<PMat<Vec3>>(anchor).unwrap().position = Vec3::Y * 4.0;
+    app.world_mut()
+        .get_mut::<PMat<Vec3>>(anchor)
+        .unwrap()
+        .position = Vec3::Y * 4.0;
     app.update();
     let p = app.world().get::<PMat<Vec3>>(bob).unwrap();
-    assert!((p.position - Vec3::new(0.0, 5.0, 0.0)).length() < 0.01, "{}", p.position);
+    assert!(
+        (p.position - Vec3::new(0.0, 5.0, 0.0)).length() < 0.01,
+        "{}",
+        p.position
+    );
     let a = app.world().get::<PMat<Vec3>>(anchor).unwrap();
-    assert_eq!(a.position, Vec3::Y * 4.0, "the driven fixed point stays where it was put");
+    assert_eq!(
+        a.position,
+        Vec3::Y * 4.0,
+        "the driven fixed point stays where it was put"
+    );
 }
 
 #[test]
@@ -98,16 +127,38 @@ fn bad_input_is_reported_and_the_rest_simulates() {
     run_until(&mut app, 100);
 
     let errors = errors(&app);
-    let kind = |e: Entity| errors.iter().find(|m| m.entity == e).map(|m| m.kind.clone());
+    let kind = |e: Entity| {
+        errors
+            .iter()
+            .find(|m| m.entity == e)
+            .map(|m| m.kind.clone())
+    };
     assert_eq!(kind(negative), Some(ModelErrorKind::InvalidMass(-1.0)));
     assert_eq!(kind(nan), Some(ModelErrorKind::NonFiniteState));
     assert_eq!(kind(self_link), Some(ModelErrorKind::SelfLink));
-    assert_eq!(kind(to_negative), Some(ModelErrorKind::EndInvalid(negative)));
-    assert_eq!(kind(to_nothing), Some(ModelErrorKind::EndNotAPMat(not_a_pmat)));
-    assert!(matches!(kind(bad_k), Some(ModelErrorKind::InvalidParameter(_))));
+    assert_eq!(
+        kind(to_negative),
+        Some(ModelErrorKind::EndInvalid(negative))
+    );
+    assert_eq!(
+        kind(to_nothing),
+        Some(ModelErrorKind::EndNotAPMat(not_a_pmat))
+    );
+    assert!(matches!(
+        kind(bad_k),
+        Some(ModelErrorKind::InvalidParameter(_))
+    ));
     assert_eq!(kind(no_law), Some(ModelErrorKind::NoLaw));
-    assert_eq!(errors.len(), 7, "each error is reported once, not every step: {errors:?}");
-    let text = errors.iter().find(|m| m.entity == negative).unwrap().to_string();
+    assert_eq!(
+        errors.len(),
+        7,
+        "each error is reported once, not every step: {errors:?}"
+    );
+    let text = errors
+        .iter()
+        .find(|m| m.entity == negative)
+        .unwrap()
+        .to_string();
     assert!(text.contains("mass -1") && text.contains("> 0"), "{text}");
 
     // The bad entities are untouched and nothing is lost.
@@ -115,7 +166,10 @@ fn bad_input_is_reported_and_the_rest_simulates() {
     assert_eq!(world.get::<PMat<Vec3>>(negative).unwrap().position, Vec3::X);
     assert!(world.get::<PMat<Vec3>>(nan).unwrap().position.x.is_nan());
     for link in [self_link, to_negative, to_nothing, bad_k, no_law] {
-        assert!(world.get::<Link>(link).is_some(), "an invalid link is kept for the user to fix");
+        assert!(
+            world.get::<Link>(link).is_some(),
+            "an invalid link is kept for the user to fix"
+        );
     }
     // The good particle falls freely.
     let y = world.get::<PMat<Vec3>>(good).unwrap().position.y;
@@ -124,7 +178,10 @@ fn bad_input_is_reported_and_the_rest_simulates() {
     assert!((y - expected).abs() < 1e-4, "{y} vs {expected}");
 
     // Fixing the mass brings it (and its link) into the simulation.
-    app.world_mut().get_mut::<PMat<Vec3>>(negative).unwrap().mass = 1.0;
+    app.world_mut()
+        .get_mut::<PMat<Vec3>>(negative)
+        .unwrap()
+        .mass = 1.0;
     app.update();
     let solver = app.world().resource::<MassSpringSolver<Vec3>>();
     assert!(solver.index_of(negative).is_some());
@@ -138,7 +195,10 @@ fn a_diverging_model_pauses_and_never_writes_nan() {
     let anchor = spawn(&mut app, PMat::fixed(Vec3::ZERO));
     let bob = spawn(
         &mut app,
-        (PMat::particle(1.0, Vec3::X * 1.1), Transform::from_xyz(1.1, 0.0, 0.0)),
+        (
+            PMat::particle(1.0, Vec3::X * 1.1),
+            Transform::from_xyz(1.1, 0.0, 0.0),
+        ),
     );
     // Ka = 5 > 4: LeapFrog diverges while oscillating.
     spawn(&mut app, Link::spring(anchor, bob).ka(5.0).rest_length(1.0));
@@ -152,5 +212,9 @@ fn a_diverging_model_pauses_and_never_writes_nan() {
     let t = app.world().get::<Transform>(bob).unwrap();
     assert!(p.position.is_finite() && p.velocity.is_finite());
     assert!(t.translation.is_finite());
-    assert!(p.position.length() > 1e3, "it did grow before stopping ({})", p.position);
+    assert!(
+        p.position.length() > 1e3,
+        "it did grow before stopping ({})",
+        p.position
+    );
 }

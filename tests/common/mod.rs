@@ -84,7 +84,10 @@ pub fn measured_period(samples: &[f64], center: f64) -> f64 {
             crossings.push(i as f64 + u0 / (u0 - u1));
         }
     }
-    assert!(crossings.len() >= 3, "too few oscillations to measure a period");
+    assert!(
+        crossings.len() >= 3,
+        "too few oscillations to measure a period"
+    );
     (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64
 }
 

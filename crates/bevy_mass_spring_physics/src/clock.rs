@@ -136,7 +136,9 @@ impl MassSpringClock {
                 self.owed_steps += delta * f64::from(self.sample_rate);
                 let due = self.owed_steps.floor();
                 self.owed_steps -= due;
-                let budget = self.max_steps_per_frame.saturating_sub(self.steps_this_frame);
+                let budget = self
+                    .max_steps_per_frame
+                    .saturating_sub(self.steps_this_frame);
                 let due = due as u64 + u64::from(single);
                 if due > u64::from(budget) {
                     let dropped = due - u64::from(budget);

@@ -52,8 +52,8 @@ pub mod prelude {
     pub use crate::{
         Gravity, Integrator, Link, MassSpringClock, MassSpringPlugin, MassSpringPlugin1d,
         MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver,
-        MassSpringSystems, ModelError, ModelErrorKind, PMat, Param, PhysicsVector, SimulationBehind,
-        SimulationDiverged, StepMode, StepSimulation,
+        MassSpringSystems, ModelError, ModelErrorKind, PMat, Param, PhysicsVector,
+        SimulationBehind, SimulationDiverged, StepMode, StepSimulation,
     };
     pub use mass_spring_core::Vector;
 }

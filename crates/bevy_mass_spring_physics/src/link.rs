@@ -1,8 +1,8 @@
 //! `Link`: two PMat entities and a force law (spring, damper, spring-damper).
 
 use bevy::prelude::*;
-use mass_spring_core::units::{damping_from_za, stiffness_from_ka};
 use mass_spring_core::LinkLaw;
+use mass_spring_core::units::{damping_from_za, stiffness_from_ka};
 
 /// A link parameter as the user gave it: physical, or algorithmic (resolved with `h = 1/Fe` and
 /// the mass the link drives, so that a model keeps its discrete behaviour when `Fe` changes).

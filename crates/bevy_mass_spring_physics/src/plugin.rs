@@ -50,7 +50,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
         MassSpringPlugin {
             schedule: schedule.intern(),
             sample_rate: 1000.0,
-            threads: 1,
+            threads: 0,
             mode: StepMode::RealTime,
             max_steps_per_frame: None,
             _dimension: PhantomData,
@@ -63,8 +63,9 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
         self
     }
 
-    /// Worker threads for the link and mass stages (default 1; 0 = one per core). Results are
-    /// the same bits for any count.
+    /// Worker threads for the link and mass stages (default 0: one per core; 1: sequential).
+    /// Results are the same bits for any count; tables under
+    /// [`MIN_PARALLEL_LEN`](mass_spring_core::parallel::MIN_PARALLEL_LEN) run on one thread.
     pub fn threads(mut self, threads: usize) -> Self {
         self.threads = threads;
         self
@@ -85,7 +86,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
 }
 
 impl<V: PhysicsVector> Default for MassSpringPlugin<V> {
-    /// Driven from `FixedUpdate`, at 1000 Hz, on one thread.
+    /// Driven from `FixedUpdate`, at 1000 Hz, on one thread per core.
     fn default() -> Self {
         MassSpringPlugin::new(FixedUpdate)
     }

@@ -7,7 +7,7 @@
 //! despawn or archetype move rebuilds the tables from the components, which loses nothing since
 //! they hold the state. `Writeback` copies the state back.
 
-use bevy::ecs::entity::{EntityHashMap, EntityHashSet, Entities};
+use bevy::ecs::entity::{Entities, EntityHashMap, EntityHashSet};
 use bevy::prelude::*;
 use mass_spring_core::units::reference_mass;
 use mass_spring_core::{Integrator, LinkLaw, Model, Parallelism, State, validate_mass};
@@ -112,7 +112,12 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.rebuild = true;
     }
 
-    fn report(&mut self, errors: &mut MessageWriter<ModelError>, entity: Entity, kind: ModelErrorKind) {
+    fn report(
+        &mut self,
+        errors: &mut MessageWriter<ModelError>,
+        entity: Entity,
+        kind: ModelErrorKind,
+    ) {
         if self.reported.insert(entity) {
             let error = ModelError { entity, kind };
             warn!("mass-spring: {error}");
@@ -145,7 +150,10 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// The dense ends, law and rest length of a link, or what is wrong with it.
     fn resolve(&self, link: &Link) -> Result<([u32; 2], LinkLaw, f32), ModelErrorKind> {
         let end = |e: Entity| {
-            let i = *self.mass_index.get(&e).ok_or(ModelErrorKind::EndNotAPMat(e))?;
+            let i = *self
+                .mass_index
+                .get(&e)
+                .ok_or(ModelErrorKind::EndNotAPMat(e))?;
             if self.inert[i as usize] {
                 Err(ModelErrorKind::EndInvalid(e))
             } else {
@@ -162,7 +170,9 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         });
         // Two fixed ends: nothing moves, any finite reference mass will do.
         let m = reference_mass(masses.mass[a as usize], masses.mass[b as usize]).unwrap_or(1.0);
-        let law = link.law(m, self.h, rest_length).ok_or(ModelErrorKind::NoLaw)?;
+        let law = link
+            .law(m, self.h, rest_length)
+            .ok_or(ModelErrorKind::NoLaw)?;
         if !law.is_valid() {
             return Err(ModelErrorKind::InvalidParameter(format!(
                 "parameters resolve to {law:?} (each must be finite and >= 0)"
@@ -192,13 +202,17 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                 }
                 Err(err) => {
                     let kind = match err {
-                        mass_spring_core::ModelError::InvalidMass(m) => ModelErrorKind::InvalidMass(m),
+                        mass_spring_core::ModelError::InvalidMass(m) => {
+                            ModelErrorKind::InvalidMass(m)
+                        }
                         _ => ModelErrorKind::NonFiniteState,
                     };
                     self.report(errors, entity, kind);
                     self.inert.push(true);
                     // A placeholder the integrator never moves and no link touches.
-                    self.model.add_mass(f32::INFINITY, V::ZERO, V::ZERO).unwrap_or_default()
+                    self.model
+                        .add_mass(f32::INFINITY, V::ZERO, V::ZERO)
+                        .unwrap_or_default()
                 }
             };
             self.mass_entities.push(entity);
@@ -305,7 +319,9 @@ pub(crate) fn sync_in<V: PhysicsVector>(
             };
             let slot = solver.link_slot[k];
             match solver.resolve(link) {
-                Ok((ends, law, _)) if slot != NO_SLOT && solver.model.links.ends[slot as usize] == ends => {
+                Ok((ends, law, _))
+                    if slot != NO_SLOT && solver.model.links.ends[slot as usize] == ends =>
+                {
                     solver.model.links.law[slot as usize] = law;
                 }
                 _ => {

@@ -8,8 +8,13 @@
 mod gizmos;
 
 pub use gizmos::{MassSpringGizmos, MassSpringGizmosPlugin};
+pub use screenshot::{ScreenshotPlugin, ScreenshotRequest};
+
+mod screenshot;
 
 /// The renderer's public items.
 pub mod prelude {
-    pub use crate::{MassSpringGizmos, MassSpringGizmosPlugin};
+    pub use crate::{
+        MassSpringGizmos, MassSpringGizmosPlugin, ScreenshotPlugin, ScreenshotRequest,
+    };
 }

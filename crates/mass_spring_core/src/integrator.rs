@@ -25,7 +25,12 @@ pub enum Integrator {
 impl Integrator {
     /// Advances every mobile mass by one step `h` from the forces in `masses.force`.
     /// Fixed points (`1/m = 0`) do not move. Returns false if any state became non-finite.
-    pub fn integrate<V: Vector>(self, masses: &mut MassTable<V>, h: f32, par: &Parallelism) -> bool {
+    pub fn integrate<V: Vector>(
+        self,
+        masses: &mut MassTable<V>,
+        h: f32,
+        par: &Parallelism,
+    ) -> bool {
         match self {
             Integrator::LeapFrog => {
                 let (force, inv_mass) = (&masses.force, &masses.inv_mass);

@@ -293,9 +293,11 @@ mod tests {
     #[test]
     fn incidence_rows_are_in_link_order() {
         let inc = Incidence::new(3, &[[0, 1], [1, 2], [2, 0]]);
-        assert_eq!(inc.of(0), &[0 << 1, (2 << 1) | 1]);
-        assert_eq!(inc.of(1), &[(0 << 1) | 1, 1 << 1]);
-        assert_eq!(inc.of(2), &[(1 << 1) | 1, 2 << 1]);
+        // entry = link << 1 | side (0: end a, 1: end b)
+        let entry = |link: u32, side: u32| (link << 1) | side;
+        assert_eq!(inc.of(0), &[entry(0, 0), entry(2, 1)]);
+        assert_eq!(inc.of(1), &[entry(0, 1), entry(1, 0)]);
+        assert_eq!(inc.of(2), &[entry(1, 1), entry(2, 0)]);
     }
 
     #[test]
@@ -327,6 +329,9 @@ mod tests {
         let bad = LinkLaw::Damper { damping: -1.0 };
         assert_eq!(m.add_link(a, b, bad), Err(ModelError::InvalidLaw(bad)));
         assert_eq!(m.masses.len(), 2);
-        assert!(m.links.is_empty(), "a refused link leaves the table as it was");
+        assert!(
+            m.links.is_empty(),
+            "a refused link leaves the table as it was"
+        );
     }
 }

@@ -64,10 +64,10 @@ impl<V: Vector> Model<V> {
 
 #[cfg(test)]
 mod tests {
+    use crate::Integrator;
     use crate::law::LinkLaw;
     use crate::model::Model;
     use crate::parallel::Parallelism;
-    use crate::Integrator;
     use glam::Vec3;
 
     /// A 1D mass on a spring to a fixed point follows the seed's recurrence
@@ -139,7 +139,8 @@ mod tests {
         let two = run(Parallelism::with_threads(2).unwrap());
         assert!(one.iter().zip(&two).all(|(a, b)| {
             a.position.to_array().map(f32::to_bits) == b.position.to_array().map(f32::to_bits)
-                && a.velocity.to_array().map(f32::to_bits) == b.velocity.to_array().map(f32::to_bits)
+                && a.velocity.to_array().map(f32::to_bits)
+                    == b.velocity.to_array().map(f32::to_bits)
         }));
     }
 }

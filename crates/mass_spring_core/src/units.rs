@@ -45,7 +45,10 @@ mod tests {
     fn conversions_invert_each_other() {
         let (m, h) = (2.0_f32, 1.0 / 1000.0);
         let k = stiffness_from_ka(0.1, m, h);
-        assert!((k - 200_000.0).abs() / 200_000.0 < 1e-6, "k = Ka m / h^2, got {k}");
+        assert!(
+            (k - 200_000.0).abs() / 200_000.0 < 1e-6,
+            "k = Ka m / h^2, got {k}"
+        );
         assert!((ka_from_stiffness(k, m, h) - 0.1).abs() < 1e-7);
         let z = damping_from_za(0.01, m, h);
         assert!((z - 20.0).abs() < 1e-4, "z = Za m / h, got {z}");

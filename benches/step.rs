@@ -1,0 +1,212 @@
+//! Cost of one step on a pinned cloth, measured in one run and reported as ratios against a naive
+//! dense kernel (spring-damper + symplectic Euler on `Vec3A` arrays, one thread: the baseline of
+//! DESIGN.md §5):
+//!
+//! - `core`: `mass_spring_core::Model::step` (per-link force, per-mass gather, LeapFrog);
+//! - `plugin`: the same model as `PMat`/`Link` entities stepped through the Bevy schedule
+//!   (sync-in and write-back included).
+//!
+//! `cargo bench -p bevy_mass_spring --no-default-features --bench step [-- SIDE ...]`
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use bevy::prelude::*;
+use bevy_mass_spring::mass_spring_core::{Integrator, LinkLaw, Model, Parallelism};
+use bevy_mass_spring::prelude::*;
+use bevy_mass_spring::run_steps;
+use glam::Vec3A;
+
+const H: f32 = 1e-3;
+const K: f32 = 100.0;
+const Z: f32 = 0.01;
+
+/// A side × side cloth: structural and shear links, top row fixed.
+struct Cloth {
+    positions: Vec<Vec3>,
+    fixed: Vec<bool>,
+    links: Vec<[u32; 2]>,
+}
+
+fn cloth(side: usize) -> Cloth {
+    let mut positions = Vec::new();
+    let mut fixed = Vec::new();
+    for j in 0..side {
+        for i in 0..side {
+            positions.push(Vec3::new(i as f32 * 0.01, 0.0, j as f32 * 0.01));
+            fixed.push(j == 0);
+        }
+    }
+    let id = |i: usize, j: usize| (j * side + i) as u32;
+    let mut links = Vec::new();
+    for j in 0..side {
+        for i in 0..side {
+            if i + 1 < side {
+                links.push([id(i, j), id(i + 1, j)]);
+            }
+            if j + 1 < side {
+                links.push([id(i, j), id(i, j + 1)]);
+            }
+            if i + 1 < side && j + 1 < side {
+                links.push([id(i, j), id(i + 1, j + 1)]);
+                links.push([id(i + 1, j), id(i, j + 1)]);
+            }
+        }
+    }
+    Cloth {
+        positions,
+        fixed,
+        links,
+    }
+}
+
+/// Median seconds per step of `step` over `reps` batches of `steps`.
+fn time_per_step(steps: u32, reps: usize, mut step: impl FnMut(u32)) -> f64 {
+    step(steps); // warm-up
+    let mut samples: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            step(steps);
+            t.elapsed().as_secs_f64() / f64::from(steps)
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[reps / 2]
+}
+
+fn naive(c: &Cloth, steps: u32, reps: usize) -> f64 {
+    let mut x: Vec<Vec3A> = c.positions.iter().map(|&p| p.into()).collect();
+    let mut v = vec![Vec3A::ZERO; x.len()];
+    let mut f = vec![Vec3A::ZERO; x.len()];
+    let inv_m: Vec<f32> = c
+        .fixed
+        .iter()
+        .map(|&fx| if fx { 0.0 } else { 1.0 })
+        .collect();
+    let rest: Vec<f32> = c
+        .links
+        .iter()
+        .map(|&[a, b]| c.positions[a as usize].distance(c.positions[b as usize]))
+        .collect();
+    let g = Vec3A::new(0.0, -9.81, 0.0);
+    time_per_step(steps, reps, |n| {
+        for _ in 0..n {
+            f.iter_mut().for_each(|f| *f = g);
+            for (l, &[a, b]) in c.links.iter().enumerate() {
+                let (a, b) = (a as usize, b as usize);
+                let d = x[b] - x[a];
+                let len = d.length();
+                let fl = d * (K * (len - rest[l]) / len) + (v[b] - v[a]) * Z;
+                f[a] += fl;
+                f[b] -= fl;
+            }
+            for i in 0..x.len() {
+                v[i] += f[i] * (H * inv_m[i]);
+                x[i] += v[i] * H;
+            }
+        }
+        black_box(&x);
+    })
+}
+
+fn core_model(c: &Cloth) -> Model<Vec3> {
+    let mut m = Model::new();
+    for (&p, &fx) in c.positions.iter().zip(&c.fixed) {
+        if fx {
+            m.add_fixed(p).unwrap();
+        } else {
+            m.add_particle(1.0, p, Vec3::ZERO).unwrap();
+        }
+    }
+    for &[a, b] in &c.links {
+        let rest_length = c.positions[a as usize].distance(c.positions[b as usize]);
+        let law = LinkLaw::SpringDamper {
+            stiffness: K,
+            damping: Z,
+            rest_length,
+        };
+        m.add_link(a, b, law).unwrap();
+    }
+    m
+}
+
+fn core(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
+    let mut m = core_model(c);
+    let par = Parallelism::with_threads(threads).unwrap();
+    let g = Some(Vec3::NEG_Y * 9.81);
+    time_per_step(steps, reps, |n| {
+        for _ in 0..n {
+            m.step(H, Integrator::LeapFrog, &par, g);
+        }
+    })
+}
+
+fn plugin(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        MassSpringPlugin3d::default()
+            .sample_rate(1.0 / H)
+            .threads(threads),
+    ))
+    .insert_resource(Gravity(Vec3::NEG_Y * 9.81));
+    let world = app.world_mut();
+    let ids: Vec<Entity> = c
+        .positions
+        .iter()
+        .zip(&c.fixed)
+        .map(|(&p, &fx)| {
+            let pmat = if fx {
+                PMat::fixed(p)
+            } else {
+                PMat::particle(1.0, p)
+            };
+            world.spawn(pmat).id()
+        })
+        .collect();
+    for &[a, b] in &c.links {
+        world.spawn(
+            Link::spring_damper(ids[a as usize], ids[b as usize])
+                .stiffness(K)
+                .damping(Z),
+        );
+    }
+    time_per_step(steps, reps, |n| run_steps(app.world_mut(), n))
+}
+
+fn main() {
+    let sides: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let sides = if sides.is_empty() {
+        vec![32, 100, 316]
+    } else {
+        sides
+    };
+    println!("| cloth | masses | links | variant | ns/link-step | × naive |");
+    println!("| --- | ---: | ---: | --- | ---: | ---: |");
+    for side in sides {
+        let c = cloth(side);
+        let links = c.links.len() as f64;
+        let steps = (2_000_000 / c.links.len()).clamp(10, 2000) as u32;
+        let reps = 7;
+        let base = naive(&c, steps, reps);
+        let rows = [
+            ("naive dense, 1 thread", base),
+            ("core, 1 thread", core(&c, 1, steps, reps)),
+            ("core, 2 threads", core(&c, 2, steps, reps)),
+            ("plugin, 1 thread", plugin(&c, 1, steps, reps)),
+            ("plugin, 2 threads", plugin(&c, 2, steps, reps)),
+        ];
+        for (name, t) in rows {
+            println!(
+                "| {side}×{side} | {} | {} | {name} | {:.2} | {:.2} |",
+                c.positions.len(),
+                c.links.len(),
+                t * 1e9 / links,
+                t / base
+            );
+        }
+    }
+}
