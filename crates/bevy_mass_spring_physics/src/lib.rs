@@ -39,11 +39,11 @@ pub use clock::{MassSpringClock, SimulationBehind, StepMode};
 pub use dimension::PhysicsVector;
 pub use errors::{ModelError, ModelErrorKind, SimulationDiverged};
 pub use gravity::Gravity;
-pub use link::{Link, Param};
+pub use link::{Link, LinkIndex, Param};
 pub use mass_spring_core;
 pub use mass_spring_core::Integrator;
 pub use plugin::{MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d};
-pub use pmat::PMat;
+pub use pmat::{MassIndex, PMat};
 pub use schedule::{MassSpringSchedule, MassSpringSystems, StepSimulation, run_steps};
 pub use solver::MassSpringSolver;
 

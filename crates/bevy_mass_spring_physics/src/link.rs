@@ -55,6 +55,7 @@ pub const DEFAULT_ZA: f32 = 0.01;
 /// ```
 #[derive(Component, Reflect, Clone, Copy, Debug, PartialEq)]
 #[reflect(Component, Debug)]
+#[require(LinkIndex)]
 pub struct Link {
     /// End `a` (receives `+F`).
     pub a: Entity,
@@ -66,6 +67,24 @@ pub struct Link {
     pub damping: Option<Param>,
     /// Rest length `l0`; `None` until the link first enters the simulation.
     pub rest_length: Option<f32>,
+}
+
+/// Index of a Link in its world's dense link table, set each time the tables are rebuilt;
+/// [`LinkIndex::NONE`] while the link is not simulated (invalid, or not yet seen). Added
+/// automatically with [`Link`].
+#[derive(Component, Reflect, Clone, Copy, Debug, PartialEq, Eq)]
+#[reflect(Component, Debug)]
+pub struct LinkIndex(pub u32);
+
+impl LinkIndex {
+    /// Not in the tables.
+    pub const NONE: LinkIndex = LinkIndex(u32::MAX);
+}
+
+impl Default for LinkIndex {
+    fn default() -> Self {
+        LinkIndex::NONE
+    }
 }
 
 impl Link {

@@ -16,6 +16,7 @@ use crate::dimension::PhysicsVector;
 /// difference `(x(n) - x(n-1)) / h`).
 #[derive(Component, Reflect, Clone, Copy, Debug, PartialEq)]
 #[reflect(Component, Debug)]
+#[require(MassIndex)]
 pub struct PMat<V: PhysicsVector> {
     /// Position `x`.
     pub position: V,
@@ -54,6 +55,24 @@ impl<V: PhysicsVector> PMat<V> {
     /// True for a fixed point.
     pub fn is_fixed(&self) -> bool {
         self.mass == f32::INFINITY
+    }
+}
+
+/// Index of a PMat in its world's dense mass table (`MassSpringSolver::model().masses`), set
+/// each time the tables are rebuilt; [`MassIndex::NONE`] while the PMat is not simulated.
+/// Added automatically with [`PMat`].
+#[derive(Component, Reflect, Clone, Copy, Debug, PartialEq, Eq)]
+#[reflect(Component, Debug)]
+pub struct MassIndex(pub u32);
+
+impl MassIndex {
+    /// Not in the tables (yet).
+    pub const NONE: MassIndex = MassIndex(u32::MAX);
+}
+
+impl Default for MassIndex {
+    fn default() -> Self {
+        MassIndex::NONE
     }
 }
 

@@ -2,10 +2,11 @@
 //! and the systems that keep both in step.
 //!
 //! Components are the API and the truth between steps; the hot loops run on the dense tables.
-//! Each step, `SyncIn` walks the components in query order: if the entities are the ones (and in
-//! the order) the tables were built from, only edited components are copied in; any spawn,
-//! despawn or archetype move rebuilds the tables from the components, which loses nothing since
-//! they hold the state. `Writeback` copies the state back.
+//! Each step, `SyncIn` looks only at what changed: a different number of PMats or Links (a spawn
+//! or a despawn), or an edited component of an entity the tables do not know, rebuilds the tables
+//! from the components — which loses nothing, since they hold the state. Other edits are copied
+//! in place. Every entity carries its dense index ([`MassIndex`], [`LinkIndex`]), so no step
+//! looks an entity up by hash. `Writeback` copies the state back.
 
 use bevy::ecs::entity::{Entities, EntityHashMap, EntityHashSet};
 use bevy::prelude::*;
@@ -15,10 +16,8 @@ use mass_spring_core::{Integrator, LinkLaw, Model, Parallelism, State, validate_
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
 use crate::errors::{ModelError, ModelErrorKind, SimulationDiverged};
-use crate::link::Link;
-use crate::pmat::PMat;
-
-const NO_SLOT: u32 = u32::MAX;
+use crate::link::{Link, LinkIndex};
+use crate::pmat::{MassIndex, PMat};
 
 /// The compiled model of one world (one per dimension `V`), read-only for users.
 #[derive(Resource)]
@@ -27,14 +26,16 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     pub(crate) par: Parallelism,
     integrator: Integrator,
     h: f32,
-    /// PMat entity of each mass, in query order.
+    /// PMat entity of each mass.
     mass_entities: Vec<Entity>,
     /// Masses left out of the simulation because their component is invalid.
     inert: Vec<bool>,
+    /// Entity → mass index, for the API (the hot path uses [`MassIndex`]).
     mass_index: EntityHashMap<u32>,
-    /// Every Link entity, in query order, and its dense index (`NO_SLOT` when left out).
+    /// Link entity of each simulated link.
     link_entities: Vec<Entity>,
-    link_slot: Vec<u32>,
+    /// Link entities seen at the last rebuild, simulated or not.
+    link_count: usize,
     rebuild: bool,
     reported: EntityHashSet,
 }
@@ -55,7 +56,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             inert: Vec::new(),
             mass_index: EntityHashMap::default(),
             link_entities: Vec::new(),
-            link_slot: Vec::new(),
+            link_count: 0,
             rebuild: true,
             reported: EntityHashSet::default(),
         }
@@ -87,6 +88,16 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         (!self.inert[i]).then_some(i)
     }
 
+    /// The PMat entity of dense mass `i`.
+    pub fn mass_entity(&self, i: usize) -> Option<Entity> {
+        self.mass_entities.get(i).copied()
+    }
+
+    /// The Link entity of dense link `l`.
+    pub fn link_entity(&self, l: usize) -> Option<Entity> {
+        self.link_entities.get(l).copied()
+    }
+
     /// Solver-side state of a PMat entity at this point of the step.
     pub fn state(&self, entity: Entity) -> Option<State<V>> {
         Some(self.model.masses.state[self.index_of(entity)?])
@@ -102,7 +113,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.model.links.len()
     }
 
-    /// Total energy of the model: kinetic plus the potential stored in links.
+    /// Total energy of the model: kinetic plus the potential stored in links (with LeapFrog the
+    /// velocity is half a step behind the positions, so this is approximate).
     pub fn energy(&self) -> f32 {
         self.model.kinetic_energy() + self.model.link_potential_energy()
     }
@@ -123,6 +135,12 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             warn!("mass-spring: {error}");
             errors.write(error);
         }
+    }
+
+    /// Mass `i` if `index` is a valid, current index of `entity`.
+    fn mass_of(&self, entity: Entity, index: MassIndex) -> Option<usize> {
+        let i = index.0 as usize;
+        (self.mass_entities.get(i) == Some(&entity)).then_some(i)
     }
 
     /// Copies an edited PMat into mass `i`. Returns `Err` when the tables must be rebuilt,
@@ -147,17 +165,19 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         Ok(changed)
     }
 
-    /// The dense ends, law and rest length of a link, or what is wrong with it.
-    fn resolve(&self, link: &Link) -> Result<([u32; 2], LinkLaw, f32), ModelErrorKind> {
+    /// The dense ends, law and rest length of a link, or what is wrong with it. `end` gives the
+    /// current mass index of a PMat entity.
+    fn resolve(
+        &self,
+        link: &Link,
+        end: impl Fn(Entity) -> Option<usize>,
+    ) -> Result<([u32; 2], LinkLaw, f32), ModelErrorKind> {
         let end = |e: Entity| {
-            let i = *self
-                .mass_index
-                .get(&e)
-                .ok_or(ModelErrorKind::EndNotAPMat(e))?;
-            if self.inert[i as usize] {
+            let i = end(e).ok_or(ModelErrorKind::EndNotAPMat(e))?;
+            if self.inert[i] {
                 Err(ModelErrorKind::EndInvalid(e))
             } else {
-                Ok(i)
+                Ok(i as u32)
             }
         };
         let (a, b) = (end(link.a)?, end(link.b)?);
@@ -183,8 +203,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
 
     fn rebuild_tables(
         &mut self,
-        pmats: &Query<(Entity, Ref<PMat<V>>)>,
-        links: &mut Query<(Entity, &mut Link)>,
+        pmats: &mut Query<(Entity, &PMat<V>, &mut MassIndex)>,
+        links: &mut Query<(Entity, &mut Link, &mut LinkIndex)>,
         entities: &Entities,
         commands: &mut Commands,
         errors: &mut MessageWriter<ModelError>,
@@ -193,8 +213,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.mass_entities.clear();
         self.inert.clear();
         self.mass_index.clear();
-        for (entity, pmat) in pmats {
-            let index = match self.model.add_mass(pmat.mass, pmat.position, pmat.velocity) {
+        for (entity, pmat, mut index) in pmats.iter_mut() {
+            let i = match self.model.add_mass(pmat.mass, pmat.position, pmat.velocity) {
                 Ok(i) => {
                     self.reported.remove(&entity);
                     self.inert.push(false);
@@ -215,53 +235,61 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                         .unwrap_or_default()
                 }
             };
+            *index = MassIndex(i);
             self.mass_entities.push(entity);
-            self.mass_index.insert(entity, index);
+            self.mass_index.insert(entity, i);
         }
 
         self.link_entities.clear();
-        self.link_slot.clear();
-        for (entity, mut link) in links.iter_mut() {
-            self.link_entities.push(entity);
-            let slot = match self.resolve(&link) {
+        self.link_count = 0;
+        let pmats = pmats.as_readonly();
+        for (entity, mut link, mut index) in links.iter_mut() {
+            self.link_count += 1;
+            let end = |e: Entity| {
+                let (_, _, index) = pmats.get(e).ok()?;
+                self.mass_of(e, *index)
+            };
+            *index = LinkIndex::NONE;
+            match self.resolve(&link, end) {
                 Ok(([a, b], law, rest_length)) => match self.model.add_link(a, b, law) {
                     Ok(l) => {
                         if link.rest_length.is_none() {
                             link.bypass_change_detection().rest_length = Some(rest_length);
                         }
                         self.reported.remove(&entity);
-                        l
+                        self.link_entities.push(entity);
+                        *index = LinkIndex(l);
                     }
                     Err(err) => {
                         let kind = ModelErrorKind::InvalidParameter(err.to_string());
                         self.report(errors, entity, kind);
-                        NO_SLOT
                     }
                 },
                 Err(ModelErrorKind::EndNotAPMat(end)) if !entities.contains_spawned(end) => {
                     // Its PMat was despawned: the link goes with it.
                     debug!("mass-spring: Link {entity}: end {end} despawned, despawning the link");
                     commands.entity(entity).try_despawn();
-                    NO_SLOT
                 }
-                Err(kind) => {
-                    self.report(errors, entity, kind);
-                    NO_SLOT
-                }
-            };
-            self.link_slot.push(slot);
+                Err(kind) => self.report(errors, entity, kind),
+            }
         }
     }
 }
 
 /// `SyncIn`: brings component edits and topology changes into the dense tables, then clears the
 /// force accumulators.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub(crate) fn sync_in<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
     clock: Res<MassSpringClock>,
-    pmats: Query<(Entity, Ref<PMat<V>>)>,
-    mut links: Query<(Entity, &mut Link)>,
+    mut pmats: ParamSet<(
+        Query<(Entity, &PMat<V>, &MassIndex), Changed<PMat<V>>>,
+        Query<(Entity, &PMat<V>, &mut MassIndex)>,
+    )>,
+    mut links: ParamSet<(
+        Query<(Entity, &LinkIndex), Changed<Link>>,
+        Query<(Entity, &mut Link, &mut LinkIndex)>,
+    )>,
     entities: &Entities,
     mut commands: Commands,
     mut errors: MessageWriter<ModelError>,
@@ -270,59 +298,49 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     let h = clock.h();
     let mut relaw = solver.h != h;
     solver.h = h;
-    let mut rebuild = core::mem::take(&mut solver.rebuild);
+    // A spawn or a despawn changes a count; a spawn also shows as a change of an unknown entity.
+    let mut rebuild = core::mem::take(&mut solver.rebuild)
+        || pmats.p1().count() != solver.mass_entities.len()
+        || links.p1().count() != solver.link_count;
 
-    let mut seen = 0;
-    for (entity, pmat) in &pmats {
-        if rebuild || solver.mass_entities.get(seen) != Some(&entity) {
-            rebuild = true;
-            break;
-        }
-        if pmat.is_changed() {
-            match solver.apply_mass_edit(seen, &pmat) {
+    if !rebuild {
+        for (entity, pmat, &index) in &pmats.p0() {
+            let Some(i) = solver.mass_of(entity, index) else {
+                rebuild = true;
+                break;
+            };
+            match solver.apply_mass_edit(i, pmat) {
                 Ok(mass_changed) => relaw |= mass_changed,
                 Err(()) => rebuild = true,
             }
         }
-        seen += 1;
     }
-    rebuild |= seen != solver.mass_entities.len();
-
-    let mut edited = Vec::new();
-    let mut seen = 0;
-    for (entity, link) in links.iter_mut() {
-        if rebuild || solver.link_entities.get(seen) != Some(&entity) {
-            rebuild = true;
-            break;
-        }
-        if link.is_changed() {
-            edited.push(seen);
-        }
-        seen += 1;
-    }
-    rebuild |= seen != solver.link_entities.len();
 
     if !rebuild {
-        // Re-resolve the links whose law may have changed; a changed end or an invalid value
-        // is a topology change.
-        let all: Vec<usize>;
-        let todo = if relaw {
-            all = (0..solver.link_entities.len()).collect();
-            &all
+        // Re-resolve the links whose law may have changed (every link when `h` or a mass did).
+        // A changed end, a link not in the tables, or an invalid value is a topology change.
+        let edited: Vec<(Entity, LinkIndex)> = links.p0().iter().map(|(e, i)| (e, *i)).collect();
+        let pmats = pmats.p1();
+        let links = links.p1();
+        let todo: Vec<(Entity, LinkIndex)> = if relaw {
+            // Links left out stay out until edited: they were reported.
+            let all = links.iter().map(|(e, _, i)| (e, *i));
+            all.filter(|(_, i)| *i != LinkIndex::NONE).collect()
         } else {
-            &edited
+            edited
         };
-        for &k in todo {
-            let Ok((_, link)) = links.get(solver.link_entities[k]) else {
-                rebuild = true;
-                break;
-            };
-            let slot = solver.link_slot[k];
-            match solver.resolve(link) {
-                Ok((ends, law, _))
-                    if slot != NO_SLOT && solver.model.links.ends[slot as usize] == ends =>
-                {
-                    solver.model.links.law[slot as usize] = law;
+        for (entity, index) in todo {
+            let l = index.0 as usize;
+            let resolved = links.get(entity).ok().and_then(|(_, link, _)| {
+                let end = |e: Entity| {
+                    let (_, _, index) = pmats.get(e).ok()?;
+                    solver.mass_of(e, *index)
+                };
+                solver.resolve(link, end).ok()
+            });
+            match resolved {
+                Some((ends, law, _)) if solver.model.links.ends.get(l) == Some(&ends) => {
+                    solver.model.links.law[l] = law;
                 }
                 _ => {
                     rebuild = true;
@@ -333,7 +351,13 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     }
 
     if rebuild {
-        solver.rebuild_tables(&pmats, &mut links, entities, &mut commands, &mut errors);
+        solver.rebuild_tables(
+            &mut pmats.p1(),
+            &mut links.p1(),
+            entities,
+            &mut commands,
+            &mut errors,
+        );
     }
     let solver = &mut *solver;
     solver.model.clear_forces(&solver.par);
@@ -373,13 +397,17 @@ pub(crate) fn integrate<V: PhysicsVector>(
 pub(crate) fn writeback<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     clock: Res<MassSpringClock>,
-    mut pmats: Query<(Entity, &mut PMat<V>, Option<&mut Transform>)>,
+    mut pmats: Query<(&MassIndex, &mut PMat<V>, Option<&mut Transform>)>,
 ) {
     let write_transform = clock.is_last_step_of_run();
-    let write = |i: usize, mut pmat: Mut<PMat<V>>, transform: Option<Mut<Transform>>| {
-        let s = solver.model.masses.state[i];
-        if solver.inert[i] || !s.position.is_finite() || !s.velocity.is_finite() {
-            return;
+    let masses = &solver.model.masses;
+    for (index, mut pmat, transform) in &mut pmats {
+        // Spawned during this step: not in the tables yet.
+        let Some(&s) = masses.state.get(index.0 as usize) else {
+            continue;
+        };
+        if solver.inert[index.0 as usize] || !s.position.is_finite() || !s.velocity.is_finite() {
+            continue;
         }
         let pmat = pmat.bypass_change_detection();
         pmat.position = s.position;
@@ -389,22 +417,6 @@ pub(crate) fn writeback<V: PhysicsVector>(
             s.position.write_into(&mut translation);
             if translation != transform.translation {
                 transform.translation = translation;
-            }
-        }
-    };
-    let mut in_order = true;
-    for (i, (entity, pmat, transform)) in pmats.iter_mut().enumerate() {
-        if solver.mass_entities.get(i) != Some(&entity) {
-            in_order = false;
-            break;
-        }
-        write(i, pmat, transform);
-    }
-    if !in_order {
-        // A structural change happened inside the step: look each entity up instead.
-        for (i, &entity) in solver.mass_entities.iter().enumerate() {
-            if let Ok((_, pmat, transform)) = pmats.get_mut(entity) {
-                write(i, pmat, transform);
             }
         }
     }

@@ -47,6 +47,12 @@ impl Parallelism {
         }
     }
 
+    /// True when a table of `len` elements is split across threads.
+    #[inline]
+    pub fn splits(&self, len: usize) -> bool {
+        matches!(self, Parallelism::Pool(_)) && len >= MIN_PARALLEL_LEN
+    }
+
     /// Runs `f(i, &mut data[i])` for every element.
     #[inline]
     pub fn for_each<T, F>(&self, data: &mut [T], f: F)

@@ -20,15 +20,31 @@ impl<V: Vector> Model<V> {
 
     /// Every link computes its force from the current state; every mass adds the forces of its
     /// links (`+F` at end `a`, `-F` at end `b`) to what the macro-links already put there.
+    ///
+    /// On one thread the forces are scattered as they are computed; on several, each link writes
+    /// its own force, then each mass gathers its links' forces. Both sum every mass's forces in
+    /// link order, so the bits are the same.
     pub fn distribute_link_forces(&mut self, par: &Parallelism) {
         let (masses, links, incidence) = self.parts_mut();
         let state = &masses.state;
         let (ends, law) = (&links.ends, &links.law);
-        par.for_each(&mut links.force, |l, f| {
+        let link_force = |l: usize| {
             let [a, b] = ends[l];
             let (sa, sb) = (state[a as usize], state[b as usize]);
-            *f = law[l].force(sb.position - sa.position, sb.velocity - sa.velocity);
-        });
+            law[l].force(sb.position - sa.position, sb.velocity - sa.velocity)
+        };
+        if !par.splits(links.len().max(masses.len())) {
+            let force = &mut masses.force;
+            for (l, out) in links.force.iter_mut().enumerate() {
+                let f = link_force(l);
+                *out = f;
+                let [a, b] = ends[l];
+                force[a as usize] += f;
+                force[b as usize] -= f;
+            }
+            return;
+        }
+        par.for_each(&mut links.force, |l, out| *out = link_force(l));
         let link_force = &links.force;
         par.for_each(&mut masses.force, |i, f| {
             let mut acc = *f;
