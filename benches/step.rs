@@ -12,7 +12,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use bevy::prelude::*;
-use bevy_mass_spring::mass_spring_core::{Integrator, LinkLaw, Model, Parallelism};
+use bevy_mass_spring::mass_spring_core::{Integrator, LinkLaw, Model, Parallelism, Vector};
 use bevy_mass_spring::prelude::*;
 use bevy_mass_spring::run_steps;
 use glam::Vec3A;
@@ -109,13 +109,13 @@ fn naive(c: &Cloth, steps: u32, reps: usize) -> f64 {
     })
 }
 
-fn core_model(c: &Cloth) -> Model<Vec3> {
+fn core_model<V: Vector>(c: &Cloth) -> Model<V> {
     let mut m = Model::new();
     for (&p, &fx) in c.positions.iter().zip(&c.fixed) {
         if fx {
-            m.add_fixed(p).unwrap();
+            m.add_fixed(V::from_vec3(p)).unwrap();
         } else {
-            m.add_particle(1.0, p, Vec3::ZERO).unwrap();
+            m.add_particle(1.0, V::from_vec3(p), V::ZERO).unwrap();
         }
     }
     for &[a, b] in &c.links {
@@ -130,10 +130,10 @@ fn core_model(c: &Cloth) -> Model<Vec3> {
     m
 }
 
-fn core(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
-    let mut m = core_model(c);
+fn core<V: Vector>(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
+    let mut m = core_model::<V>(c);
     let par = Parallelism::with_threads(threads).unwrap();
-    let g = Some(Vec3::NEG_Y * 9.81);
+    let g = Some(V::from_vec3(Vec3::NEG_Y * 9.81));
     time_per_step(steps, reps, |n| {
         for _ in 0..n {
             m.step(H, Integrator::LeapFrog, &par, g);
@@ -194,8 +194,10 @@ fn main() {
         let base = naive(&c, steps, reps);
         let rows = [
             ("naive dense, 1 thread", base),
-            ("core, 1 thread", core(&c, 1, steps, reps)),
-            ("core, 2 threads", core(&c, 2, steps, reps)),
+            ("core Vec3, 1 thread", core::<Vec3>(&c, 1, steps, reps)),
+            ("core Vec3, 2 threads", core::<Vec3>(&c, 2, steps, reps)),
+            ("core Vec3A, 1 thread", core::<Vec3A>(&c, 1, steps, reps)),
+            ("core Vec3A, 2 threads", core::<Vec3A>(&c, 2, steps, reps)),
             ("plugin, 1 thread", plugin(&c, 1, steps, reps)),
             ("plugin, 2 threads", plugin(&c, 2, steps, reps)),
         ];

@@ -40,5 +40,5 @@ fn two_free_masses_conserve_momentum() {
     // Each step adds +F and -F: only f32 rounding of the velocities remains.
     assert!(worst < 2e-5 * p0.length(), "momentum drift {worst}");
     let solver = app.world().resource::<MassSpringSolver<Vec3>>();
-    assert!((solver.model().momentum() - p0).length() < 2e-5 * p0.length());
+    assert!((solver.model().momentum().to_vec3() - p0).length() < 2e-5 * p0.length());
 }

@@ -18,5 +18,5 @@ pub(crate) fn apply_gravity_system<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
 ) {
     let solver = &mut *solver;
-    apply_gravity(&mut solver.model.masses, gravity.0, &solver.par);
+    apply_gravity(&mut solver.model.masses, gravity.0.to_dense(), &solver.par);
 }

@@ -50,7 +50,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
         MassSpringPlugin {
             schedule: schedule.intern(),
             sample_rate: 1000.0,
-            threads: 0,
+            threads: 1,
             mode: StepMode::RealTime,
             max_steps_per_frame: None,
             _dimension: PhantomData,
@@ -63,7 +63,10 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
         self
     }
 
-    /// Worker threads for the link and mass stages (default 0: one per core; 1: sequential).
+    /// Worker threads for the link and mass stages (default 1: sequential; 0: one per core).
+    /// On this project's 2-core reference machine the split pays only for the dense stages of
+    /// models past ≈ 100k links (×1.25), and rayon's idle workers then slow the sequential
+    /// sync-in and write-back: measure with `benches/step.rs` before raising it.
     /// Results are the same bits for any count; tables under
     /// [`MIN_PARALLEL_LEN`](mass_spring_core::parallel::MIN_PARALLEL_LEN) run on one thread.
     pub fn threads(mut self, threads: usize) -> Self {
@@ -86,7 +89,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
 }
 
 impl<V: PhysicsVector> Default for MassSpringPlugin<V> {
-    /// Driven from `FixedUpdate`, at 1000 Hz, on one thread per core.
+    /// Driven from `FixedUpdate`, at 1000 Hz, on one thread.
     fn default() -> Self {
         MassSpringPlugin::new(FixedUpdate)
     }

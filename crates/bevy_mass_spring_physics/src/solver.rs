@@ -11,7 +11,7 @@
 use bevy::ecs::entity::{Entities, EntityHashMap, EntityHashSet};
 use bevy::prelude::*;
 use mass_spring_core::units::reference_mass;
-use mass_spring_core::{Integrator, LinkLaw, Model, Parallelism, State, validate_mass};
+use mass_spring_core::{Integrator, LinkLaw, Model, Parallelism, State, Vector, validate_mass};
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
@@ -22,7 +22,7 @@ use crate::pmat::{MassIndex, PMat};
 /// The compiled model of one world (one per dimension `V`), read-only for users.
 #[derive(Resource)]
 pub struct MassSpringSolver<V: PhysicsVector> {
-    pub(crate) model: Model<V>,
+    pub(crate) model: Model<V::Dense>,
     pub(crate) par: Parallelism,
     integrator: Integrator,
     h: f32,
@@ -63,7 +63,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     }
 
     /// The dense model (masses, links, forces of the current step).
-    pub fn model(&self) -> &Model<V> {
+    pub fn model(&self) -> &Model<V::Dense> {
         &self.model
     }
 
@@ -100,12 +100,16 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
 
     /// Solver-side state of a PMat entity at this point of the step.
     pub fn state(&self, entity: Entity) -> Option<State<V>> {
-        Some(self.model.masses.state[self.index_of(entity)?])
+        let s = self.model.masses.state[self.index_of(entity)?];
+        Some(State {
+            position: V::from_dense(s.position),
+            velocity: V::from_dense(s.velocity),
+        })
     }
 
     /// Force accumulated on a PMat entity so far in this step.
     pub fn force(&self, entity: Entity) -> Option<V> {
-        Some(self.model.masses.force[self.index_of(entity)?])
+        Some(V::from_dense(self.model.masses.force[self.index_of(entity)?]))
     }
 
     /// Number of links being simulated.
@@ -154,8 +158,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         }
         let masses = &mut self.model.masses;
         masses.state[i] = State {
-            position: pmat.position,
-            velocity: pmat.velocity,
+            position: pmat.position.to_dense(),
+            velocity: pmat.velocity.to_dense(),
         };
         let changed = masses.mass[i] != pmat.mass;
         if changed {
@@ -214,7 +218,12 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.inert.clear();
         self.mass_index.clear();
         for (entity, pmat, mut index) in pmats.iter_mut() {
-            let i = match self.model.add_mass(pmat.mass, pmat.position, pmat.velocity) {
+            let added = self.model.add_mass(
+                pmat.mass,
+                pmat.position.to_dense(),
+                pmat.velocity.to_dense(),
+            );
+            let i = match added {
                 Ok(i) => {
                     self.reported.remove(&entity);
                     self.inert.push(false);
@@ -231,7 +240,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                     self.inert.push(true);
                     // A placeholder the integrator never moves and no link touches.
                     self.model
-                        .add_mass(f32::INFINITY, V::ZERO, V::ZERO)
+                        .add_mass(f32::INFINITY, V::Dense::ZERO, V::Dense::ZERO)
                         .unwrap_or_default()
                 }
             };
@@ -410,8 +419,8 @@ pub(crate) fn writeback<V: PhysicsVector>(
             continue;
         }
         let pmat = pmat.bypass_change_detection();
-        pmat.position = s.position;
-        pmat.velocity = s.velocity;
+        pmat.position = V::from_dense(s.position);
+        pmat.velocity = V::from_dense(s.velocity);
         if let (true, Some(mut transform)) = (write_transform, transform) {
             let mut translation = transform.translation;
             s.position.write_into(&mut translation);

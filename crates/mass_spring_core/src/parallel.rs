@@ -8,8 +8,9 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-/// Elements below which a stage is not split (the split would cost more than the work).
-pub const MIN_PARALLEL_LEN: usize = 2048;
+/// Elements below which a stage is not split: on smaller tables the split costs more than it
+/// saves (measured on the cloth of `benches/step.rs`: at 40k links, 2 threads were slower).
+pub const MIN_PARALLEL_LEN: usize = 16_384;
 
 /// The threads a solver may use.
 #[derive(Clone, Debug, Default)]

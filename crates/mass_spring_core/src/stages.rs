@@ -122,7 +122,7 @@ mod tests {
     fn one_and_two_threads_give_the_same_bits() {
         let build = || {
             let mut m = Model::<Vec3>::new();
-            let n = 4000;
+            let n = 20_000;
             for i in 0..n {
                 let x = Vec3::new(i as f32 * 0.1, (i % 7) as f32 * 0.01, 0.0);
                 if i == 0 {
