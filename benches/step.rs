@@ -120,11 +120,7 @@ fn core_model<V: Vector>(c: &Cloth) -> Model<V> {
     }
     for &[a, b] in &c.links {
         let rest_length = c.positions[a as usize].distance(c.positions[b as usize]);
-        let law = LinkLaw::SpringDamper {
-            stiffness: K,
-            damping: Z,
-            rest_length,
-        };
+        let law = LinkLaw::spring_damper(K, Z, rest_length);
         m.add_link(a, b, law).unwrap();
     }
     m

@@ -21,11 +21,11 @@
 //! ```
 
 pub use bevy_mass_spring_physics::{
-    Gravity, Integrator, Link, MassSpringClock, MassSpringPlugin, MassSpringPlugin1d,
-    MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver,
-    MassSpringSystems, ModelError, ModelErrorKind, PMat, Param, PhysicsVector, SimulationBehind,
-    SimulationDiverged, StepMode, StepSimulation, clock, errors, gravity, link, pmat, run_steps,
-    schedule, solver,
+    Condition, Gravity, Integrator, Link, LinkBroken, LinkIndex, MassIndex, MassSpringClock,
+    MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d,
+    MassSpringSchedule, MassSpringSolver, MassSpringSystems, ModelError, ModelErrorKind, OnBreak,
+    PMat, Param, PhysicsVector, Response, Rupture, SimulationBehind, SimulationDiverged, StepMode,
+    StepSimulation, clock, errors, gravity, link, pmat, run_steps, schedule, solver,
 };
 pub use mass_spring_core;
 

@@ -23,14 +23,9 @@ fn algorithmic_parameters_resolve_with_the_right_formula() {
     let bob = spawn(&mut app, PMat::particle(2.0, Vec2::X));
     spawn(&mut app, Link::spring_damper(anchor, bob).ka(0.1).za(0.01));
     run_until(&mut app, 1);
-    let LinkLaw::SpringDamper {
-        stiffness,
-        damping,
-        rest_length,
-    } = law(&app)
-    else {
-        panic!("a spring-damper")
-    };
+    let law0 = law(&app);
+    let (stiffness, damping) = (law0.stiffness(), law0.damping());
+    let rest_length = law0.rest_length().unwrap();
     // k = 0.1 * 2 / (1e-3)^2 = 2e5 (not 0.1 * 2 * 1e-6); z = 0.01 * 2 / 1e-3 = 20.
     assert!((stiffness - 2.0e5).abs() < 0.5, "k = {stiffness}");
     assert!((damping - 20.0).abs() < 1e-4, "z = {damping}");

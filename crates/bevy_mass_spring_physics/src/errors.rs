@@ -1,6 +1,7 @@
 //! Errors in user data, reported as messages (and logged) instead of panics.
 
 use bevy::prelude::*;
+use mass_spring_core::BreakCause;
 
 /// What is wrong with a PMat or Link entity. The entity is left out of the simulation, untouched,
 /// until it is fixed; the rest of the model simulates.
@@ -62,4 +63,20 @@ impl core::fmt::Display for ModelError {
 pub struct SimulationDiverged {
     /// The step that produced the non-finite state.
     pub step: u64,
+}
+
+/// Written when a rupture link breaks. It acts no more from the next step on; it is then
+/// despawned or kept, marked `broken`, as its [`Rupture`](crate::link::Rupture) says.
+#[derive(Message, Clone, Copy, Debug, PartialEq)]
+pub struct LinkBroken {
+    /// The link entity.
+    pub link: Entity,
+    /// Its end `a`.
+    pub a: Entity,
+    /// Its end `b`.
+    pub b: Entity,
+    /// The step at which it broke (its length or force at that step passed the threshold).
+    pub step: u64,
+    /// Length or force, and its value.
+    pub cause: BreakCause,
 }

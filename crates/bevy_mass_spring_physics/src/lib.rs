@@ -37,9 +37,9 @@ pub mod solver;
 
 pub use clock::{MassSpringClock, SimulationBehind, StepMode};
 pub use dimension::PhysicsVector;
-pub use errors::{ModelError, ModelErrorKind, SimulationDiverged};
+pub use errors::{LinkBroken, ModelError, ModelErrorKind, SimulationDiverged};
 pub use gravity::Gravity;
-pub use link::{Link, LinkIndex, Param};
+pub use link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
 pub use mass_spring_core;
 pub use mass_spring_core::Integrator;
 pub use plugin::{MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d};
@@ -50,10 +50,11 @@ pub use solver::MassSpringSolver;
 /// Everything a game needs to build and run a model.
 pub mod prelude {
     pub use crate::{
-        Gravity, Integrator, Link, MassSpringClock, MassSpringPlugin, MassSpringPlugin1d,
-        MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver,
-        MassSpringSystems, ModelError, ModelErrorKind, PMat, Param, PhysicsVector,
-        SimulationBehind, SimulationDiverged, StepMode, StepSimulation,
+        Condition, Gravity, Integrator, Link, LinkBroken, LinkIndex, MassIndex, MassSpringClock,
+        MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d,
+        MassSpringSchedule, MassSpringSolver, MassSpringSystems, ModelError, ModelErrorKind,
+        OnBreak, PMat, Param, PhysicsVector, Response, Rupture, SimulationBehind,
+        SimulationDiverged, StepMode, StepSimulation,
     };
-    pub use mass_spring_core::Vector;
+    pub use mass_spring_core::{BreakCause, Vector};
 }

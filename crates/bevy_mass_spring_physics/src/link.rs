@@ -1,8 +1,9 @@
-//! `Link`: two PMat entities and a force law (spring, damper, spring-damper).
+//! `Link`: two PMat entities and a force law (spring, damper, spring-damper, nonlinear springs,
+//! attractor), optionally conditional (active below or above a length) or breakable (rupture).
 
 use bevy::prelude::*;
-use mass_spring_core::LinkLaw;
 use mass_spring_core::units::{damping_from_za, stiffness_from_ka};
+use mass_spring_core::{Activity, Elastic, LinkLaw, Rupture as CoreRupture};
 
 /// A link parameter as the user gave it: physical, or algorithmic (resolved with `h = 1/Fe` and
 /// the mass the link drives, so that a model keeps its discrete behaviour when `Fe` changes).
@@ -28,6 +29,69 @@ impl Param {
             Param::Algorithmic(za) => damping_from_za(za, mass, h),
         }
     }
+}
+
+/// The shape of a link's elastic response (the spring's `k` is the link's `stiffness`).
+#[derive(Reflect, Clone, Copy, Debug, Default, PartialEq)]
+pub enum Response {
+    /// Hooke: `T = k (d - l0)`.
+    #[default]
+    Linear,
+    /// Power law: `T = k |d - l0|^p sign(d - l0)`.
+    Power {
+        /// `p > 0`.
+        exponent: f32,
+    },
+    /// Stiffness `k` up to a stretch or compression of `knee`, `stiffness_beyond` past it.
+    Piecewise {
+        /// Where the stiffness changes.
+        knee: f32,
+        /// Stiffness past the knee, N/m.
+        stiffness_beyond: f32,
+    },
+    /// Attractor (`strength > 0`) or repulsor (`< 0`): `T = a / d²` beyond `limit_distance`.
+    /// Ignores `stiffness` and `rest_length`.
+    Attractor {
+        /// `a`, N·m².
+        strength: f32,
+        /// Within it, no force.
+        limit_distance: f32,
+    },
+}
+
+/// When a link acts (the seed's conditional links).
+#[derive(Reflect, Clone, Copy, Debug, Default, PartialEq)]
+pub enum Condition {
+    /// Always.
+    #[default]
+    Always,
+    /// While the ends are closer than this (inter-particle contact, a "butée").
+    Below(f32),
+    /// While the ends are farther apart than this.
+    Above(f32),
+    /// While stretched past the rest length (rope segment, bubble).
+    TensionOnly,
+}
+
+/// What happens to a rupture link when it breaks.
+#[derive(Reflect, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OnBreak {
+    /// The link stays, marked `broken` and inactive for good.
+    #[default]
+    Deactivate,
+    /// The link entity is despawned.
+    Despawn,
+}
+
+/// Thresholds past which a link breaks for good (the elementary fracture model).
+#[derive(Reflect, Clone, Copy, Debug, Default, PartialEq)]
+pub struct Rupture {
+    /// Breaks when its length exceeds this.
+    pub break_distance: Option<f32>,
+    /// Breaks when the magnitude of its force exceeds this.
+    pub break_force: Option<f32>,
+    /// Deactivate or despawn.
+    pub on_break: OnBreak,
 }
 
 /// Stiffness of a link built without one: `Ka = 0.1` (stable at any `Fe`).
@@ -67,6 +131,14 @@ pub struct Link {
     pub damping: Option<Param>,
     /// Rest length `l0`; `None` until the link first enters the simulation.
     pub rest_length: Option<f32>,
+    /// Shape of the elastic response (linear by default).
+    pub response: Response,
+    /// When the link acts (always by default).
+    pub condition: Condition,
+    /// When the link breaks (never by default).
+    pub rupture: Option<Rupture>,
+    /// True once a rupture link has broken: it no longer acts.
+    pub broken: bool,
 }
 
 /// Index of a Link in its world's dense link table, set each time the tables are rebuilt;
@@ -96,17 +168,31 @@ impl Link {
             stiffness: Some(Param::Algorithmic(DEFAULT_KA)),
             damping: None,
             rest_length: None,
+            response: Response::Linear,
+            condition: Condition::Always,
+            rupture: None,
+            broken: false,
         }
     }
 
     /// A kinetic damper (damping `Za = 0.01` until set).
     pub fn damper(a: Entity, b: Entity) -> Self {
         Link {
-            a,
-            b,
             stiffness: None,
             damping: Some(Param::Algorithmic(DEFAULT_ZA)),
-            rest_length: None,
+            ..Link::spring(a, b)
+        }
+    }
+
+    /// An attractor (`strength > 0`) or repulsor (`< 0`): `F = a / d²` beyond `limit_distance`.
+    pub fn attractor(a: Entity, b: Entity, strength: f32, limit_distance: f32) -> Self {
+        Link {
+            stiffness: None,
+            response: Response::Attractor {
+                strength,
+                limit_distance,
+            },
+            ..Link::spring(a, b)
         }
     }
 
@@ -148,23 +234,123 @@ impl Link {
         self
     }
 
+    /// Makes the spring a power law `T = k |d - l0|^p sign(d - l0)`.
+    pub fn power(mut self, exponent: f32) -> Self {
+        self.response = Response::Power { exponent };
+        self
+    }
+
+    /// Makes the spring piecewise-linear: `stiffness_beyond` past a stretch of `knee`.
+    pub fn piecewise(mut self, knee: f32, stiffness_beyond: f32) -> Self {
+        self.response = Response::Piecewise {
+            knee,
+            stiffness_beyond,
+        };
+        self
+    }
+
+    /// Acts only while the ends are closer than `distance`.
+    pub fn active_below(mut self, distance: f32) -> Self {
+        self.condition = Condition::Below(distance);
+        self
+    }
+
+    /// Acts only while the ends are farther apart than `distance`.
+    pub fn active_above(mut self, distance: f32) -> Self {
+        self.condition = Condition::Above(distance);
+        self
+    }
+
+    /// Acts only while stretched past its rest length (a rope segment: it pulls, never pushes).
+    pub fn tension_only(mut self) -> Self {
+        self.condition = Condition::TensionOnly;
+        self
+    }
+
+    /// Breaks for good when its length exceeds `distance`.
+    pub fn break_distance(mut self, distance: f32) -> Self {
+        self.rupture.get_or_insert_default().break_distance = Some(distance);
+        self
+    }
+
+    /// Breaks for good when the magnitude of its force exceeds `force`.
+    pub fn break_force(mut self, force: f32) -> Self {
+        self.rupture.get_or_insert_default().break_force = Some(force);
+        self
+    }
+
+    /// Despawns the link when it breaks (instead of keeping it, marked `broken`).
+    pub fn despawn_on_break(mut self) -> Self {
+        self.rupture.get_or_insert_default().on_break = OnBreak::Despawn;
+        self
+    }
+
     /// The law in physical units, for step `h`, reference mass `mass` and rest length `l0`.
-    /// `None` when the link has neither a stiffness nor a damping.
+    /// `None` when the link has neither an elastic part nor a damping.
     pub fn law(&self, mass: f32, h: f32, rest_length: f32) -> Option<LinkLaw> {
-        match (self.stiffness, self.damping) {
-            (Some(k), None) => Some(LinkLaw::Spring {
-                stiffness: k.stiffness(mass, h),
+        let k = self.stiffness.map(|k| k.stiffness(mass, h));
+        let elastic = match (self.response, k) {
+            (
+                Response::Attractor {
+                    strength,
+                    limit_distance,
+                },
+                _,
+            ) => Elastic::Attractor {
+                strength,
+                limit_distance,
+            },
+            (_, None) => Elastic::None,
+            (Response::Linear, Some(stiffness)) => Elastic::Hooke {
+                stiffness,
                 rest_length,
-            }),
-            (None, Some(z)) => Some(LinkLaw::Damper {
-                damping: z.damping(mass, h),
-            }),
-            (Some(k), Some(z)) => Some(LinkLaw::SpringDamper {
-                stiffness: k.stiffness(mass, h),
-                damping: z.damping(mass, h),
+            },
+            (Response::Power { exponent }, Some(stiffness)) => Elastic::Power {
+                stiffness,
+                exponent,
                 rest_length,
-            }),
-            (None, None) => None,
+            },
+            (
+                Response::Piecewise {
+                    knee,
+                    stiffness_beyond,
+                },
+                Some(stiffness),
+            ) => Elastic::Piecewise {
+                stiffness,
+                stiffness_beyond,
+                knee,
+                rest_length,
+            },
+        };
+        let damping = self.damping.map(|z| z.damping(mass, h));
+        if elastic == Elastic::None && damping.is_none() {
+            return None;
         }
+        Some(LinkLaw {
+            elastic,
+            damping: damping.unwrap_or(0.0),
+        })
+    }
+
+    /// The activity test, for rest length `l0`.
+    pub fn activity(&self, rest_length: f32) -> Activity {
+        if self.broken {
+            return Activity::Broken;
+        }
+        match self.condition {
+            Condition::Always => Activity::Always,
+            Condition::Below(d) => Activity::Below(d),
+            Condition::Above(d) => Activity::Above(d),
+            Condition::TensionOnly => Activity::Above(rest_length),
+        }
+    }
+
+    /// The rupture thresholds, if any.
+    pub fn core_rupture(&self) -> Option<CoreRupture> {
+        self.rupture.map(|r| CoreRupture {
+            max_distance: r.break_distance.unwrap_or(f32::INFINITY),
+            max_force: r.break_force.unwrap_or(f32::INFINITY),
+        })
     }
 }

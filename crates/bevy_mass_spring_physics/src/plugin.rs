@@ -9,14 +9,16 @@ use bevy::prelude::*;
 
 use crate::clock::{MassSpringClock, SimulationBehind, StepMode};
 use crate::dimension::PhysicsVector;
-use crate::errors::{ModelError, SimulationDiverged};
+use crate::errors::{LinkBroken, ModelError, SimulationDiverged};
 use crate::gravity::{Gravity, apply_gravity_system};
-use crate::link::{Link, Param};
-use crate::pmat::PMat;
+use crate::link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
+use crate::pmat::{MassIndex, PMat};
 use crate::schedule::{
     MassSpringSchedule, MassSpringSystems, StepSimulation, run_simulation, start_frame,
 };
-use crate::solver::{MassSpringSolver, distribute_link_forces, integrate, sync_in, writeback};
+use crate::solver::{
+    MassSpringSolver, break_links, distribute_link_forces, integrate, sync_in, writeback,
+};
 
 /// The mass-spring physics of one dimension `V` (`f32`, `Vec2` or `Vec3`).
 ///
@@ -129,14 +131,21 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
                 .add_message::<ModelError>()
                 .add_message::<SimulationBehind>()
                 .add_message::<SimulationDiverged>()
+                .add_message::<LinkBroken>()
                 .register_type::<MassSpringClock>()
                 .register_type::<Link>()
                 .register_type::<Param>()
+                .register_type::<LinkIndex>()
+                .register_type::<Response>()
+                .register_type::<Condition>()
+                .register_type::<Rupture>()
+                .register_type::<OnBreak>()
                 .add_systems(First, start_frame)
                 .add_systems(self.schedule, run_simulation.in_set(StepSimulation));
         }
         app.insert_resource(MassSpringSolver::<V>::new(self.threads))
             .register_type::<PMat<V>>()
+            .register_type::<MassIndex>()
             .register_type::<Gravity<V>>()
             .add_systems(
                 MassSpringSchedule,
@@ -147,6 +156,7 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
                         .run_if(resource_exists::<Gravity<V>>),
                     distribute_link_forces::<V>.in_set(MassSpringSystems::Links),
                     integrate::<V>.in_set(MassSpringSystems::Integrate),
+                    break_links::<V>.in_set(MassSpringSystems::Topology),
                     writeback::<V>.in_set(MassSpringSystems::Writeback),
                 ),
             );

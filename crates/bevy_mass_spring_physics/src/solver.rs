@@ -11,13 +11,25 @@
 use bevy::ecs::entity::{Entities, EntityHashMap, EntityHashSet};
 use bevy::prelude::*;
 use mass_spring_core::units::reference_mass;
-use mass_spring_core::{Integrator, LinkLaw, Model, Parallelism, State, Vector, validate_mass};
+use mass_spring_core::{
+    Activity, BreakCause, Integrator, LinkLaw, Model, Parallelism, Rupture, State, Vector,
+    validate_mass,
+};
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
-use crate::errors::{ModelError, ModelErrorKind, SimulationDiverged};
-use crate::link::{Link, LinkIndex};
+use crate::errors::{LinkBroken, ModelError, ModelErrorKind, SimulationDiverged};
+use crate::link::{Link, LinkIndex, OnBreak};
 use crate::pmat::{MassIndex, PMat};
+
+/// A link compiled for the tables.
+struct Resolved {
+    ends: [u32; 2],
+    law: LinkLaw,
+    activity: Activity,
+    rupture: Option<Rupture>,
+    rest_length: f32,
+}
 
 /// The compiled model of one world (one per dimension `V`), read-only for users.
 #[derive(Resource)]
@@ -109,7 +121,21 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
 
     /// Force accumulated on a PMat entity so far in this step.
     pub fn force(&self, entity: Entity) -> Option<V> {
-        Some(V::from_dense(self.model.masses.force[self.index_of(entity)?]))
+        Some(V::from_dense(
+            self.model.masses.force[self.index_of(entity)?],
+        ))
+    }
+
+    /// Whether the link with this index acted at the last step (conditional links switch on and
+    /// off; a broken link never acts). `None` for a link not in the tables.
+    pub fn link_active(&self, index: LinkIndex) -> Option<bool> {
+        self.model.links.active.get(index.0 as usize).copied()
+    }
+
+    /// Force the link with this index applied to its end `a` at the last step.
+    pub fn link_force(&self, index: LinkIndex) -> Option<V> {
+        let f = *self.model.links.force.get(index.0 as usize)?;
+        Some(V::from_dense(f))
     }
 
     /// Number of links being simulated.
@@ -175,7 +201,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         &self,
         link: &Link,
         end: impl Fn(Entity) -> Option<usize>,
-    ) -> Result<([u32; 2], LinkLaw, f32), ModelErrorKind> {
+    ) -> Result<Resolved, ModelErrorKind> {
         let end = |e: Entity| {
             let i = end(e).ok_or(ModelErrorKind::EndNotAPMat(e))?;
             if self.inert[i] {
@@ -202,7 +228,13 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                 "parameters resolve to {law:?} (each must be finite and >= 0)"
             )));
         }
-        Ok(([a, b], law, rest_length))
+        Ok(Resolved {
+            ends: [a, b],
+            law,
+            activity: link.activity(rest_length),
+            rupture: link.core_rupture(),
+            rest_length,
+        })
     }
 
     fn rebuild_tables(
@@ -260,10 +292,13 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             };
             *index = LinkIndex::NONE;
             match self.resolve(&link, end) {
-                Ok(([a, b], law, rest_length)) => match self.model.add_link(a, b, law) {
+                Ok(r) => match self
+                    .model
+                    .add_conditional_link(r.ends[0], r.ends[1], r.law, r.activity, r.rupture)
+                {
                     Ok(l) => {
                         if link.rest_length.is_none() {
-                            link.bypass_change_detection().rest_length = Some(rest_length);
+                            link.bypass_change_detection().rest_length = Some(r.rest_length);
                         }
                         self.reported.remove(&entity);
                         self.link_entities.push(entity);
@@ -347,9 +382,23 @@ pub(crate) fn sync_in<V: PhysicsVector>(
                 };
                 solver.resolve(link, end).ok()
             });
+            let table = &mut solver.model.links;
             match resolved {
-                Some((ends, law, _)) if solver.model.links.ends.get(l) == Some(&ends) => {
-                    solver.model.links.law[l] = law;
+                Some(r) if table.ends.get(l) == Some(&r.ends) => {
+                    table.law[l] = r.law;
+                    table.activity[l] = r.activity;
+                    let slot = table
+                        .ruptures
+                        .binary_search_by_key(&(l as u32), |&(k, _)| k);
+                    match (slot, r.rupture) {
+                        (Ok(k), Some(rupture)) => table.ruptures[k].1 = rupture,
+                        (Err(_), None) => {}
+                        // A rupture added or removed: the sparse table changes shape.
+                        _ => {
+                            rebuild = true;
+                            break;
+                        }
+                    }
                 }
                 _ => {
                     rebuild = true;
@@ -398,6 +447,43 @@ pub(crate) fn integrate<V: PhysicsVector>(
         // Resuming restarts from the components, which hold the last finite state.
         solver.rebuild = true;
         diverged.write(SimulationDiverged { step });
+    }
+}
+
+/// `Topology`: rupture links whose length or force passed their threshold break for good; a
+/// [`LinkBroken`] message says which, when and why.
+pub(crate) fn break_links<V: PhysicsVector>(
+    mut solver: ResMut<MassSpringSolver<V>>,
+    clock: Res<MassSpringClock>,
+    mut links: Query<&mut Link>,
+    mut commands: Commands,
+    mut messages: MessageWriter<LinkBroken>,
+    mut broken: Local<Vec<(u32, BreakCause)>>,
+) {
+    if solver.model.links.ruptures.is_empty() {
+        return;
+    }
+    broken.clear();
+    solver.model.break_links(&mut broken);
+    for &(l, cause) in broken.iter() {
+        let Some(entity) = solver.link_entity(l as usize) else {
+            continue;
+        };
+        let [a, b] = solver.model.links.ends[l as usize].map(|i| solver.mass_entities[i as usize]);
+        messages.write(LinkBroken {
+            link: entity,
+            a,
+            b,
+            step: clock.steps(),
+            cause,
+        });
+        if let Ok(mut link) = links.get_mut(entity) {
+            match link.rupture.map(|r| r.on_break).unwrap_or_default() {
+                OnBreak::Despawn => commands.entity(entity).try_despawn(),
+                // The component remembers, so a later rebuild keeps it broken.
+                OnBreak::Deactivate => link.bypass_change_detection().broken = true,
+            }
+        }
     }
 }
 

@@ -21,7 +21,10 @@ pub mod vector;
 
 pub use glam;
 pub use integrator::Integrator;
-pub use law::LinkLaw;
-pub use model::{Incidence, LinkTable, MassTable, Model, ModelError, State, validate_mass};
+pub use law::{Elastic, LinkLaw};
+pub use model::{
+    Activity, BreakCause, Incidence, LinkTable, MassTable, Model, ModelError, Rupture, State,
+    validate_mass,
+};
 pub use parallel::Parallelism;
 pub use vector::Vector;

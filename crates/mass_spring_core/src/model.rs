@@ -47,6 +47,51 @@ impl<V: Vector> MassTable<V> {
     }
 }
 
+/// When a link acts: the seed's conditional links are any law with such a test.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Activity {
+    /// Always (an ordinary link).
+    #[default]
+    Always,
+    /// While `d < threshold` (the inter-particle link, a "butée": contact within a distance).
+    Below(f32),
+    /// While `d > threshold` (`threshold = l0`: a tension-only rope segment).
+    Above(f32),
+    /// Never again (a broken rupture link).
+    Broken,
+}
+
+impl Activity {
+    /// Whether a link of length `d` acts.
+    #[inline]
+    pub fn allows(self, d: f32) -> bool {
+        match self {
+            Activity::Always => true,
+            Activity::Below(t) => d < t,
+            Activity::Above(t) => d > t,
+            Activity::Broken => false,
+        }
+    }
+}
+
+/// Thresholds past which a rupture link breaks for good.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rupture {
+    /// Breaks when its length exceeds this (`f32::INFINITY`: never by length).
+    pub max_distance: f32,
+    /// Breaks when its force's magnitude exceeds this (`f32::INFINITY`: never by force).
+    pub max_force: f32,
+}
+
+/// Why a rupture link broke.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BreakCause {
+    /// Its length passed `max_distance`; the length then.
+    Distance(f32),
+    /// Its force passed `max_force`; the force's magnitude then.
+    Force(f32),
+}
+
 /// The links of a model.
 #[derive(Clone, Debug, Default)]
 pub struct LinkTable<V> {
@@ -54,8 +99,14 @@ pub struct LinkTable<V> {
     pub ends: Vec<[u32; 2]>,
     /// Force law of each link.
     pub law: Vec<LinkLaw>,
+    /// When each link acts.
+    pub activity: Vec<Activity>,
+    /// Whether each link acted at the last step.
+    pub active: Vec<bool>,
     /// Force on end `a` computed by each link at the last step (end `b` received the opposite).
     pub force: Vec<V>,
+    /// The rupture links and their thresholds (sparse: most links never break).
+    pub ruptures: Vec<(u32, Rupture)>,
 }
 
 impl<V> LinkTable<V> {
@@ -206,6 +257,18 @@ impl<V: Vector> Model<V> {
 
     /// Adds a link between masses `a` and `b` and returns its index.
     pub fn add_link(&mut self, a: u32, b: u32, law: LinkLaw) -> Result<u32, ModelError> {
+        self.add_conditional_link(a, b, law, Activity::Always, None)
+    }
+
+    /// Adds a link that acts only when `activity` allows, and breaks past `rupture`.
+    pub fn add_conditional_link(
+        &mut self,
+        a: u32,
+        b: u32,
+        law: LinkLaw,
+        activity: Activity,
+        rupture: Option<Rupture>,
+    ) -> Result<u32, ModelError> {
         let n = self.masses.len() as u32;
         for end in [a, b] {
             if end >= n {
@@ -221,7 +284,12 @@ impl<V: Vector> Model<V> {
         let l = self.links.len() as u32;
         self.links.ends.push([a, b]);
         self.links.law.push(law);
+        self.links.activity.push(activity);
+        self.links.active.push(activity != Activity::Broken);
         self.links.force.push(V::ZERO);
+        if let Some(rupture) = rupture {
+            self.links.ruptures.push((l, rupture));
+        }
         self.incidence_stale = true;
         Ok(l)
     }
@@ -261,17 +329,42 @@ impl<V: Vector> Model<V> {
             .sum()
     }
 
-    /// Potential energy stored in the links.
+    /// Potential energy stored in the links that acted at the last step.
     pub fn link_potential_energy(&self) -> f32 {
-        self.links
-            .ends
-            .iter()
-            .zip(&self.links.law)
-            .map(|(&[a, b], law)| {
-                let s = &self.masses.state;
-                law.potential_energy(s[b as usize].position - s[a as usize].position)
+        let s = &self.masses.state;
+        (0..self.links.len())
+            .filter(|&l| self.links.active[l])
+            .map(|l| {
+                let [a, b] = self.links.ends[l];
+                self.links.law[l].potential_energy(s[b as usize].position - s[a as usize].position)
             })
             .sum()
+    }
+
+    /// Decides the rupture links: every one whose length or last force passed its threshold
+    /// breaks for good (its activity becomes [`Activity::Broken`]). Appends the links that broke
+    /// now to `broken`, in link order.
+    pub fn break_links(&mut self, broken: &mut Vec<(u32, BreakCause)>) {
+        let links = &mut self.links;
+        let state = &self.masses.state;
+        for &(l, rupture) in &links.ruptures {
+            let l_us = l as usize;
+            if links.activity[l_us] == Activity::Broken {
+                continue;
+            }
+            let [a, b] = links.ends[l_us];
+            let d = (state[b as usize].position - state[a as usize].position).length();
+            let f = links.force[l_us].length();
+            let cause = if d > rupture.max_distance {
+                BreakCause::Distance(d)
+            } else if f > rupture.max_force {
+                BreakCause::Force(f)
+            } else {
+                continue;
+            };
+            links.activity[l_us] = Activity::Broken;
+            broken.push((l, cause));
+        }
     }
 
     /// Total momentum `Σ m v` of the mobile masses.
@@ -318,15 +411,15 @@ mod tests {
         );
         let a = m.add_fixed(0.0).unwrap();
         assert_eq!(
-            m.add_link(a, a, LinkLaw::Damper { damping: 1.0 }),
+            m.add_link(a, a, LinkLaw::damper(1.0)),
             Err(ModelError::SelfLink(a))
         );
         assert_eq!(
-            m.add_link(a, 7, LinkLaw::Damper { damping: 1.0 }),
+            m.add_link(a, 7, LinkLaw::damper(1.0)),
             Err(ModelError::NoSuchMass(7))
         );
         let b = m.add_particle(1.0, 1.0, 0.0).unwrap();
-        let bad = LinkLaw::Damper { damping: -1.0 };
+        let bad = LinkLaw::damper(-1.0);
         assert_eq!(m.add_link(a, b, bad), Err(ModelError::InvalidLaw(bad)));
         assert_eq!(m.masses.len(), 2);
         assert!(

@@ -72,6 +72,31 @@ impl Parallelism {
         }
     }
 
+    /// Runs `f(i, &mut a[i], &mut b[i])` for every element of two tables of the same length.
+    #[inline]
+    pub fn for_each_zip<A, B, F>(&self, a: &mut [A], b: &mut [B], f: F)
+    where
+        A: Send,
+        B: Send,
+        F: Fn(usize, &mut A, &mut B) + Send + Sync,
+    {
+        debug_assert_eq!(a.len(), b.len());
+        match self {
+            Parallelism::Pool(pool) if a.len() >= MIN_PARALLEL_LEN => pool.install(|| {
+                a.par_iter_mut()
+                    .zip(b.par_iter_mut())
+                    .with_min_len(MIN_PARALLEL_LEN / 4)
+                    .enumerate()
+                    .for_each(|(i, (x, y))| f(i, x, y))
+            }),
+            _ => a
+                .iter_mut()
+                .zip(b.iter_mut())
+                .enumerate()
+                .for_each(|(i, (x, y))| f(i, x, y)),
+        }
+    }
+
     /// Runs `f(i, &mut data[i])` for every element and returns whether all calls returned true.
     /// Every element is visited (no short-circuit).
     #[inline]

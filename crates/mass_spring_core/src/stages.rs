@@ -8,7 +8,7 @@
 
 use crate::integrator::Integrator;
 use crate::macro_links::apply_gravity;
-use crate::model::Model;
+use crate::model::{Activity, Model};
 use crate::parallel::Parallelism;
 use crate::vector::Vector;
 
@@ -27,16 +27,27 @@ impl<V: Vector> Model<V> {
     pub fn distribute_link_forces(&mut self, par: &Parallelism) {
         let (masses, links, incidence) = self.parts_mut();
         let state = &masses.state;
-        let (ends, law) = (&links.ends, &links.law);
-        let link_force = |l: usize| {
+        let (ends, law, activity) = (&links.ends, &links.law, &links.activity);
+        // The force on end `a`, zero when the link's condition keeps it inactive.
+        let link_force = |l: usize, active: &mut bool| {
             let [a, b] = ends[l];
             let (sa, sb) = (state[a as usize], state[b as usize]);
-            law[l].force(sb.position - sa.position, sb.velocity - sa.velocity)
+            let delta = sb.position - sa.position;
+            *active = match activity[l] {
+                Activity::Always => true,
+                condition => condition.allows(delta.length()),
+            };
+            if *active {
+                law[l].force(delta, sb.velocity - sa.velocity)
+            } else {
+                V::ZERO
+            }
         };
         if !par.splits(links.len().max(masses.len())) {
             let force = &mut masses.force;
-            for (l, out) in links.force.iter_mut().enumerate() {
-                let f = link_force(l);
+            let outputs = links.force.iter_mut().zip(links.active.iter_mut());
+            for (l, (out, active)) in outputs.enumerate() {
+                let f = link_force(l, active);
                 *out = f;
                 let [a, b] = ends[l];
                 force[a as usize] += f;
@@ -44,7 +55,9 @@ impl<V: Vector> Model<V> {
             }
             return;
         }
-        par.for_each(&mut links.force, |l, out| *out = link_force(l));
+        par.for_each_zip(&mut links.force, &mut links.active, |l, out, active| {
+            *out = link_force(l, active)
+        });
         let link_force = &links.force;
         par.for_each(&mut masses.force, |i, f| {
             let mut acc = *f;
@@ -94,11 +107,7 @@ mod tests {
         let mut m = Model::<f32>::new();
         let anchor = m.add_fixed(0.0).unwrap();
         let bob = m.add_particle(1.0, 1.0, 0.0).unwrap();
-        let law = LinkLaw::SpringDamper {
-            stiffness: ka / (h * h),
-            damping: za / h,
-            rest_length: 1.0,
-        };
+        let law = LinkLaw::spring_damper(ka / (h * h), za / h, 1.0);
         m.add_link(anchor, bob, law).unwrap();
         m.masses.state[1].position = 1.1;
         let par = Parallelism::Sequential;
@@ -132,11 +141,7 @@ mod tests {
                 }
             }
             for i in 0..n - 1 {
-                let law = LinkLaw::SpringDamper {
-                    stiffness: 100.0,
-                    damping: 0.1,
-                    rest_length: 0.09,
-                };
+                let law = LinkLaw::spring_damper(100.0, 0.1, 0.09);
                 m.add_link(i, i + 1, law).unwrap();
                 if i + 5 < n {
                     m.add_link(i, i + 5, law).unwrap();
