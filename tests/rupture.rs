@@ -83,7 +83,10 @@ fn breaks_when_its_length_first_passes_break_distance() {
         .find(|s| s.1 > 1.5)
         .expect("the bar got past 1.5")
         .0;
-    assert_eq!(expected, 501, "d = 1 + 1 m/s × n h is 1.5 at n = 500, past it at 501");
+    assert_eq!(
+        expected, 501,
+        "d = 1 + 1 m/s × n h is 1.5 at n = 500, past it at 501"
+    );
     let broken = collected::<LinkBroken>(&app);
     assert_eq!(broken.len(), 1, "the event fires once");
     let event = broken[0];

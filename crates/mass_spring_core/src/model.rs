@@ -28,6 +28,10 @@ pub struct MassTable<V> {
     pub mass: Vec<f32>,
     /// `1/m`; 0 for a fixed point, which the integrator then leaves where it is.
     pub inv_mass: Vec<f32>,
+    /// Radius of each mass, for contacts (0: a point).
+    pub radius: Vec<f32>,
+    /// Macro-link groups of each mass (a bit mask; a macro-link acts on `groups & mask != 0`).
+    pub groups: Vec<u32>,
 }
 
 impl<V: Vector> MassTable<V> {
@@ -45,7 +49,16 @@ impl<V: Vector> MassTable<V> {
     pub fn is_fixed(&self, i: usize) -> bool {
         self.inv_mass[i] == 0.0
     }
+
+    /// True when a macro-link with group mask `mask` acts on mass `i` (mobile and in a group).
+    #[inline]
+    pub fn feels(&self, i: usize, mask: u32) -> bool {
+        self.inv_mass[i] > 0.0 && self.groups[i] & mask != 0
+    }
 }
+
+/// Every macro-link group: the default of masses and macro-links alike.
+pub const ALL_GROUPS: u32 = u32::MAX;
 
 /// When a link acts: the seed's conditional links are any law with such a test.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -251,6 +264,8 @@ impl<V: Vector> Model<V> {
         self.masses.force.push(V::ZERO);
         self.masses.mass.push(mass);
         self.masses.inv_mass.push(1.0 / mass);
+        self.masses.radius.push(0.0);
+        self.masses.groups.push(ALL_GROUPS);
         self.incidence_stale = true;
         Ok(i)
     }

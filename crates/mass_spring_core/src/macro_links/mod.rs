@@ -1,7 +1,16 @@
 //! Macro-links: one link acting on many masses at once (the seed's recommended way to apply
 //! gravity, rather than wiring it into the integrator: an isolated particle feels nothing unless a
-//! macro-link acts on it).
+//! macro-link acts on it). Each is a function over the mass table; every one but gravity takes a
+//! group mask, and acts on the mobile masses whose groups intersect it.
 
+mod contacts;
+mod drag;
 mod gravity;
+mod plane;
+mod wind;
 
+pub use contacts::{ContactGrid, ContactLaw, brute_force_contacts};
+pub use drag::apply_drag;
 pub use gravity::apply_gravity;
+pub use plane::{Plane, PlaneContact, apply_plane_contacts};
+pub use wind::{apply_surface_wind, apply_wind, triangle_normal};

@@ -1,0 +1,70 @@
+//! Contact with planes (ground, walls): a one-sided spring-damper along the normal, active while a
+//! mass's sphere (centre offset by its radius) is below the plane, with Coulomb friction.
+
+use crate::model::MassTable;
+use crate::parallel::Parallelism;
+use crate::vector::Vector;
+
+/// The plane `normal · x = offset`; the side `normal` points to is free space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane<V> {
+    /// Unit normal, pointing out of the solid.
+    pub normal: V,
+    /// `normal · x` on the plane.
+    pub offset: f32,
+}
+
+/// The contact law of planes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaneContact {
+    /// `k`, N/m: a resting mass sinks by `m g / k`.
+    pub stiffness: f32,
+    /// `z`, N·s/m, along the normal.
+    pub damping: f32,
+    /// Coulomb friction coefficient `μ` (tangential force up to `μ` times the normal force).
+    pub friction: f32,
+}
+
+/// Slip speed under which Coulomb friction is made proportional to the speed (so that a mass at
+/// rest feels no jitter from the sign of its velocity).
+const STICK_SPEED: f32 = 1e-3;
+
+/// Adds the contact force of every plane to every mobile mass in `mask` that penetrates it.
+pub fn apply_plane_contacts<V: Vector>(
+    masses: &mut MassTable<V>,
+    planes: &[Plane<V>],
+    law: PlaneContact,
+    mask: u32,
+    par: &Parallelism,
+) {
+    let (state, inv_mass, groups, radius) = (
+        &masses.state,
+        &masses.inv_mass,
+        &masses.groups,
+        &masses.radius,
+    );
+    par.for_each(&mut masses.force, |i, f| {
+        if inv_mass[i] <= 0.0 || groups[i] & mask == 0 {
+            return;
+        }
+        let s = state[i];
+        for plane in planes {
+            let depth = radius[i] - (plane.normal.dot(s.position) - plane.offset);
+            if depth <= 0.0 {
+                continue;
+            }
+            let vn = plane.normal.dot(s.velocity);
+            // One-sided: the contact pushes, never pulls.
+            let normal_force = (law.stiffness * depth - law.damping * vn).max(0.0);
+            *f += plane.normal * normal_force;
+            if law.friction > 0.0 {
+                let slip = s.velocity - plane.normal * vn;
+                let speed = slip.length();
+                if speed > 0.0 {
+                    let scale = law.friction * normal_force / speed.max(STICK_SPEED);
+                    *f -= slip * scale;
+                }
+            }
+        }
+    });
+}
