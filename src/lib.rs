@@ -21,11 +21,13 @@
 //! ```
 
 pub use bevy_mass_spring_physics::{
-    Condition, Gravity, Integrator, Link, LinkBroken, LinkIndex, MassIndex, MassSpringClock,
-    MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d,
-    MassSpringSchedule, MassSpringSolver, MassSpringSystems, ModelError, ModelErrorKind, OnBreak,
-    PMat, Param, PhysicsVector, Response, Rupture, SimulationBehind, SimulationDiverged, StepMode,
-    StepSimulation, clock, errors, gravity, link, pmat, run_steps, schedule, solver,
+    Condition, Contacts, Drag, ExternalForce, ForceFn, Gravity, Ground, Gust, Integrator, Link,
+    LinkBroken, LinkIndex, MacroLinkGroups, MassIndex, MassSpringClock, MassSpringPlugin,
+    MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule,
+    MassSpringSolver, MassSpringSystems, ModelError, ModelErrorKind, OnBreak, PMat, Param,
+    PhysicsVector, Plane, Response, Rupture, SimulationBehind, SimulationDiverged, StepMode,
+    StepSimulation, Wind, WindField, WindSurface, clock, errors, gravity, link, macro_links, pmat,
+    run_steps, schedule, solver,
 };
 pub use mass_spring_core;
 

@@ -80,5 +80,6 @@ fn a_2d_model_stores_two_coordinates() {
     use bevy_mass_spring::mass_spring_core::State;
     assert_eq!(size_of::<State<Vec2>>(), 4 * size_of::<f32>());
     assert_eq!(size_of::<State<f32>>(), 2 * size_of::<f32>());
-    assert_eq!(size_of::<PMat<Vec2>>(), 5 * size_of::<f32>());
+    // position, velocity, mass, radius
+    assert_eq!(size_of::<PMat<Vec2>>(), 6 * size_of::<f32>());
 }

@@ -11,6 +11,8 @@ pub enum ModelErrorKind {
     InvalidMass(f32),
     /// A PMat's position or velocity is not finite.
     NonFiniteState,
+    /// A PMat's radius is negative or not finite.
+    InvalidRadius(f32),
     /// A link end is not a PMat of this world's dimension.
     EndNotAPMat(Entity),
     /// A link whose two ends are the same PMat.
@@ -40,6 +42,12 @@ impl core::fmt::Display for ModelError {
                 f,
                 "PMat {e}: mass {m} is invalid (must be > 0; use PMat::fixed for an immobile point)"
             ),
+            ModelErrorKind::InvalidRadius(r) => {
+                write!(
+                    f,
+                    "PMat {e}: radius {r} is invalid (must be finite and >= 0)"
+                )
+            }
             ModelErrorKind::NonFiniteState => {
                 write!(f, "PMat {e}: position or velocity is not finite")
             }

@@ -30,6 +30,7 @@ pub mod dimension;
 pub mod errors;
 pub mod gravity;
 pub mod link;
+pub mod macro_links;
 pub mod plugin;
 pub mod pmat;
 pub mod schedule;
@@ -40,21 +41,25 @@ pub use dimension::PhysicsVector;
 pub use errors::{LinkBroken, ModelError, ModelErrorKind, SimulationDiverged};
 pub use gravity::Gravity;
 pub use link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
+pub use macro_links::{
+    Contacts, Drag, ExternalForce, ForceFn, Ground, Gust, Plane, Wind, WindField, WindSurface,
+};
 pub use mass_spring_core;
 pub use mass_spring_core::Integrator;
 pub use plugin::{MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d};
-pub use pmat::{MassIndex, PMat};
+pub use pmat::{MacroLinkGroups, MassIndex, PMat};
 pub use schedule::{MassSpringSchedule, MassSpringSystems, StepSimulation, run_steps};
 pub use solver::MassSpringSolver;
 
 /// Everything a game needs to build and run a model.
 pub mod prelude {
     pub use crate::{
-        Condition, Gravity, Integrator, Link, LinkBroken, LinkIndex, MassIndex, MassSpringClock,
-        MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d,
-        MassSpringSchedule, MassSpringSolver, MassSpringSystems, ModelError, ModelErrorKind,
-        OnBreak, PMat, Param, PhysicsVector, Response, Rupture, SimulationBehind,
-        SimulationDiverged, StepMode, StepSimulation,
+        Condition, Contacts, Drag, ExternalForce, ForceFn, Gravity, Ground, Gust, Integrator, Link,
+        LinkBroken, LinkIndex, MacroLinkGroups, MassIndex, MassSpringClock, MassSpringPlugin,
+        MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule,
+        MassSpringSolver, MassSpringSystems, ModelError, ModelErrorKind, OnBreak, PMat, Param,
+        PhysicsVector, Plane, Response, Rupture, SimulationBehind, SimulationDiverged, StepMode,
+        StepSimulation, Wind, WindField, WindSurface,
     };
     pub use mass_spring_core::{BreakCause, Vector};
 }

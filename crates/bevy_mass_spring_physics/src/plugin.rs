@@ -12,7 +12,11 @@ use crate::dimension::PhysicsVector;
 use crate::errors::{LinkBroken, ModelError, SimulationDiverged};
 use crate::gravity::{Gravity, apply_gravity_system};
 use crate::link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
-use crate::pmat::{MassIndex, PMat};
+use crate::macro_links::{
+    Contacts, Drag, ExternalForce, Ground, Wind, apply_contacts_system, apply_drag_system,
+    apply_external_forces, apply_ground_system, apply_wind_system,
+};
+use crate::pmat::{MacroLinkGroups, MassIndex, PMat};
 use crate::schedule::{
     MassSpringSchedule, MassSpringSystems, StepSimulation, run_simulation, start_frame,
 };
@@ -140,20 +144,33 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
                 .register_type::<Condition>()
                 .register_type::<Rupture>()
                 .register_type::<OnBreak>()
+                .register_type::<MacroLinkGroups>()
+                .register_type::<Drag>()
+                .register_type::<Contacts>()
                 .add_systems(First, start_frame)
                 .add_systems(self.schedule, run_simulation.in_set(StepSimulation));
         }
         app.insert_resource(MassSpringSolver::<V>::new(self.threads))
             .register_type::<PMat<V>>()
             .register_type::<MassIndex>()
+            .register_type::<Ground<V>>()
+            .register_type::<ExternalForce<V>>()
             .register_type::<Gravity<V>>()
             .add_systems(
                 MassSpringSchedule,
                 (
                     sync_in::<V>.in_set(MassSpringSystems::SyncIn),
-                    apply_gravity_system::<V>
-                        .in_set(MassSpringSystems::MacroLinks)
-                        .run_if(resource_exists::<Gravity<V>>),
+                    // Chained: forces add up in the same order every step.
+                    (
+                        apply_gravity_system::<V>.run_if(resource_exists::<Gravity<V>>),
+                        apply_drag_system::<V>.run_if(resource_exists::<Drag>),
+                        apply_wind_system::<V>.run_if(resource_exists::<Wind<V>>),
+                        apply_ground_system::<V>.run_if(resource_exists::<Ground<V>>),
+                        apply_contacts_system::<V>.run_if(resource_exists::<Contacts>),
+                        apply_external_forces::<V>,
+                    )
+                        .chain()
+                        .in_set(MassSpringSystems::MacroLinks),
                     distribute_link_forces::<V>.in_set(MassSpringSystems::Links),
                     integrate::<V>.in_set(MassSpringSystems::Integrate),
                     break_links::<V>.in_set(MassSpringSystems::Topology),

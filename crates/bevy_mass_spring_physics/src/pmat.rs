@@ -25,6 +25,9 @@ pub struct PMat<V: PhysicsVector> {
     /// Mass `m` (kg); `f32::INFINITY` for a fixed point. Zero, negative or NaN is refused with
     /// an error message (the mass is then left out of the simulation, untouched).
     pub mass: f32,
+    /// Radius (m) for [`Contacts`](crate::Contacts) and [`Ground`](crate::Ground), which act on
+    /// the centre offset by it; 0, a point, by default.
+    pub radius: f32,
 }
 
 impl<V: PhysicsVector> PMat<V> {
@@ -34,6 +37,7 @@ impl<V: PhysicsVector> PMat<V> {
             position,
             velocity: V::ZERO,
             mass,
+            radius: 0.0,
         }
     }
 
@@ -43,6 +47,7 @@ impl<V: PhysicsVector> PMat<V> {
             position,
             velocity: V::ZERO,
             mass: f32::INFINITY,
+            radius: 0.0,
         }
     }
 
@@ -52,11 +57,23 @@ impl<V: PhysicsVector> PMat<V> {
         self
     }
 
+    /// The same PMat with radius `radius` (for contacts and the ground).
+    pub fn with_radius(mut self, radius: f32) -> Self {
+        self.radius = radius;
+        self
+    }
+
     /// True for a fixed point.
     pub fn is_fixed(&self) -> bool {
         self.mass == f32::INFINITY
     }
 }
+
+/// The macro-link groups a PMat belongs to, as a bit mask (all groups without this component).
+/// A macro-link acts on the PMats whose groups meet its own `groups` mask.
+#[derive(Component, Reflect, Clone, Copy, Debug, PartialEq, Eq)]
+#[reflect(Component, Debug)]
+pub struct MacroLinkGroups(pub u32);
 
 /// Index of a PMat in its world's dense mass table (`MassSpringSolver::model().masses`), set
 /// each time the tables are rebuilt; [`MassIndex::NONE`] while the PMat is not simulated.

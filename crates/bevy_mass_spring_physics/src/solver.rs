@@ -20,7 +20,34 @@ use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
 use crate::errors::{LinkBroken, ModelError, ModelErrorKind, SimulationDiverged};
 use crate::link::{Link, LinkIndex, OnBreak};
-use crate::pmat::{MassIndex, PMat};
+use crate::macro_links::WindSurface;
+use crate::pmat::{MacroLinkGroups, MassIndex, PMat};
+
+/// The PMat query a rebuild reads.
+type PMatRow<'a, V> = (
+    Entity,
+    &'a PMat<V>,
+    &'a mut MassIndex,
+    Option<&'a MacroLinkGroups>,
+);
+
+/// What, beside PMats and Links, shapes the tables: groups and wind surfaces.
+#[derive(bevy::ecs::system::SystemParam)]
+pub(crate) struct TopologyExtras<'w, 's> {
+    groups_changed: Query<'w, 's, (), Changed<MacroLinkGroups>>,
+    groups_removed: RemovedComponents<'w, 's, MacroLinkGroups>,
+    surfaces: Query<'w, 's, Ref<'static, WindSurface>>,
+    surfaces_removed: RemovedComponents<'w, 's, WindSurface>,
+}
+
+impl TopologyExtras<'_, '_> {
+    fn changed(&mut self) -> bool {
+        let groups = !self.groups_changed.is_empty() || self.groups_removed.read().count() > 0;
+        let surfaces = self.surfaces.iter().any(|s| s.is_changed())
+            || self.surfaces_removed.read().count() > 0;
+        groups | surfaces
+    }
+}
 
 /// A link compiled for the tables.
 struct Resolved {
@@ -48,6 +75,8 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     link_entities: Vec<Entity>,
     /// Link entities seen at the last rebuild, simulated or not.
     link_count: usize,
+    /// Triangles of the wind surfaces, as mass indices.
+    pub(crate) surfaces: Vec<[u32; 3]>,
     rebuild: bool,
     reported: EntityHashSet,
 }
@@ -69,6 +98,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             mass_index: EntityHashMap::default(),
             link_entities: Vec::new(),
             link_count: 0,
+            surfaces: Vec::new(),
             rebuild: true,
             reported: EntityHashSet::default(),
         }
@@ -178,11 +208,13 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     fn apply_mass_edit(&mut self, i: usize, pmat: &PMat<V>) -> Result<bool, ()> {
         let valid = validate_mass(pmat.mass).is_ok()
             && pmat.position.is_finite()
-            && pmat.velocity.is_finite();
+            && pmat.velocity.is_finite()
+            && valid_radius(pmat.radius);
         if !valid || self.inert[i] {
             return Err(());
         }
         let masses = &mut self.model.masses;
+        masses.radius[i] = pmat.radius;
         masses.state[i] = State {
             position: pmat.position.to_dense(),
             velocity: pmat.velocity.to_dense(),
@@ -239,7 +271,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
 
     fn rebuild_tables(
         &mut self,
-        pmats: &mut Query<(Entity, &PMat<V>, &mut MassIndex)>,
+        pmats: &mut Query<PMatRow<V>>,
+        surfaces: &Query<Ref<WindSurface>>,
         links: &mut Query<(Entity, &mut Link, &mut LinkIndex)>,
         entities: &Entities,
         commands: &mut Commands,
@@ -249,22 +282,33 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.mass_entities.clear();
         self.inert.clear();
         self.mass_index.clear();
-        for (entity, pmat, mut index) in pmats.iter_mut() {
-            let added = self.model.add_mass(
-                pmat.mass,
-                pmat.position.to_dense(),
-                pmat.velocity.to_dense(),
-            );
+        for (entity, pmat, mut index, groups) in pmats.iter_mut() {
+            let added = if valid_radius(pmat.radius) {
+                self.model.add_mass(
+                    pmat.mass,
+                    pmat.position.to_dense(),
+                    pmat.velocity.to_dense(),
+                )
+            } else {
+                Err(mass_spring_core::ModelError::NonFiniteState)
+            };
             let i = match added {
                 Ok(i) => {
                     self.reported.remove(&entity);
                     self.inert.push(false);
+                    self.model.masses.radius[i as usize] = pmat.radius;
+                    if let Some(groups) = groups {
+                        self.model.masses.groups[i as usize] = groups.0;
+                    }
                     i
                 }
                 Err(err) => {
                     let kind = match err {
                         mass_spring_core::ModelError::InvalidMass(m) => {
                             ModelErrorKind::InvalidMass(m)
+                        }
+                        _ if !valid_radius(pmat.radius) => {
+                            ModelErrorKind::InvalidRadius(pmat.radius)
                         }
                         _ => ModelErrorKind::NonFiniteState,
                     };
@@ -281,13 +325,27 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             self.mass_index.insert(entity, i);
         }
 
+        let pmats = pmats.as_readonly();
+        let end = |e: Entity| {
+            let (_, _, index, _) = pmats.get(e).ok()?;
+            self.mass_of(e, *index)
+        };
+        let surfaces: Vec<[u32; 3]> = surfaces
+            .iter()
+            .flat_map(|s| s.triangles.clone())
+            .filter_map(|t| {
+                let [a, b, c] = t.map(end);
+                Some([a? as u32, b? as u32, c? as u32])
+            })
+            .collect();
+        self.surfaces = surfaces;
+
         self.link_entities.clear();
         self.link_count = 0;
-        let pmats = pmats.as_readonly();
         for (entity, mut link, mut index) in links.iter_mut() {
             self.link_count += 1;
             let end = |e: Entity| {
-                let (_, _, index) = pmats.get(e).ok()?;
+                let (_, _, index, _) = pmats.get(e).ok()?;
                 self.mass_of(e, *index)
             };
             *index = LinkIndex::NONE;
@@ -320,6 +378,10 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     }
 }
 
+fn valid_radius(radius: f32) -> bool {
+    radius.is_finite() && radius >= 0.0
+}
+
 /// `SyncIn`: brings component edits and topology changes into the dense tables, then clears the
 /// force accumulators.
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
@@ -328,12 +390,13 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     clock: Res<MassSpringClock>,
     mut pmats: ParamSet<(
         Query<(Entity, &PMat<V>, &MassIndex), Changed<PMat<V>>>,
-        Query<(Entity, &PMat<V>, &mut MassIndex)>,
+        Query<PMatRow<V>>,
     )>,
     mut links: ParamSet<(
         Query<(Entity, &LinkIndex), Changed<Link>>,
         Query<(Entity, &mut Link, &mut LinkIndex)>,
     )>,
+    mut extras: TopologyExtras,
     entities: &Entities,
     mut commands: Commands,
     mut errors: MessageWriter<ModelError>,
@@ -346,6 +409,7 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     let mut rebuild = core::mem::take(&mut solver.rebuild)
         || pmats.p1().count() != solver.mass_entities.len()
         || links.p1().count() != solver.link_count;
+    rebuild |= extras.changed();
 
     if !rebuild {
         for (entity, pmat, &index) in &pmats.p0() {
@@ -377,7 +441,7 @@ pub(crate) fn sync_in<V: PhysicsVector>(
             let l = index.0 as usize;
             let resolved = links.get(entity).ok().and_then(|(_, link, _)| {
                 let end = |e: Entity| {
-                    let (_, _, index) = pmats.get(e).ok()?;
+                    let (_, _, index, _) = pmats.get(e).ok()?;
                     solver.mass_of(e, *index)
                 };
                 solver.resolve(link, end).ok()
@@ -411,6 +475,7 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     if rebuild {
         solver.rebuild_tables(
             &mut pmats.p1(),
+            &extras.surfaces,
             &mut links.p1(),
             entities,
             &mut commands,

@@ -328,7 +328,8 @@ impl<V: Vector> Model<V> {
         }
     }
 
-    pub(crate) fn parts_mut(&mut self) -> (&mut MassTable<V>, &mut LinkTable<V>, &Incidence) {
+    /// The mass and link tables with the incidence (refreshed first), borrowed together.
+    pub fn parts_mut(&mut self) -> (&mut MassTable<V>, &mut LinkTable<V>, &Incidence) {
         self.refresh_incidence();
         (&mut self.masses, &mut self.links, &self.incidence)
     }
