@@ -55,31 +55,64 @@ fn linked(incidence: &Incidence, ends: &[[u32; 2]], i: usize, j: u32) -> bool {
     })
 }
 
-/// The spatial hash, kept between steps so that its tables are reused.
+/// The contact grid, kept between steps so that its tables are reused.
+///
+/// Participants (masses with a radius, in the groups) are counting-sorted by cell and copied in
+/// that order, so that neighbours are close in memory. Cells are keyed densely (row-major over
+/// the bounding box, one empty cell of padding around it) when the box has at most a few cells
+/// per participant; a scattered set falls back to a spatial hash. In the dense case the three
+/// cells of a row are one contiguous range of the sorted arrays.
 #[derive(Clone, Debug, Default)]
 pub struct ContactGrid {
-    /// Cell of each mass (unused coordinates 0); meaningful for participants only.
-    cell: Vec<[i32; 3]>,
-    /// Bucket `b` holds `sorted[start[b]..start[b + 1]]`.
-    start: Vec<u32>,
+    /// Mass index of each participant, in cell order.
     sorted: Vec<u32>,
-    bucket_of: Vec<u32>,
+    /// Per participant in cell order: position, velocity, radius, cell.
+    pos: Vec<[f32; 3]>,
+    vel: Vec<[f32; 3]>,
+    rad: Vec<f32>,
+    cell: Vec<[i32; 3]>,
+    key: Vec<u32>,
+    /// Cell (or bucket) `c` holds sorted participants `start[c]..start[c + 1]`.
+    start: Vec<u32>,
+    /// Force gathered by each participant, in cell order, and the pairs it tested.
+    acc: Vec<([f32; 3], u32)>,
     /// Pairs tested at the last call (candidates in neighbouring cells), for benchmarks.
     pub candidates: u64,
+}
+
+/// How cells map to keys.
+#[derive(Clone, Copy)]
+enum Keys {
+    /// Row-major over the padded bounding box `lo - 1 ..= hi + 1`.
+    Dense { lo: [i32; 3], stride: [i64; 3] },
+    /// A hash into `mask + 1` buckets.
+    Hashed { mask: usize },
+}
+
+impl Keys {
+    #[inline]
+    fn of(self, c: [i32; 3]) -> usize {
+        match self {
+            Keys::Dense { lo, stride } => {
+                let k: i64 = (0..3)
+                    .map(|d| i64::from(c[d] - lo[d] + 1) * stride[d])
+                    .sum();
+                k as usize
+            }
+            Keys::Hashed { mask } => {
+                let h = (c[0] as u32).wrapping_mul(73_856_093)
+                    ^ (c[1] as u32).wrapping_mul(19_349_663)
+                    ^ (c[2] as u32).wrapping_mul(83_492_791);
+                h as usize & mask
+            }
+        }
+    }
 }
 
 impl ContactGrid {
     /// An empty grid.
     pub fn new() -> Self {
         Self::default()
-    }
-
-    #[inline]
-    fn hash(cell: [i32; 3], mask: usize) -> usize {
-        let h = (cell[0] as u32).wrapping_mul(73_856_093)
-            ^ (cell[1] as u32).wrapping_mul(19_349_663)
-            ^ (cell[2] as u32).wrapping_mul(83_492_791);
-        h as usize & mask
     }
 
     /// Adds the contact forces to every mobile mass with a radius in `mask`. With `exclude`
@@ -93,109 +126,166 @@ impl ContactGrid {
         par: &Parallelism,
     ) {
         let n = masses.len();
+        self.candidates = 0;
         let mut r_max = 0.0_f32;
-        let mut participants = 0usize;
+        let mut count = 0usize;
         for i in 0..n {
             if takes_part(masses, i, mask) {
                 r_max = r_max.max(masses.radius[i]);
-                participants += 1;
+                count += 1;
             }
         }
-        self.candidates = 0;
-        if participants < 2 || !r_max.is_finite() {
+        if count < 2 || !r_max.is_finite() {
             return;
         }
-        let size = (participants * 2).next_power_of_two();
-        let hash_mask = size - 1;
+        // Any pair in contact is closer than 2 r_max: it lies in neighbouring cells.
         let inv_cell = 1.0 / (2.0 * r_max);
-
-        // Cells, then a counting sort of the participants by bucket (stable: mass order).
-        self.cell.resize(n, [0; 3]);
-        self.bucket_of.resize(n, u32::MAX);
-        self.start.clear();
-        self.start.resize(size + 1, 0);
-        for i in 0..n {
-            if !takes_part(masses, i, mask) {
-                self.bucket_of[i] = u32::MAX;
-                continue;
-            }
-            let x = masses.state[i].position;
+        let cell_of = |x: V| {
             let mut c = [0i32; 3];
             for (d, cd) in c.iter_mut().enumerate().take(V::DIM) {
-                *cd = (x.coord(d) * inv_cell).floor() as i32;
+                // `as` saturates: far-away masses share the extreme cells, still correct.
+                *cd = ((x.coord(d) * inv_cell).floor() as i32).clamp(-(1 << 28), 1 << 28);
             }
-            self.cell[i] = c;
-            let b = Self::hash(c, hash_mask);
-            self.bucket_of[i] = b as u32;
-            self.start[b + 1] += 1;
+            c
+        };
+        let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
+        for i in 0..n {
+            if takes_part(masses, i, mask) {
+                let c = cell_of(masses.state[i].position);
+                for d in 0..3 {
+                    lo[d] = lo[d].min(c[d]);
+                    hi[d] = hi[d].max(c[d]);
+                }
+            }
         }
-        for b in 0..size {
+        let ext: [i64; 3] = core::array::from_fn(|d| i64::from(hi[d]) - i64::from(lo[d]) + 3);
+        let cells = ext[0].saturating_mul(ext[1]).saturating_mul(ext[2]);
+        let keys = if cells <= 8 * count as i64 + 1024 {
+            Keys::Dense {
+                lo,
+                stride: [1, ext[0], ext[0] * ext[1]],
+            }
+        } else {
+            Keys::Hashed {
+                mask: (count * 2).next_power_of_two() - 1,
+            }
+        };
+        let buckets = match keys {
+            Keys::Dense { .. } => cells as usize,
+            Keys::Hashed { mask } => mask + 1,
+        };
+
+        // Counting sort by key (stable: mass order within a cell).
+        self.key.clear();
+        self.start.clear();
+        self.start.resize(buckets + 1, 0);
+        let mut members = Vec::with_capacity(count);
+        for i in 0..n {
+            if takes_part(masses, i, mask) {
+                let k = keys.of(cell_of(masses.state[i].position));
+                self.key.push(k as u32);
+                self.start[k + 1] += 1;
+                members.push(i as u32);
+            }
+        }
+        for b in 0..buckets {
             self.start[b + 1] += self.start[b];
         }
-        self.sorted.resize(participants, 0);
+        self.sorted.resize(count, 0);
         let mut fill = self.start.clone();
-        for i in 0..n {
-            let b = self.bucket_of[i];
-            if b != u32::MAX {
-                self.sorted[fill[b as usize] as usize] = i as u32;
-                fill[b as usize] += 1;
-            }
+        for (&i, &k) in members.iter().zip(&self.key) {
+            self.sorted[fill[k as usize] as usize] = i;
+            fill[k as usize] += 1;
+        }
+        let at = |i: u32| {
+            let s = masses.state[i as usize];
+            (
+                s.position.to_vec3().to_array(),
+                s.velocity.to_vec3().to_array(),
+            )
+        };
+        self.pos.clear();
+        self.vel.clear();
+        self.rad.clear();
+        self.cell.clear();
+        for &i in &self.sorted {
+            let (p, v) = at(i);
+            self.pos.push(p);
+            self.vel.push(v);
+            self.rad.push(masses.radius[i as usize]);
+            self.cell.push(cell_of(masses.state[i as usize].position));
         }
 
-        // Gather: each mobile participant sums the forces of its neighbours, in cell order.
-        let (cell, start, sorted) = (&self.cell, &self.start, &self.sorted);
-        let (state, radius, inv_mass, bucket_of) = (
-            &masses.state,
-            &masses.radius,
-            &masses.inv_mass,
-            &self.bucket_of,
+        // Gather, in cell order: each participant sums its neighbours' forces, row by row.
+        self.acc.clear();
+        self.acc.resize(count, ([0.0; 3], 0));
+        let (sorted, pos, vel, rad, cell, start) = (
+            &self.sorted,
+            &self.pos,
+            &self.vel,
+            &self.rad,
+            &self.cell,
+            &self.start,
         );
+        let inv_mass = &masses.inv_mass;
         let span = |d: usize| if d < V::DIM { -1..=1 } else { 0..=0 };
-        let candidates = std::sync::atomic::AtomicU64::new(0);
-        par.for_each(&mut masses.force, |i, f| {
-            if bucket_of[i] == u32::MAX || inv_mass[i] <= 0.0 {
+        let vec = |a: [f32; 3]| V::from_vec3(a.into());
+        par.for_each(&mut self.acc, |k, out| {
+            let i = sorted[k];
+            if inv_mass[i as usize] <= 0.0 {
                 return;
             }
-            let (si, ri, ci) = (state[i], radius[i], cell[i]);
+            let (xi, vi, ri, ci) = (vec(pos[k]), vec(vel[k]), rad[k], cell[k]);
             let mut acc = V::ZERO;
-            let mut tested = 0u64;
-            for ox in span(0) {
+            let mut local = 0u32;
+            let mut visit = |range: core::ops::Range<usize>, check: Option<[i32; 3]>| {
+                for m in range {
+                    if m == k || check.is_some_and(|c| cell[m] != c) {
+                        continue;
+                    }
+                    local += 1;
+                    let Some(f) = law.force(xi, vi, ri, vec(pos[m]), vec(vel[m]), rad[m]) else {
+                        continue;
+                    };
+                    if let Some((incidence, ends)) = exclude
+                        && linked(incidence, ends, i as usize, sorted[m])
+                    {
+                        continue;
+                    }
+                    acc += f;
+                }
+            };
+            for oz in span(2) {
                 for oy in span(1) {
-                    for oz in span(2) {
-                        let c = [ci[0] + ox, ci[1] + oy, ci[2] + oz];
-                        let b = Self::hash(c, hash_mask);
-                        for &j in &sorted[start[b] as usize..start[b + 1] as usize] {
-                            let ju = j as usize;
-                            // Another cell in the same bucket, or `i` itself.
-                            if ju == i || cell[ju] != c {
-                                continue;
-                            }
-                            tested += 1;
-                            let sj = state[ju];
-                            let Some(fij) = law.force(
-                                si.position,
-                                si.velocity,
-                                ri,
-                                sj.position,
-                                sj.velocity,
-                                radius[ju],
-                            ) else {
-                                continue;
+                    match keys {
+                        Keys::Dense { .. } => {
+                            // Cells x-1, x, x+1 of this row are consecutive keys.
+                            let row = keys.of([ci[0], ci[1] + oy, ci[2] + oz]);
+                            let (a, b) = if V::DIM >= 1 {
+                                (row - 1, row + 2)
+                            } else {
+                                (row, row + 1)
                             };
-                            if let Some((incidence, ends)) = exclude
-                                && linked(incidence, ends, i, j)
-                            {
-                                continue;
+                            visit(start[a] as usize..start[b] as usize, None);
+                        }
+                        Keys::Hashed { .. } => {
+                            for ox in span(0) {
+                                let c = [ci[0] + ox, ci[1] + oy, ci[2] + oz];
+                                let b = keys.of(c);
+                                // Another cell may share the bucket: check it.
+                                visit(start[b] as usize..start[b + 1] as usize, Some(c));
                             }
-                            acc += fij;
                         }
                     }
                 }
             }
-            candidates.fetch_add(tested, std::sync::atomic::Ordering::Relaxed);
-            *f += acc;
+            *out = (acc.to_vec3().to_array(), local);
         });
-        self.candidates = candidates.into_inner();
+        self.candidates = 0;
+        for (&i, &(f, tested)) in self.sorted.iter().zip(&self.acc) {
+            masses.force[i as usize] += vec(f);
+            self.candidates += u64::from(tested);
+        }
     }
 }
 
@@ -266,12 +356,18 @@ mod tests {
         m
     }
 
-    fn compare<V: Vector>(n: usize, side: f32) -> (f32, u64) {
+    fn compare<V: Vector>(n: usize, side: f32, outlier: bool) -> (f32, u64) {
         let law = ContactLaw {
             stiffness: 1000.0,
             damping: 0.5,
         };
         let mut grid_model = random_model::<V>(n, side, 7);
+        if outlier {
+            // A far-away mass makes the bounding box too sparse for dense keys: the hash path.
+            let far = V::from_vec3(Vec3::splat(1e5));
+            let i = grid_model.add_particle(1.0, far, V::ZERO).unwrap() as usize;
+            grid_model.masses.radius[i] = 0.01;
+        }
         let mut brute_model = grid_model.clone();
         let mut grid = ContactGrid::new();
         let par = Parallelism::Sequential;
@@ -296,18 +392,22 @@ mod tests {
 
     #[test]
     fn grid_equals_brute_force_on_1k_random_particles_2d() {
-        let (worst, candidates) = compare::<Vec2>(1000, 1.0);
-        assert!(worst < 1e-5, "relative difference {worst}");
-        assert!(
-            candidates < 1000 * 999 / 10,
-            "the grid prunes ({candidates} pairs tested)"
-        );
+        for outlier in [false, true] {
+            let (worst, candidates) = compare::<Vec2>(1000, 1.0, outlier);
+            assert!(worst < 1e-5, "relative difference {worst}");
+            assert!(
+                candidates < 1000 * 999 / 10,
+                "the grid prunes ({candidates} pairs tested)"
+            );
+        }
     }
 
     #[test]
     fn grid_equals_brute_force_on_1k_random_particles_3d() {
-        let (worst, _) = compare::<Vec3>(1000, 0.4);
-        assert!(worst < 1e-5, "relative difference {worst}");
+        for outlier in [false, true] {
+            let (worst, _) = compare::<Vec3>(1000, 0.4, outlier);
+            assert!(worst < 1e-5, "relative difference {worst}");
+        }
     }
 
     #[test]
