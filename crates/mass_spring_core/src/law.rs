@@ -160,9 +160,9 @@ impl Elastic {
             Elastic::Hooke { stiffness, .. } | Elastic::Piecewise { stiffness, .. } => stiffness,
             Elastic::Power {
                 stiffness,
-                exponent,
+                exponent: 1.0,
                 ..
-            } if exponent == 1.0 => stiffness,
+            } => stiffness,
             _ => 0.0,
         }
     }

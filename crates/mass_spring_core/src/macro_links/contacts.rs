@@ -261,12 +261,7 @@ impl ContactGrid {
                         Keys::Dense { .. } => {
                             // Cells x-1, x, x+1 of this row are consecutive keys.
                             let row = keys.of([ci[0], ci[1] + oy, ci[2] + oz]);
-                            let (a, b) = if V::DIM >= 1 {
-                                (row - 1, row + 2)
-                            } else {
-                                (row, row + 1)
-                            };
-                            visit(start[a] as usize..start[b] as usize, None);
+                            visit(start[row - 1] as usize..start[row + 2] as usize, None);
                         }
                         Keys::Hashed { .. } => {
                             for ox in span(0) {
@@ -303,7 +298,7 @@ pub fn brute_force_contacts<V: Vector>(
         .collect();
     let (state, radius, inv_mass) = (&masses.state, &masses.radius, &masses.inv_mass);
     par.for_each(&mut masses.force, |i, f| {
-        if inv_mass[i] <= 0.0 || !parts.binary_search(&(i as u32)).is_ok() {
+        if inv_mass[i] <= 0.0 || parts.binary_search(&(i as u32)).is_err() {
             return;
         }
         let si = state[i];
