@@ -44,6 +44,25 @@ fn wind_drags_masses_to_its_velocity_with_gusts_around_it() {
     assert!((gusty.at(Vec3::ZERO, 0.75) - w * 0.5).length() < 1e-5);
 }
 
+#[test]
+fn a_user_wind_field_of_position_and_time() {
+    // A shear wind w = (y, 0): a leaf at height 2 is carried at 2 m/s, one at 0 stays.
+    let mut app = headless_app::<Vec2>(1000.0, 1);
+    let mut wind = Wind::constant(Vec2::ZERO, 4.0);
+    wind.field = Some(std::sync::Arc::new(|x: Vec2, _t: f32| Vec2::new(x.y, 0.0)));
+    app.insert_resource(wind);
+    let high = spawn(&mut app, PMat::particle(0.1, Vec2::new(0.0, 2.0)));
+    let low = spawn(&mut app, PMat::particle(0.1, Vec2::ZERO));
+    run_until(&mut app, 1000); // 40 time constants m / c
+    let v = |e| app.world().get::<PMat<Vec2>>(e).unwrap().velocity;
+    assert!(
+        (v(high) - Vec2::new(2.0, 0.0)).length() < 1e-4,
+        "{}",
+        v(high)
+    );
+    assert_eq!(v(low), Vec2::ZERO);
+}
+
 /// Sums of the solver forces on two triangles' corners, read after the macro-links, per step.
 #[derive(Resource)]
 struct Probe([Entity; 3], [Entity; 3], Vec<(Vec3, Vec3)>);

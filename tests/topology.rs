@@ -218,3 +218,24 @@ fn a_diverging_model_pauses_and_never_writes_nan() {
         p.position
     );
 }
+
+#[test]
+fn a_link_whose_ends_coincide_gives_no_nan() {
+    let mut app = headless_app::<Vec3>(1000.0, 1);
+    let a = spawn(&mut app, PMat::particle(1.0, Vec3::ONE));
+    let b = spawn(&mut app, PMat::particle(1.0, Vec3::ONE));
+    // d = 0 at the start and a rest length of 0.5: the direction is undefined, the force zero.
+    spawn(
+        &mut app,
+        Link::spring_damper(a, b)
+            .stiffness(100.0)
+            .damping(1.0)
+            .rest_length(0.5),
+    );
+    spawn(&mut app, Link::attractor(a, b, 1.0, 0.0));
+    run_until(&mut app, 100);
+    for e in [a, b] {
+        let p = app.world().get::<PMat<Vec3>>(e).unwrap();
+        assert_eq!(p.position, Vec3::ONE, "no force, no motion, no NaN");
+    }
+}
