@@ -5,6 +5,7 @@
 //! mass, in link order) exists only so that forces can be gathered per mass in parallel without
 //! two threads ever writing the same mass.
 
+use crate::integrator::Scratch;
 use crate::law::LinkLaw;
 use crate::vector::Vector;
 
@@ -32,6 +33,11 @@ pub struct MassTable<V> {
     pub radius: Vec<f32>,
     /// Macro-link groups of each mass (a bit mask; a macro-link acts on `groups & mask != 0`).
     pub groups: Vec<u32>,
+    /// True for a mass whose velocity was just set (added or edited): LeapFrog gives it the
+    /// half-step start.
+    pub fresh: Vec<bool>,
+    /// Scratch tables of the integrators.
+    pub scratch: Scratch<V>,
 }
 
 impl<V: Vector> MassTable<V> {
@@ -266,6 +272,7 @@ impl<V: Vector> Model<V> {
         self.masses.inv_mass.push(1.0 / mass);
         self.masses.radius.push(0.0);
         self.masses.groups.push(ALL_GROUPS);
+        self.masses.fresh.push(true);
         self.incidence_stale = true;
         Ok(i)
     }
@@ -326,6 +333,11 @@ impl<V: Vector> Model<V> {
             self.incidence = Incidence::new(self.masses.len(), &self.links.ends);
             self.incidence_stale = false;
         }
+    }
+
+    pub(crate) fn parts_mut_scratch(&mut self) -> (&mut MassTable<V>, &LinkTable<V>, &Incidence) {
+        self.refresh_incidence();
+        (&mut self.masses, &self.links, &self.incidence)
     }
 
     /// The mass and link tables with the incidence (refreshed first), borrowed together.

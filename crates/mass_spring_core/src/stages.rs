@@ -73,8 +73,8 @@ impl<V: Vector> Model<V> {
         });
     }
 
-    /// One whole step without Bevy: forces (gravity `g` if given, then links) and integration.
-    /// Returns false if the state became non-finite.
+    /// One whole step without Bevy: for each of the scheme's passes, forces (gravity `g` if
+    /// given, then links) and integration. Returns false if the state became non-finite.
     pub fn step(
         &mut self,
         h: f32,
@@ -82,12 +82,16 @@ impl<V: Vector> Model<V> {
         par: &Parallelism,
         gravity: Option<V>,
     ) -> bool {
-        self.clear_forces(par);
-        if let Some(g) = gravity {
-            apply_gravity(&mut self.masses, g, par);
+        let mut finite = true;
+        for pass in 0..integrator.passes() {
+            self.clear_forces(par);
+            if let Some(g) = gravity {
+                apply_gravity(&mut self.masses, g, par);
+            }
+            self.distribute_link_forces(par);
+            finite &= integrator.integrate_pass(self, pass, h, par);
         }
-        self.distribute_link_forces(par);
-        integrator.integrate(&mut self.masses, h, par)
+        finite
     }
 }
 
