@@ -7,36 +7,51 @@ use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
 use common::*;
 
-#[test]
-fn free_fall_matches_g_t2_over_2_plus_the_leapfrog_offset() {
-    let fe = 100.0_f32;
-    let g = 9.81_f64;
-    let mut app = headless_app::<Vec2>(fe, 1);
-    app.insert_resource(Gravity(Vec2::new(0.0, -9.81)));
+/// Heights of a ball dropped from rest under gravity, after each step.
+fn free_fall(integrator: Integrator, fe: f32) -> Vec<f64> {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        MassSpringPlugin2d::default()
+            .sample_rate(fe)
+            .threads(1)
+            .integrator(integrator),
+    ))
+    .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(FRAME))
+    .insert_resource(Gravity(Vec2::new(0.0, -9.81)));
     let ball = spawn(&mut app, PMat::particle(0.5, Vec2::ZERO));
     trace::<Vec2>(&mut app, ball);
     run_until(&mut app, 200);
+    traced::<Vec2>(&app)
+        .iter()
+        .map(|p| f64::from(p.y))
+        .collect()
+}
+
+#[test]
+fn free_fall_is_exact_with_leapfrog_and_offset_by_o_h_with_symplectic_euler() {
+    let (fe, g) = (100.0_f32, 9.81_f64);
     let h = 1.0 / f64::from(fe);
-    for (i, p) in traced::<Vec2>(&app).iter().enumerate().skip(9).step_by(10) {
-        let n = (i + 1) as f64;
-        let t = n * h;
-        // v(n+½) = (n+1) g h and x(n) = h Σ v: x = g t (t + h) / 2 — the continuous g t²/2 plus
-        // the O(h) offset g h t / 2 of a scheme started with v(−½) = 0.
-        let exact_discrete = -g * t * (t + h) / 2.0;
-        let continuous = -g * t * t / 2.0;
-        let y = f64::from(p.y);
+    let leapfrog = free_fall(Integrator::LeapFrog, fe);
+    let euler = free_fall(Integrator::SymplecticEuler, fe);
+    for n in (10..=200).step_by(10) {
+        let t = n as f64 * h;
         // f32 round-off of n additions x += h v, each within one ulp.
-        let rounding = n * f64::from(f32::EPSILON) * exact_discrete.abs();
+        let rounding = n as f64 * f64::from(f32::EPSILON) * g * t * t / 2.0;
+        // LeapFrog starts with the half step v(h/2) = v0 + (h/2) a0: x(n) = g t² / 2 exactly.
+        let y = leapfrog[n - 1];
         assert!(
-            (y - exact_discrete).abs() < rounding,
-            "step {n}: y = {y}, discrete {exact_discrete}"
+            (y + g * t * t / 2.0).abs() < rounding,
+            "LeapFrog step {n}: {y}"
         );
+        // Symplectic Euler starts with a full kick: x(n) = g t (t + h) / 2, an O(h) offset
+        // g h t / 2 from the continuous solution.
+        let y = euler[n - 1];
         assert!(
-            ((y - continuous) - (-g * h * t / 2.0)).abs() < rounding,
-            "the offset from g t²/2 is g h t / 2"
+            (y + g * t * (t + h) / 2.0).abs() < rounding,
+            "Euler step {n}: {y}"
         );
         assert!(g * h * t / 2.0 > 20.0 * rounding, "the offset is resolved");
-        assert_eq!(p.x, 0.0);
     }
 }
 

@@ -220,7 +220,8 @@ fn external_forces_constant_and_from_a_function() {
     let n = steps(&app) as f32;
     let h = 1e-3_f32;
     let v = app.world().get::<PMat<Vec2>>(pushed).unwrap().velocity;
-    assert!((v - f / 2.0 * n * h).length() < 1e-4, "{v}");
+    // LeapFrog: a half kick first, then full ones: v = (F/m) (n - 1/2) h.
+    assert!((v - f / 2.0 * (n - 0.5) * h).length() < 1e-4, "{v}");
     let v = app.world().get::<PMat<Vec2>>(ramped).unwrap().velocity;
     let expected = h * h * n * (n - 1.0) / 2.0;
     assert!(

@@ -74,9 +74,10 @@ fn systems_between_sets_see_each_stage() {
     // Links: weight + spring, F = -k (d - l0) on the bob (end b).
     let spring = -k * (x0 - 1.0);
     assert!((first[2].1 - (m * g + spring)).abs() < 1e-4);
-    // Integrate: the solver moved, the component has not yet.
+    // Integrate: the solver moved (LeapFrog's half-step start: v = (h/2) F/m), the component
+    // has not yet.
     let h = 1.0 / fe;
-    let v = h * (m * g + spring) / m;
+    let v = 0.5 * h * (m * g + spring) / m;
     assert!((first[3].2 - (x0 + h * v)).abs() < 1e-6);
     assert_eq!(first[3].3, x0);
     // Writeback: the component caught up.

@@ -174,7 +174,8 @@ fn bad_input_is_reported_and_the_rest_simulates() {
     // The good particle falls freely.
     let y = world.get::<PMat<Vec3>>(good).unwrap().position.y;
     let n = steps(&app) as f32;
-    let expected = 1.0 - 9.81 * 1e-6 * n * (n + 1.0) / 2.0;
+    // LeapFrog from rest: y = 1 - g t² / 2 exactly.
+    let expected = 1.0 - 9.81 * 1e-6 * n * n / 2.0;
     assert!((y - expected).abs() < 1e-4, "{y} vs {expected}");
 
     // Fixing the mass brings it (and its link) into the simulation.

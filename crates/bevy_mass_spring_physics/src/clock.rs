@@ -40,6 +40,8 @@ pub struct MassSpringClock {
     dropped_this_frame: bool,
     behind: bool,
     last_in_run: bool,
+    pass: u32,
+    passes: u32,
 }
 
 impl MassSpringClock {
@@ -58,6 +60,8 @@ impl MassSpringClock {
             dropped_this_frame: false,
             behind: false,
             last_in_run: true,
+            pass: 0,
+            passes: 1,
         }
     }
 
@@ -96,6 +100,22 @@ impl MassSpringClock {
     /// True during the last step of a run (write-back to `Transform` happens then only).
     pub fn is_last_step_of_run(&self) -> bool {
         self.last_in_run
+    }
+
+    /// The force pass within the current step (`0` for one-pass schemes; RK4 makes four).
+    pub fn pass(&self) -> u32 {
+        self.pass
+    }
+
+    /// True during the last force pass of the step (topology and write-back run then only).
+    pub fn is_last_pass(&self) -> bool {
+        self.pass + 1 >= self.passes
+    }
+
+    /// Asks for at least `passes` force passes in the current step (each world's sync-in asks
+    /// for its integrator's).
+    pub(crate) fn request_passes(&mut self, passes: u32) {
+        self.passes = self.passes.max(passes);
     }
 
     /// Pauses the simulation.
@@ -154,6 +174,14 @@ impl MassSpringClock {
 
     pub(crate) fn begin_step(&mut self, last_in_run: bool) {
         self.last_in_run = last_in_run;
+        self.pass = 0;
+        self.passes = 1;
+    }
+
+    /// Moves to the next pass; false when the step is complete.
+    pub(crate) fn next_pass(&mut self) -> bool {
+        self.pass += 1;
+        self.pass < self.passes
     }
 
     pub(crate) fn end_step(&mut self) {

@@ -6,6 +6,7 @@ use core::marker::PhantomData;
 use bevy::app::FixedUpdate;
 use bevy::ecs::schedule::{InternedScheduleLabel, ScheduleLabel, SingleThreadedExecutor};
 use bevy::prelude::*;
+use mass_spring_core::Integrator;
 
 use crate::clock::{MassSpringClock, SimulationBehind, StepMode};
 use crate::dimension::PhysicsVector;
@@ -21,7 +22,8 @@ use crate::schedule::{
     MassSpringSchedule, MassSpringSystems, StepSimulation, run_simulation, start_frame,
 };
 use crate::solver::{
-    MassSpringSolver, break_links, distribute_link_forces, integrate, sync_in, writeback,
+    MassSpringSolver, break_links, distribute_link_forces, in_pass, integrate, last_pass, sync_in,
+    writeback,
 };
 
 /// The mass-spring physics of one dimension `V` (`f32`, `Vec2` or `Vec3`).
@@ -40,6 +42,7 @@ pub struct MassSpringPlugin<V: PhysicsVector> {
     threads: usize,
     mode: StepMode,
     max_steps_per_frame: Option<u32>,
+    integrator: Integrator,
     _dimension: PhantomData<fn() -> V>,
 }
 
@@ -59,6 +62,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             threads: 1,
             mode: StepMode::RealTime,
             max_steps_per_frame: None,
+            integrator: Integrator::LeapFrog,
             _dimension: PhantomData,
         }
     }
@@ -84,6 +88,13 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
     /// instead of following its clock.
     pub fn headless(mut self, steps_per_run: u32) -> Self {
         self.mode = StepMode::Headless { steps_per_run };
+        self
+    }
+
+    /// Chooses the integration scheme (LeapFrog by default; change it later with
+    /// [`MassSpringSolver::set_integrator`]).
+    pub fn integrator(mut self, integrator: Integrator) -> Self {
+        self.integrator = integrator;
         self
     }
 
@@ -150,7 +161,9 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
                 .add_systems(First, start_frame)
                 .add_systems(self.schedule, run_simulation.in_set(StepSimulation));
         }
-        app.insert_resource(MassSpringSolver::<V>::new(self.threads))
+        let mut solver = MassSpringSolver::<V>::new(self.threads);
+        solver.set_integrator(self.integrator);
+        app.insert_resource(solver)
             .register_type::<PMat<V>>()
             .register_type::<MassIndex>()
             .register_type::<Ground<V>>()
@@ -170,11 +183,20 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
                         apply_external_forces::<V>,
                     )
                         .chain()
-                        .in_set(MassSpringSystems::MacroLinks),
-                    distribute_link_forces::<V>.in_set(MassSpringSystems::Links),
-                    integrate::<V>.in_set(MassSpringSystems::Integrate),
-                    break_links::<V>.in_set(MassSpringSystems::Topology),
-                    writeback::<V>.in_set(MassSpringSystems::Writeback),
+                        .in_set(MassSpringSystems::MacroLinks)
+                        .run_if(in_pass::<V>),
+                    distribute_link_forces::<V>
+                        .in_set(MassSpringSystems::Links)
+                        .run_if(in_pass::<V>),
+                    integrate::<V>
+                        .in_set(MassSpringSystems::Integrate)
+                        .run_if(in_pass::<V>),
+                    break_links::<V>
+                        .in_set(MassSpringSystems::Topology)
+                        .run_if(last_pass),
+                    writeback::<V>
+                        .in_set(MassSpringSystems::Writeback)
+                        .run_if(last_pass),
                 ),
             );
     }

@@ -28,6 +28,10 @@ pub struct MassSpringSchedule;
 ///
 /// Stage 4 waits for all of stage 3: that barrier is the only ordering the seed's explicit
 /// schemes need. Put your own systems between stages with `.after(…)` / `.before(…)`.
+///
+/// Schemes that evaluate forces more than once per step (RK4: 4, velocity Verlet: 2) run the
+/// schedule once per pass ([`MassSpringClock::pass`]): stages 2–4 run every pass, `SyncIn` takes
+/// edits on the first pass only, and `Topology` and `Writeback` run on the last.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MassSpringSystems {
     /// Component edits and topology changes reach the solver.
@@ -73,7 +77,13 @@ pub fn run_steps(world: &mut World, steps: u32) {
             clock.begin_step(k + 1 == steps);
             clock.paused
         };
-        world.run_schedule(MassSpringSchedule);
+        // One pass per force evaluation the integrators need (RK4: four).
+        loop {
+            world.run_schedule(MassSpringSchedule);
+            if !world.resource_mut::<MassSpringClock>().next_pass() {
+                break;
+            }
+        }
         let mut clock = world.resource_mut::<MassSpringClock>();
         clock.end_step();
         if clock.paused && !was_paused {

@@ -215,6 +215,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         }
         let masses = &mut self.model.masses;
         masses.radius[i] = pmat.radius;
+        // A velocity set by the user is synchronous: LeapFrog restarts with a half step.
+        masses.fresh[i] |= masses.state[i].velocity != pmat.velocity.to_dense();
         masses.state[i] = State {
             position: pmat.position.to_dense(),
             velocity: pmat.velocity.to_dense(),
@@ -296,6 +298,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                 Ok(i) => {
                     self.reported.remove(&entity);
                     self.inert.push(false);
+                    // Only a PMat never simulated before gets LeapFrog's half-step start.
+                    self.model.masses.fresh[i as usize] = *index == MassIndex::NONE;
                     self.model.masses.radius[i as usize] = pmat.radius;
                     if let Some(groups) = groups {
                         self.model.masses.groups[i as usize] = groups.0;
@@ -387,7 +391,7 @@ fn valid_radius(radius: f32) -> bool {
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub(crate) fn sync_in<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
-    clock: Res<MassSpringClock>,
+    mut clock: ResMut<MassSpringClock>,
     mut pmats: ParamSet<(
         Query<(Entity, &PMat<V>, &MassIndex), Changed<PMat<V>>>,
         Query<PMatRow<V>>,
@@ -402,6 +406,14 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     mut errors: MessageWriter<ModelError>,
 ) {
     let solver = &mut *solver;
+    if clock.pass() > 0 {
+        // A later pass of a multi-pass scheme: only the forces start afresh.
+        if clock.pass() < solver.integrator.passes() {
+            solver.model.clear_forces(&solver.par);
+        }
+        return;
+    }
+    clock.request_passes(solver.integrator.passes());
     let h = clock.h();
     let mut relaw = solver.h != h;
     solver.h = h;
@@ -486,6 +498,19 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     solver.model.clear_forces(&solver.par);
 }
 
+/// Run condition: this world takes part in the current pass (its integrator needs it).
+pub(crate) fn in_pass<V: PhysicsVector>(
+    solver: Res<MassSpringSolver<V>>,
+    clock: Res<MassSpringClock>,
+) -> bool {
+    clock.pass() < solver.integrator.passes()
+}
+
+/// Run condition: the last pass of the step.
+pub(crate) fn last_pass(clock: Res<MassSpringClock>) -> bool {
+    clock.is_last_pass()
+}
+
 /// `Links`: every link computes its force, every mass gathers those of its links.
 pub(crate) fn distribute_link_forces<V: PhysicsVector>(mut solver: ResMut<MassSpringSolver<V>>) {
     let solver = &mut *solver;
@@ -499,9 +524,10 @@ pub(crate) fn integrate<V: PhysicsVector>(
     mut diverged: MessageWriter<SimulationDiverged>,
 ) {
     let solver = &mut *solver;
-    let finite = solver
-        .integrator
-        .integrate(&mut solver.model.masses, solver.h, &solver.par);
+    let finite =
+        solver
+            .integrator
+            .integrate_pass(&mut solver.model, clock.pass(), solver.h, &solver.par);
     if !finite {
         let step = clock.steps();
         error!(
