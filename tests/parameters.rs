@@ -83,3 +83,44 @@ fn a_2d_model_stores_two_coordinates() {
     // position, velocity, mass, radius
     assert_eq!(size_of::<PMat<Vec2>>(), 6 * size_of::<f32>());
 }
+
+#[test]
+fn a_link_tuned_to_a_frequency_rings_at_it_whatever_fe() {
+    // 40 Hz at Fe = 1000 and at Fe = 300: LeapFrog's warping is compensated exactly.
+    for fe in [1000.0_f32, 300.0] {
+        let mut app = headless_app::<f32>(fe, 1);
+        let anchor = spawn(&mut app, PMat::fixed(0.0_f32));
+        let bob = spawn(&mut app, PMat::particle(0.7, 1.05_f32));
+        spawn(
+            &mut app,
+            Link::spring(anchor, bob).frequency(40.0).rest_length(1.0),
+        );
+        trace::<f32>(&mut app, bob);
+        run_until(&mut app, (fe * 2.0) as u64);
+        let x: Vec<f64> = traced::<f32>(&app).iter().map(|&x| f64::from(x)).collect();
+        let f = f64::from(fe) / measured_period(&x, 1.0);
+        assert!((f - 40.0).abs() < 40.0 * 1e-4, "Fe = {fe}: rings at {f} Hz");
+    }
+}
+
+#[test]
+fn a_critically_damped_link_does_not_overshoot() {
+    let mut app = headless_app::<f32>(1000.0, 1);
+    let anchor = spawn(&mut app, PMat::fixed(0.0_f32));
+    let bob = spawn(&mut app, PMat::particle(2.0, 1.2_f32));
+    spawn(
+        &mut app,
+        Link::spring(anchor, bob)
+            .frequency(5.0)
+            .damping_ratio(1.0)
+            .rest_length(1.0),
+    );
+    trace::<f32>(&mut app, bob);
+    run_until(&mut app, 2000);
+    let x = traced::<f32>(&app);
+    assert!(
+        x.iter().all(|&x| x >= 1.0 - 1e-5),
+        "no overshoot below the rest length"
+    );
+    assert!((x.last().unwrap() - 1.0).abs() < 1e-4, "settled");
+}

@@ -2,7 +2,7 @@
 //! attractor), optionally conditional (active below or above a length) or breakable (rupture).
 
 use bevy::prelude::*;
-use mass_spring_core::units::{damping_from_za, stiffness_from_ka};
+use mass_spring_core::units::{damping_from_za, ka_for_frequency, stiffness_from_ka};
 use mass_spring_core::{Activity, Elastic, LinkLaw, Rupture as CoreRupture};
 
 /// A link parameter as the user gave it: physical, or algorithmic (resolved with `h = 1/Fe` and
@@ -13,20 +13,31 @@ pub enum Param {
     Physical(f32),
     /// `Ka = h² k / m` for a stiffness, `Za = h z / m` for a damping.
     Algorithmic(f32),
+    /// For a stiffness: the LeapFrog oscillation frequency (Hz) of the mass on this spring alone,
+    /// exact whatever `Fe` (`Ka = 4 sin²(π f / Fe)`).
+    Frequency(f32),
+    /// For a damping: the damping ratio `ζ = z / (2 sqrt(k m))` against this link's stiffness.
+    DampingRatio(f32),
 }
 
 impl Param {
+    /// `k`; NaN for a parameter that is not a stiffness (reported as invalid).
     fn stiffness(self, mass: f32, h: f32) -> f32 {
         match self {
             Param::Physical(k) => k,
             Param::Algorithmic(ka) => stiffness_from_ka(ka, mass, h),
+            Param::Frequency(f) => stiffness_from_ka(ka_for_frequency(f, 1.0 / h), mass, h),
+            Param::DampingRatio(_) => f32::NAN,
         }
     }
 
-    fn damping(self, mass: f32, h: f32) -> f32 {
+    /// `z`, for a link of stiffness `k`; NaN for a parameter that is not a damping.
+    fn damping(self, mass: f32, h: f32, k: f32) -> f32 {
         match self {
             Param::Physical(z) => z,
             Param::Algorithmic(za) => damping_from_za(za, mass, h),
+            Param::DampingRatio(ratio) => 2.0 * ratio * (k * mass).sqrt(),
+            Param::Frequency(_) => f32::NAN,
         }
     }
 }
@@ -228,6 +239,19 @@ impl Link {
         self
     }
 
+    /// Sets the stiffness so that the mass alone on this spring oscillates at `frequency` Hz
+    /// under LeapFrog, exactly, at any `Fe` (`Ka = 4 sin²(π f / Fe)`).
+    pub fn frequency(mut self, frequency: f32) -> Self {
+        self.stiffness = Some(Param::Frequency(frequency));
+        self
+    }
+
+    /// Sets the damping from the damping ratio `ζ = z / (2 sqrt(k m))` (1: critical).
+    pub fn damping_ratio(mut self, ratio: f32) -> Self {
+        self.damping = Some(Param::DampingRatio(ratio));
+        self
+    }
+
     /// Sets the rest length `l0` (instead of the initial distance).
     pub fn rest_length(mut self, rest_length: f32) -> Self {
         self.rest_length = Some(rest_length);
@@ -323,7 +347,7 @@ impl Link {
                 rest_length,
             },
         };
-        let damping = self.damping.map(|z| z.damping(mass, h));
+        let damping = self.damping.map(|z| z.damping(mass, h, k.unwrap_or(0.0)));
         if elastic == Elastic::None && damping.is_none() {
             return None;
         }

@@ -29,6 +29,29 @@ pub fn za_from_damping(damping: f32, mass: f32, h: f32) -> f32 {
     h * damping / mass
 }
 
+/// The `Ka` that makes a mass on a spring to a fixed point oscillate at exactly `frequency` Hz
+/// under LeapFrog at sample rate `Fe` (undamped): `Ka = 4 sin²(π f / Fe)`, the inverse of the
+/// frequency warping `cos(ω_d h) = 1 - Ka/2`. Reachable up to `f = Fe/2` (`Ka = 4`).
+#[inline]
+pub fn ka_for_frequency(frequency: f32, sample_rate: f32) -> f32 {
+    let s = (core::f32::consts::PI * frequency / sample_rate).sin();
+    4.0 * s * s
+}
+
+/// The frequency (Hz) LeapFrog gives a mass on a spring of algorithmic stiffness `Ka` at sample
+/// rate `Fe`: `f = Fe/(2π) acos(1 - Ka/2)`.
+#[inline]
+pub fn leapfrog_frequency(ka: f32, sample_rate: f32) -> f32 {
+    sample_rate / core::f32::consts::TAU * (1.0 - ka / 2.0).clamp(-1.0, 1.0).acos()
+}
+
+/// The `Za` of damping ratio `ζ = z / (2 sqrt(k m))` for a spring of algorithmic stiffness `Ka`:
+/// `Za = 2 ζ sqrt(Ka)`.
+#[inline]
+pub fn za_for_damping_ratio(ratio: f32, ka: f32) -> f32 {
+    2.0 * ratio * ka.sqrt()
+}
+
 /// The mass a link's algorithmic parameters refer to: the mobile end's, or the lighter one when
 /// both ends are mobile (a fixed point has infinite mass). `None` when both ends are fixed.
 #[inline]
@@ -53,6 +76,18 @@ mod tests {
         let z = damping_from_za(0.01, m, h);
         assert!((z - 20.0).abs() < 1e-4, "z = Za m / h, got {z}");
         assert!((za_from_damping(z, m, h) - 0.01).abs() < 1e-8);
+    }
+
+    #[test]
+    fn frequency_helpers_invert_the_warping() {
+        let fe = 1000.0;
+        for f in [1.0_f32, 50.0, 200.0, 499.0] {
+            let ka = ka_for_frequency(f, fe);
+            assert!((leapfrog_frequency(ka, fe) - f).abs() < 1e-3 * f, "{f} Hz");
+        }
+        assert!((ka_for_frequency(fe / 2.0, fe) - 4.0).abs() < 1e-6);
+        // ζ = 1 at Ka = 0.04: Za = 0.4, i.e. z = 2 sqrt(k m).
+        assert!((za_for_damping_ratio(1.0, 0.04) - 0.4).abs() < 1e-7);
     }
 
     #[test]
