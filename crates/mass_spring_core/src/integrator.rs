@@ -292,8 +292,8 @@ fn implicit_euler<V: Vector>(
         }
     };
     // Right-hand side b = h (F + h K v).
-    for i in 0..n {
-        r[i] = masses.force[i] * h;
+    for (ri, &f) in r.iter_mut().zip(&masses.force) {
+        *ri = f * h;
     }
     for l in 0..links.len() {
         if !links.active[l] {
