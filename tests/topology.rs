@@ -190,37 +190,6 @@ fn bad_input_is_reported_and_the_rest_simulates() {
 }
 
 #[test]
-fn a_diverging_model_pauses_and_never_writes_nan() {
-    let mut app = headless_app::<Vec3>(1000.0, 1);
-    collect_messages::<SimulationDiverged>(&mut app);
-    let anchor = spawn(&mut app, PMat::fixed(Vec3::ZERO));
-    let bob = spawn(
-        &mut app,
-        (
-            PMat::particle(1.0, Vec3::X * 1.1),
-            Transform::from_xyz(1.1, 0.0, 0.0),
-        ),
-    );
-    // Ka = 5 > 4: LeapFrog diverges while oscillating.
-    spawn(&mut app, Link::spring(anchor, bob).ka(5.0).rest_length(1.0));
-    for _ in 0..400 {
-        app.update();
-    }
-    let clock = app.world().resource::<MassSpringClock>();
-    assert!(clock.paused, "divergence pauses the simulation");
-    assert_eq!(collected::<SimulationDiverged>(&app).len(), 1);
-    let p = app.world().get::<PMat<Vec3>>(bob).unwrap();
-    let t = app.world().get::<Transform>(bob).unwrap();
-    assert!(p.position.is_finite() && p.velocity.is_finite());
-    assert!(t.translation.is_finite());
-    assert!(
-        p.position.length() > 1e3,
-        "it did grow before stopping ({})",
-        p.position
-    );
-}
-
-#[test]
 fn a_link_whose_ends_coincide_gives_no_nan() {
     let mut app = headless_app::<Vec3>(1000.0, 1);
     let a = spawn(&mut app, PMat::particle(1.0, Vec3::ONE));

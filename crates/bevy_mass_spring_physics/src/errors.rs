@@ -65,14 +65,6 @@ impl core::fmt::Display for ModelError {
     }
 }
 
-/// Written when a step produced a non-finite state. The simulation pauses; components keep the
-/// last finite state (no NaN reaches them or a `Transform`), and resuming restarts from it.
-#[derive(Message, Clone, Copy, Debug, PartialEq)]
-pub struct SimulationDiverged {
-    /// The step that produced the non-finite state.
-    pub step: u64,
-}
-
 /// Written when a rupture link breaks. It acts no more from the next step on; it is then
 /// despawned or kept, marked `broken`, as its [`Rupture`](crate::link::Rupture) says.
 #[derive(Message, Clone, Copy, Debug, PartialEq)]

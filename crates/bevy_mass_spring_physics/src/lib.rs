@@ -27,6 +27,7 @@
 
 pub mod clock;
 pub mod dimension;
+pub mod divergence;
 pub mod errors;
 pub mod gravity;
 pub mod link;
@@ -38,7 +39,8 @@ pub mod solver;
 
 pub use clock::{MassSpringClock, SimulationBehind, StepMode};
 pub use dimension::PhysicsVector;
-pub use errors::{LinkBroken, ModelError, ModelErrorKind, SimulationDiverged};
+pub use divergence::{DivergenceCause, DivergencePolicy, SimulationDiverged};
+pub use errors::{LinkBroken, ModelError, ModelErrorKind};
 pub use gravity::Gravity;
 pub use link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
 pub use macro_links::{
@@ -54,12 +56,13 @@ pub use solver::MassSpringSolver;
 /// Everything a game needs to build and run a model.
 pub mod prelude {
     pub use crate::{
-        Condition, Contacts, Drag, ExternalForce, ForceFn, Gravity, Ground, Gust, Integrator, Link,
-        LinkBroken, LinkIndex, MacroLinkGroups, MassIndex, MassSpringClock, MassSpringPlugin,
-        MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule,
-        MassSpringSolver, MassSpringSystems, ModelError, ModelErrorKind, OnBreak, PMat, Param,
-        PhysicsVector, Plane, Response, Rupture, SimulationBehind, SimulationDiverged, StepMode,
-        StepSimulation, Wind, WindField, WindSurface,
+        Condition, Contacts, DivergenceCause, DivergencePolicy, Drag, ExternalForce, ForceFn,
+        Gravity, Ground, Gust, Integrator, Link, LinkBroken, LinkIndex, MacroLinkGroups, MassIndex,
+        MassSpringClock, MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d,
+        MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver, MassSpringSystems, ModelError,
+        ModelErrorKind, OnBreak, PMat, Param, PhysicsVector, Plane, Response, Rupture,
+        SimulationBehind, SimulationDiverged, StepMode, StepSimulation, Wind, WindField,
+        WindSurface,
     };
     pub use mass_spring_core::{BreakCause, Vector};
 }

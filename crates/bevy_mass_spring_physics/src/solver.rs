@@ -18,7 +18,10 @@ use mass_spring_core::{
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
-use crate::errors::{LinkBroken, ModelError, ModelErrorKind, SimulationDiverged};
+use crate::divergence::{
+    DivergenceCause, DivergencePolicy, DivergenceWatch, SimulationDiverged, classify,
+};
+use crate::errors::{LinkBroken, ModelError, ModelErrorKind};
 use crate::link::{Link, LinkIndex, OnBreak};
 use crate::macro_links::WindSurface;
 use crate::pmat::{MacroLinkGroups, MassIndex, PMat};
@@ -79,6 +82,7 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     pub(crate) surfaces: Vec<[u32; 3]>,
     rebuild: bool,
     reported: EntityHashSet,
+    watch: DivergenceWatch<V::Dense>,
 }
 
 impl<V: PhysicsVector> MassSpringSolver<V> {
@@ -101,6 +105,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             surfaces: Vec::new(),
             rebuild: true,
             reported: EntityHashSet::default(),
+            watch: DivergenceWatch::default(),
         }
     }
 
@@ -177,6 +182,27 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// velocity is half a step behind the positions, so this is approximate).
     pub fn energy(&self) -> f32 {
         self.model.kinetic_energy() + self.model.link_potential_energy()
+    }
+
+    /// Dense indices of the `n` mobile masses with the largest kinetic energy, largest first.
+    pub(crate) fn fastest_masses(&self, n: usize) -> Vec<usize> {
+        let masses = &self.model.masses;
+        let mut order: Vec<(f32, usize)> = (0..masses.len())
+            .filter(|&i| masses.inv_mass[i] > 0.0 && !self.inert[i])
+            .map(|i| {
+                let v2 = masses.state[i].velocity.length_squared();
+                (
+                    if v2.is_finite() {
+                        masses.mass[i] * v2
+                    } else {
+                        f32::INFINITY
+                    },
+                    i,
+                )
+            })
+            .collect();
+        order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        order.into_iter().take(n).map(|(_, i)| i).collect()
     }
 
     /// Rebuilds the dense tables from the components at the next step.
@@ -517,10 +543,13 @@ pub(crate) fn distribute_link_forces<V: PhysicsVector>(mut solver: ResMut<MassSp
     solver.model.distribute_link_forces(&solver.par);
 }
 
-/// `Integrate`: every mass updates its state. A non-finite result pauses the simulation.
+/// `Integrate`: every mass updates its state. After the last pass, the divergence watch: a
+/// non-finite state or a runaway of the kinetic energy stops the world as
+/// [`DivergencePolicy`] says and writes [`SimulationDiverged`].
 pub(crate) fn integrate<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
     mut clock: ResMut<MassSpringClock>,
+    policy: Option<Res<DivergencePolicy>>,
     mut diverged: MessageWriter<SimulationDiverged>,
 ) {
     let solver = &mut *solver;
@@ -528,17 +557,63 @@ pub(crate) fn integrate<V: PhysicsVector>(
         solver
             .integrator
             .integrate_pass(&mut solver.model, clock.pass(), solver.h, &solver.par);
-    if !finite {
-        let step = clock.steps();
-        error!(
-            "mass-spring: the state became non-finite at step {step}; simulation paused, \
-             components keep the last finite state"
-        );
-        clock.pause();
-        // Resuming restarts from the components, which hold the last finite state.
-        solver.rebuild = true;
-        diverged.write(SimulationDiverged { step });
+    if !clock.is_last_pass() {
+        return;
     }
+    let cause = if !finite {
+        Some(DivergenceCause::NonFinite)
+    } else {
+        let kinetic = solver.model.kinetic_energy();
+        let runaway = solver.watch.observe(kinetic, &solver.model.masses.state);
+        runaway.then(|| {
+            let fastest = solver.fastest_masses(5);
+            classify(&solver.model, &fastest, solver.h)
+        })
+    };
+    let Some(cause) = cause else {
+        return;
+    };
+    let step = clock.steps();
+    let fastest = solver.fastest_masses(5);
+    let masses: Vec<Entity> = fastest
+        .iter()
+        .filter_map(|&i| solver.mass_entity(i))
+        .collect();
+    let links: Vec<Entity> = (0..solver.model.links.len())
+        .filter(|&l| {
+            let [a, b] = solver.model.links.ends[l];
+            fastest.contains(&(a as usize)) || fastest.contains(&(b as usize))
+        })
+        .filter_map(|l| solver.link_entity(l))
+        .collect();
+    let policy = policy.map(|p| *p).unwrap_or_default();
+    error!(
+        "mass-spring: diverged at step {step}: {} (masses {masses:?}); {policy:?}",
+        cause.advice()
+    );
+    match policy {
+        DivergencePolicy::Pause => {
+            clock.pause();
+            // Resuming restarts from the components, which hold the last written finite state.
+            solver.rebuild = true;
+        }
+        DivergencePolicy::Reset => {
+            clock.pause();
+            if solver.watch.good.len() == solver.model.masses.len() {
+                solver.model.masses.state.clone_from(&solver.watch.good);
+            } else {
+                solver.rebuild = true;
+            }
+        }
+        DivergencePolicy::Continue => {}
+    }
+    solver.watch.reset();
+    diverged.write(SimulationDiverged {
+        step,
+        cause,
+        masses,
+        links,
+    });
 }
 
 /// `Topology`: rupture links whose length or force passed their threshold break for good; a
