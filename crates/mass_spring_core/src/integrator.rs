@@ -232,7 +232,7 @@ pub struct Scratch<V> {
 /// `K p` and `D p` for one link: the force on end `a` caused by the displacement `p_b - p_a`
 /// (stiffness) — the tangent of the elastic law at the current length.
 #[inline]
-fn link_stiffness_times<V: Vector>(elastic: &Elastic, delta: V, dp: V) -> V {
+pub(crate) fn link_stiffness_times<V: Vector>(elastic: &Elastic, delta: V, dp: V) -> V {
     let d = delta.length();
     if d <= 0.0 {
         return V::ZERO;

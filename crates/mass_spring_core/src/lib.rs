@@ -15,6 +15,7 @@ pub mod law;
 pub mod macro_links;
 pub mod model;
 pub mod parallel;
+pub mod stability;
 pub mod stages;
 pub mod units;
 pub mod vector;
@@ -27,4 +28,5 @@ pub use model::{
     validate_mass,
 };
 pub use parallel::Parallelism;
+pub use stability::{StabilityReport, predict};
 pub use vector::Vector;

@@ -1,0 +1,362 @@
+//! The stability predictor: is a model stable under an integrator at its sample rate, by how
+//! much, and what to change?
+//!
+//! The stability of a network is decided by its highest mode (DESIGN.md §2): the largest
+//! eigenvalue of `M⁻¹K` (stiffness) and of `M⁻¹D` (damping), linearised at the current state.
+//! In algorithmic units the highest mode is a single oscillator of `Ka = h² λ_K` and
+//! `Za = h λ_D`, whose stability under each scheme is exact: LeapFrog's recurrence roots,
+//! `|1 + hλ|` for explicit Euler, RK4's stability polynomial. Treating the two maxima as one mode
+//! is exact for proportional damping and conservative otherwise.
+//!
+//! The Gershgorin bound (`2 Σ k/m` over a mass's links: "the sum of `Ka` over a mass's links
+//! `< 2` is sufficient" for LeapFrog) is the cheap first test; when it is inconclusive, a Lanczos
+//! iteration estimates the largest eigenvalues (from below: near the boundary the estimate is
+//! slightly optimistic).
+
+use crate::integrator::Integrator;
+use crate::model::Model;
+use crate::vector::Vector;
+
+/// What the predictor found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StabilityReport {
+    /// `Ka` of the highest stiffness mode, `h² λ_max(M⁻¹K)`.
+    pub highest_mode_ka: f32,
+    /// `Za` of the highest damping mode, `h λ_max(M⁻¹D)`.
+    pub highest_mode_za: f32,
+    /// The `Ka` at which the highest mode becomes unstable, at its `Za`, for this integrator.
+    pub limit: f32,
+    /// True when the highest mode is stable.
+    pub stable: bool,
+    /// `1 - Ka / limit`: how far below the limit (negative: past it).
+    pub margin: f32,
+    /// True when the Gershgorin bound alone proved stability (no iteration was needed).
+    pub by_gershgorin: bool,
+    /// What to change, in words.
+    pub advice: String,
+}
+
+/// Spectral radius of one step of `integrator` on a single oscillator of `(ka, za)`.
+pub fn amplification(integrator: Integrator, ka: f32, za: f32) -> f64 {
+    let (ka, za) = (f64::from(ka), f64::from(za));
+    // Roots of the oscillator x'' + (z/m) x' + (k/m) x = 0 in units of 1/h: h λ.
+    let disc = za * za - 4.0 * ka;
+    let roots: [(f64, f64); 2] = if disc >= 0.0 {
+        let s = disc.sqrt();
+        [((-za + s) / 2.0, 0.0), ((-za - s) / 2.0, 0.0)]
+    } else {
+        let s = (-disc).sqrt();
+        [(-za / 2.0, s / 2.0), (-za / 2.0, -s / 2.0)]
+    };
+    let modulus = |(re, im): (f64, f64)| (re * re + im * im).sqrt();
+    let r = match integrator {
+        Integrator::LeapFrog | Integrator::SymplecticEuler | Integrator::VelocityVerlet => {
+            // r² - (2 - Ka - Za) r + (1 - Za) = 0
+            let b = 2.0 - ka - za;
+            let c = 1.0 - za;
+            let d = b * b - 4.0 * c;
+            if d >= 0.0 {
+                let s = d.sqrt();
+                ((b + s) / 2.0).abs().max(((b - s) / 2.0).abs())
+            } else {
+                c.abs().sqrt()
+            }
+        }
+        Integrator::ExplicitEuler => roots
+            .iter()
+            .map(|&(re, im)| modulus((1.0 + re, im)))
+            .fold(0.0, f64::max),
+        Integrator::Rk4 => roots
+            .iter()
+            .map(|&z| {
+                // 1 + z + z²/2 + z³/6 + z⁴/24, in complex arithmetic.
+                let mul =
+                    |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+                let z2 = mul(z, z);
+                let z3 = mul(z2, z);
+                let z4 = mul(z3, z);
+                modulus((
+                    1.0 + z.0 + z2.0 / 2.0 + z3.0 / 6.0 + z4.0 / 24.0,
+                    z.1 + z2.1 / 2.0 + z3.1 / 6.0 + z4.1 / 24.0,
+                ))
+            })
+            .fold(0.0, f64::max),
+        Integrator::ImplicitEuler { .. } => 0.0,
+    };
+    r
+}
+
+/// True when a single oscillator of `(ka, za)` is stable under `integrator`.
+pub fn oscillator_stable(integrator: Integrator, ka: f32, za: f32) -> bool {
+    // A hair of tolerance: the undamped LeapFrog oscillator sits exactly on |r| = 1.
+    amplification(integrator, ka, za) <= 1.0 + 1e-9
+}
+
+/// The largest `Ka` a single oscillator of damping `za` stands under `integrator`
+/// (`f32::INFINITY` for implicit Euler; 0 when no stiffness is stable at that damping).
+pub fn ka_limit(integrator: Integrator, za: f32) -> f32 {
+    if let Integrator::ImplicitEuler { .. } = integrator {
+        return f32::INFINITY;
+    }
+    let (mut lo, mut hi) = (0.0_f32, 64.0_f32);
+    if !oscillator_stable(integrator, 1e-6, za) {
+        return 0.0;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if oscillator_stable(integrator, mid, za) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// The Gershgorin bounds on `λ_max(M⁻¹K)` and `λ_max(M⁻¹D)`: per mobile mass, twice the sum of
+/// its links' stiffness (damping) over its mass.
+pub fn gershgorin<V: Vector>(model: &Model<V>) -> (f32, f32) {
+    let n = model.masses.len();
+    let (mut k, mut z) = (vec![0.0_f32; n], vec![0.0_f32; n]);
+    for (l, &[a, b]) in model.links.ends.iter().enumerate() {
+        let law = &model.links.law[l];
+        let (kl, zl) = (law.stiffness().abs(), law.damping());
+        for i in [a as usize, b as usize] {
+            k[i] += kl;
+            z[i] += zl;
+        }
+    }
+    let mut bound = (0.0_f32, 0.0_f32);
+    for i in 0..n {
+        let w = model.masses.inv_mass[i];
+        if w > 0.0 {
+            bound.0 = bound.0.max(2.0 * k[i] * w);
+            bound.1 = bound.1.max(2.0 * z[i] * w);
+        }
+    }
+    bound
+}
+
+/// `y = M^{-1/2} K M^{-1/2} x` (or the damping operator with `damping`), mobile masses only.
+fn apply_operator<V: Vector>(model: &Model<V>, damping: bool, x: &[V], y: &mut [V]) {
+    let masses = &model.masses;
+    let scale: Vec<f32> = masses.inv_mass.iter().map(|w| w.sqrt()).collect();
+    y.iter_mut().for_each(|v| *v = V::ZERO);
+    for (l, &[a, b]) in model.links.ends.iter().enumerate() {
+        let (a, b) = (a as usize, b as usize);
+        let law = &model.links.law[l];
+        let dx = x[b] * scale[b] - x[a] * scale[a];
+        let f = if damping {
+            dx * law.damping()
+        } else {
+            let delta = masses.state[b].position - masses.state[a].position;
+            crate::integrator::link_stiffness_times(&law.elastic, delta, dx)
+        };
+        // (K x)_a = -f (the restoring force on a is +f; K is the negated Jacobian)
+        y[a] -= f * scale[a];
+        y[b] += f * scale[b];
+    }
+}
+
+/// Largest eigenvalue of the symmetric operator by `iterations` Lanczos steps from a fixed
+/// pseudo-random start (deterministic), then bisection on the tridiagonal matrix.
+fn largest_eigenvalue<V: Vector>(model: &Model<V>, damping: bool, iterations: usize) -> f32 {
+    let n = model.masses.len();
+    let mobile: Vec<bool> = model.masses.inv_mass.iter().map(|&w| w > 0.0).collect();
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut rand = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+    };
+    let mut q: Vec<V> = (0..n)
+        .map(|i| {
+            if mobile[i] {
+                V::from_vec3(glam::Vec3::new(rand(), rand(), rand()))
+            } else {
+                V::ZERO
+            }
+        })
+        .collect();
+    let dot =
+        |a: &[V], b: &[V]| -> f64 { a.iter().zip(b).map(|(x, y)| f64::from(x.dot(*y))).sum() };
+    let norm = dot(&q, &q).sqrt();
+    if norm == 0.0 {
+        return 0.0;
+    }
+    q.iter_mut().for_each(|v| *v = *v * (1.0 / norm as f32));
+    let mut q_prev = vec![V::ZERO; n];
+    let mut w = vec![V::ZERO; n];
+    let (mut alpha, mut beta) = (Vec::new(), Vec::new());
+    let mut b_prev = 0.0_f64;
+    for _ in 0..iterations.min(3 * n) {
+        apply_operator(model, damping, &q, &mut w);
+        let a = dot(&w, &q);
+        for i in 0..n {
+            w[i] = w[i] - q[i] * a as f32 - q_prev[i] * b_prev as f32;
+        }
+        alpha.push(a);
+        let b = dot(&w, &w).sqrt();
+        if b < 1e-12 * (a.abs() + 1.0) {
+            break;
+        }
+        beta.push(b);
+        for i in 0..n {
+            q_prev[i] = q[i];
+            q[i] = w[i] * (1.0 / b as f32);
+        }
+        b_prev = b;
+    }
+    beta.truncate(alpha.len().saturating_sub(1));
+    tridiagonal_max(&alpha, &beta) as f32
+}
+
+/// Largest eigenvalue of the symmetric tridiagonal matrix (diagonal `a`, off-diagonal `b`), by
+/// bisection on Sturm counts.
+fn tridiagonal_max(a: &[f64], b: &[f64]) -> f64 {
+    if a.is_empty() {
+        return 0.0;
+    }
+    // Gershgorin interval of T.
+    let mut hi = f64::MIN;
+    let mut lo = f64::MAX;
+    for i in 0..a.len() {
+        let r = b.get(i).map_or(0.0, |x| x.abs()) + if i > 0 { b[i - 1].abs() } else { 0.0 };
+        hi = hi.max(a[i] + r);
+        lo = lo.min(a[i] - r);
+    }
+    // Number of eigenvalues below x.
+    let below = |x: f64| {
+        let mut count = 0;
+        let mut d = 1.0_f64;
+        for i in 0..a.len() {
+            let off = if i > 0 { b[i - 1] * b[i - 1] } else { 0.0 };
+            d = a[i] - x - if i > 0 { off / d } else { 0.0 };
+            if d == 0.0 {
+                d = -1e-300;
+            }
+            if d < 0.0 {
+                count += 1;
+            }
+        }
+        count
+    };
+    let n = a.len();
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if below(mid) >= n {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}
+
+/// Predicts the stability of `model` at step `h` under `integrator`.
+pub fn predict<V: Vector>(model: &Model<V>, h: f32, integrator: Integrator) -> StabilityReport {
+    let (gk, gz) = gershgorin(model);
+    let (gka, gza) = (h * h * gk, h * gz);
+    let (ka, za, by_gershgorin) = if oscillator_stable(integrator, gka, gza) {
+        (gka, gza, true)
+    } else {
+        let iterations = 80;
+        let lk = largest_eigenvalue(model, false, iterations);
+        let lz = largest_eigenvalue(model, true, iterations);
+        (h * h * lk.max(0.0), h * lz.max(0.0), false)
+    };
+    let limit = ka_limit(integrator, za);
+    let stable = oscillator_stable(integrator, ka, za);
+    let margin = if limit.is_finite() && limit > 0.0 {
+        1.0 - ka / limit
+    } else if limit == 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let advice = advise(integrator, ka, za, limit, stable, by_gershgorin);
+    StabilityReport {
+        highest_mode_ka: ka,
+        highest_mode_za: za,
+        limit,
+        stable,
+        margin,
+        by_gershgorin,
+        advice,
+    }
+}
+
+fn advise(
+    integrator: Integrator,
+    ka: f32,
+    za: f32,
+    limit: f32,
+    stable: bool,
+    bound: bool,
+) -> String {
+    let name = integrator.name();
+    if stable {
+        let how = if bound {
+            "Gershgorin bound"
+        } else {
+            "highest mode"
+        };
+        return format!(
+            "stable under {name}: {how} Ka = {ka:.4} (limit {limit:.4} at Za = {za:.4})"
+        );
+    }
+    // Raising Fe by c scales Ka by 1/c² and Za by 1/c.
+    let mut c = 1.0_f32;
+    while !oscillator_stable(integrator, ka / (c * c), za / c) && c < 1e6 {
+        c *= 1.01;
+    }
+    let mut text =
+        format!("unstable under {name}: the highest mode has Ka = {ka:.4}, Za = {za:.4}");
+    if limit > 0.0 {
+        text += &format!(
+            "; lower the stiffness ×{:.3} (Ka below {limit:.4})",
+            limit / ka
+        );
+    } else {
+        text += "; the damping alone is past the limit";
+    }
+    if za > 0.0 {
+        let mut s = 1.0_f32;
+        while !oscillator_stable(integrator, ka, za * s) && s > 1e-4 {
+            s *= 0.99;
+        }
+        if s > 1e-4 {
+            text += &format!(", or lower the damping ×{s:.3}");
+        }
+    }
+    text + &format!(", or raise Fe ×{c:.3}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn single_oscillator_limits_are_the_known_ones() {
+        assert!((ka_limit(Integrator::LeapFrog, 0.0) - 4.0).abs() < 1e-4);
+        assert!((ka_limit(Integrator::LeapFrog, 0.5) - 3.0).abs() < 1e-4);
+        assert!((ka_limit(Integrator::Rk4, 0.0) - 8.0).abs() < 1e-3);
+        assert!((ka_limit(Integrator::ExplicitEuler, 0.2) - 0.2).abs() < 1e-3);
+        assert_eq!(ka_limit(Integrator::ExplicitEuler, 0.0), 0.0);
+        assert_eq!(
+            ka_limit(Integrator::LeapFrog, 2.5),
+            0.0,
+            "Za > 2: no stiffness is stable"
+        );
+    }
+
+    #[test]
+    fn tridiagonal_maximum() {
+        // The path Laplacian of 5 nodes: 2 - 2 cos(5π/6).
+        let a = [2.0; 5];
+        let b = [-1.0; 4];
+        let expected = 2.0 - 2.0 * (5.0 * std::f64::consts::PI / 6.0).cos();
+        assert!((tridiagonal_max(&a, &b) - expected).abs() < 1e-9);
+    }
+}
