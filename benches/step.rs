@@ -12,7 +12,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use bevy::prelude::*;
-use bevy_mass_spring::mass_spring_core::{Integrator, LinkLaw, Model, Parallelism, Vector};
+use bevy_mass_spring::mass_spring_core::{self, Integrator, LinkLaw, Model, Parallelism, Vector};
 use bevy_mass_spring::prelude::*;
 use bevy_mass_spring::run_steps;
 use glam::Vec3A;
@@ -137,6 +137,19 @@ fn core<V: Vector>(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
     })
 }
 
+/// Seconds for one stability prediction: at the cloth's own step (Gershgorin suffices), and at
+/// a step 100× larger, where it does not and Lanczos runs.
+fn predictor(c: &Cloth) -> (f64, f64) {
+    let m = core_model::<Vec3A>(c);
+    let time = |h: f32| {
+        let start = Instant::now();
+        let report = mass_spring_core::stability::predict(&m, h, Integrator::LeapFrog);
+        black_box(report);
+        start.elapsed().as_secs_f64()
+    };
+    (time(H), time(H * 100.0))
+}
+
 fn plugin(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
     let mut app = App::new();
     app.add_plugins((
@@ -197,6 +210,11 @@ fn main() {
             ("plugin, 1 thread", plugin(&c, 1, steps, reps)),
             ("plugin, 2 threads", plugin(&c, 2, steps, reps)),
         ];
+        let (gershgorin, lanczos) = predictor(&c);
+        let rows = rows.into_iter().chain([
+            ("stability predictor, Gershgorin only", gershgorin),
+            ("stability predictor, Lanczos (80 iterations)", lanczos),
+        ]);
         for (name, t) in rows {
             println!(
                 "| {side}×{side} | {} | {} | {name} | {:.2} | {:.2} |",

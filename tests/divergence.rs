@@ -120,3 +120,49 @@ fn a_stable_model_near_its_limit_is_not_flagged() {
     run_until(&mut app, 5000);
     assert!(collected::<SimulationDiverged>(&app).is_empty());
 }
+
+#[test]
+fn the_predictor_warns_when_a_model_is_built_past_the_limit() {
+    let (mut app, _) = oscillator(6.0, 0.0, DivergencePolicy::Continue);
+    collect_messages::<StabilityWarning>(&mut app);
+    run_until(&mut app, 1);
+    let warnings = collected::<StabilityWarning>(&app);
+    assert_eq!(warnings.len(), 1, "warned once, when built");
+    let report = &warnings[0].report;
+    assert!(!report.stable);
+    assert!(
+        (report.highest_mode_ka - 6.0).abs() < 1e-3,
+        "{}",
+        report.highest_mode_ka
+    );
+    assert!((report.limit - 4.0).abs() < 1e-3);
+    assert!(report.advice.contains("raise Fe"), "{}", report.advice);
+
+    // Raising Fe as advised (×1.23 > sqrt(6/4)) makes it stable, and the predictor says so.
+    app.world_mut()
+        .resource_mut::<MassSpringClock>()
+        .sample_rate = 1000.0;
+    let fe = 1000.0 * 1.3;
+    {
+        // The link was given in algorithmic units: make it physical so that Fe matters.
+        let mut q = app.world_mut().query::<&mut Link>();
+        let mut link = q.single_mut(app.world_mut()).unwrap();
+        link.stiffness = Some(Param::Physical(6.0 * 1e6));
+    }
+    app.world_mut()
+        .resource_mut::<MassSpringClock>()
+        .sample_rate = fe;
+    run_more(&mut app, 1);
+    let report = app
+        .world()
+        .resource::<MassSpringSolver<Vec3>>()
+        .stability()
+        .unwrap()
+        .clone();
+    assert!(report.stable, "{}", report.advice);
+    assert!(
+        (report.highest_mode_ka - 6.0 / 1.69).abs() < 1e-2,
+        "{}",
+        report.highest_mode_ka
+    );
+}

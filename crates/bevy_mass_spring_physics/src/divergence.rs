@@ -139,3 +139,13 @@ pub(crate) fn classify<V: Vector>(
         DivergenceCause::TooStiff
     }
 }
+
+/// Written when the stability predictor finds a model unstable under its integrator, at the
+/// step its topology or parameters changed (see [`mass_spring_core::stability`]).
+#[derive(Message, Clone, Debug, PartialEq)]
+pub struct StabilityWarning {
+    /// The step at which the model was checked.
+    pub step: u64,
+    /// What the predictor found, with its advice.
+    pub report: mass_spring_core::StabilityReport,
+}

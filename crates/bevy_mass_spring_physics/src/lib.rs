@@ -39,7 +39,7 @@ pub mod solver;
 
 pub use clock::{MassSpringClock, SimulationBehind, StepMode};
 pub use dimension::PhysicsVector;
-pub use divergence::{DivergenceCause, DivergencePolicy, SimulationDiverged};
+pub use divergence::{DivergenceCause, DivergencePolicy, SimulationDiverged, StabilityWarning};
 pub use errors::{LinkBroken, ModelError, ModelErrorKind};
 pub use gravity::Gravity;
 pub use link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
@@ -61,8 +61,8 @@ pub mod prelude {
         MassSpringClock, MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d,
         MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver, MassSpringSystems, ModelError,
         ModelErrorKind, OnBreak, PMat, Param, PhysicsVector, Plane, Response, Rupture,
-        SimulationBehind, SimulationDiverged, StepMode, StepSimulation, Wind, WindField,
-        WindSurface,
+        SimulationBehind, SimulationDiverged, StabilityWarning, StepMode, StepSimulation, Wind,
+        WindField, WindSurface,
     };
-    pub use mass_spring_core::{BreakCause, Vector};
+    pub use mass_spring_core::{BreakCause, StabilityReport, Vector};
 }

@@ -10,7 +10,7 @@ use mass_spring_core::Integrator;
 
 use crate::clock::{MassSpringClock, SimulationBehind, StepMode};
 use crate::dimension::PhysicsVector;
-use crate::divergence::{DivergenceCause, DivergencePolicy, SimulationDiverged};
+use crate::divergence::{DivergenceCause, DivergencePolicy, SimulationDiverged, StabilityWarning};
 use crate::errors::{LinkBroken, ModelError};
 use crate::gravity::{Gravity, apply_gravity_system};
 use crate::link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
@@ -148,6 +148,7 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
                 .add_message::<SimulationBehind>()
                 .add_message::<SimulationDiverged>()
                 .add_message::<LinkBroken>()
+                .add_message::<StabilityWarning>()
                 .register_type::<MassSpringClock>()
                 .register_type::<Link>()
                 .register_type::<Param>()

@@ -12,14 +12,15 @@ use bevy::ecs::entity::{Entities, EntityHashMap, EntityHashSet};
 use bevy::prelude::*;
 use mass_spring_core::units::reference_mass;
 use mass_spring_core::{
-    Activity, BreakCause, Integrator, LinkLaw, Model, Parallelism, Rupture, State, Vector,
-    validate_mass,
+    Activity, BreakCause, Integrator, LinkLaw, Model, Parallelism, Rupture, StabilityReport, State,
+    Vector, validate_mass,
 };
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
 use crate::divergence::{
-    DivergenceCause, DivergencePolicy, DivergenceWatch, SimulationDiverged, classify,
+    DivergenceCause, DivergencePolicy, DivergenceWatch, SimulationDiverged, StabilityWarning,
+    classify,
 };
 use crate::errors::{LinkBroken, ModelError, ModelErrorKind};
 use crate::link::{Link, LinkIndex, OnBreak};
@@ -83,6 +84,8 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     rebuild: bool,
     reported: EntityHashSet,
     watch: DivergenceWatch<V::Dense>,
+    stability: Option<StabilityReport>,
+    recheck: bool,
 }
 
 impl<V: PhysicsVector> MassSpringSolver<V> {
@@ -106,6 +109,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             rebuild: true,
             reported: EntityHashSet::default(),
             watch: DivergenceWatch::default(),
+            stability: None,
+            recheck: true,
         }
     }
 
@@ -127,6 +132,18 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// Chooses the integration scheme.
     pub fn set_integrator(&mut self, integrator: Integrator) {
         self.integrator = integrator;
+        self.recheck = true;
+    }
+
+    /// The stability predictor's verdict on the model as last built (it runs whenever the
+    /// topology, a parameter, `Fe` or the integrator changes).
+    pub fn stability(&self) -> Option<&StabilityReport> {
+        self.stability.as_ref()
+    }
+
+    /// Runs the stability predictor on the model now.
+    pub fn predict_stability(&self) -> StabilityReport {
+        mass_spring_core::stability::predict(&self.model, self.h, self.integrator)
     }
 
     /// Dense index of a PMat entity, if it is simulated.
@@ -430,6 +447,7 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     entities: &Entities,
     mut commands: Commands,
     mut errors: MessageWriter<ModelError>,
+    mut warnings: MessageWriter<StabilityWarning>,
 ) {
     let solver = &mut *solver;
     if clock.pass() > 0 {
@@ -520,7 +538,19 @@ pub(crate) fn sync_in<V: PhysicsVector>(
             &mut errors,
         );
     }
-    let solver = &mut *solver;
+    let recheck = core::mem::take(&mut solver.recheck);
+    if rebuild || relaw || recheck {
+        // The predictor: Gershgorin first (linear cost), Lanczos only when that is inconclusive.
+        let report = solver.predict_stability();
+        if !report.stable {
+            warn!("mass-spring: {}", report.advice);
+            warnings.write(StabilityWarning {
+                step: clock.steps(),
+                report: report.clone(),
+            });
+        }
+        solver.stability = Some(report);
+    }
     solver.model.clear_forces(&solver.par);
 }
 

@@ -138,9 +138,8 @@ pub fn gershgorin<V: Vector>(model: &Model<V>) -> (f32, f32) {
 }
 
 /// `y = M^{-1/2} K M^{-1/2} x` (or the damping operator with `damping`), mobile masses only.
-fn apply_operator<V: Vector>(model: &Model<V>, damping: bool, x: &[V], y: &mut [V]) {
+fn apply_operator<V: Vector>(model: &Model<V>, damping: bool, scale: &[f32], x: &[V], y: &mut [V]) {
     let masses = &model.masses;
-    let scale: Vec<f32> = masses.inv_mass.iter().map(|w| w.sqrt()).collect();
     y.iter_mut().for_each(|v| *v = V::ZERO);
     for (l, &[a, b]) in model.links.ends.iter().enumerate() {
         let (a, b) = (a as usize, b as usize);
@@ -163,6 +162,7 @@ fn apply_operator<V: Vector>(model: &Model<V>, damping: bool, x: &[V], y: &mut [
 fn largest_eigenvalue<V: Vector>(model: &Model<V>, damping: bool, iterations: usize) -> f32 {
     let n = model.masses.len();
     let mobile: Vec<bool> = model.masses.inv_mass.iter().map(|&w| w > 0.0).collect();
+    let scale: Vec<f32> = model.masses.inv_mass.iter().map(|w| w.sqrt()).collect();
     let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
     let mut rand = || {
         seed ^= seed << 13;
@@ -191,7 +191,7 @@ fn largest_eigenvalue<V: Vector>(model: &Model<V>, damping: bool, iterations: us
     let (mut alpha, mut beta) = (Vec::new(), Vec::new());
     let mut b_prev = 0.0_f64;
     for _ in 0..iterations.min(3 * n) {
-        apply_operator(model, damping, &q, &mut w);
+        apply_operator(model, damping, &scale, &q, &mut w);
         let a = dot(&w, &q);
         for i in 0..n {
             w[i] = w[i] - q[i] * a as f32 - q_prev[i] * b_prev as f32;
