@@ -10,7 +10,7 @@
 //! | LeapFrog (default) | 2 | 1 | `Ka < 4`; damped: `Ka + 2 Za < 4` | yes |
 //! | symplectic Euler | 1 | 1 | `Ka < 4` | yes |
 //! | explicit Euler | 1 | 1 | never (`|r|² = 1 + Ka`); damped: needs `Ka < Za` | yes |
-//! | velocity Verlet | 2 | 2 | `Ka < 4` | yes |
+//! | velocity Verlet | 2 | 2 | `Ka < 4` (damped: a larger region, see `docs/lab/stability.png`) | yes |
 //! | RK4 | 4 | 4 | `ω h ≤ 2√2`, i.e. `Ka ≤ 8` | yes |
 //! | implicit Euler | 1 | 1 + CG | unconditional; energy × `1/(1+Ka)` per step | no |
 

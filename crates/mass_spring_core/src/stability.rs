@@ -36,54 +36,55 @@ pub struct StabilityReport {
     pub advice: String,
 }
 
-/// Spectral radius of one step of `integrator` on a single oscillator of `(ka, za)`.
+/// Spectral radius of one step of `integrator` on a single oscillator of `(ka, za)`, from the
+/// scheme's exact amplification matrix on `(x, h v)`.
 pub fn amplification(integrator: Integrator, ka: f32, za: f32) -> f64 {
     let (ka, za) = (f64::from(ka), f64::from(za));
-    // Roots of the oscillator x'' + (z/m) x' + (k/m) x = 0 in units of 1/h: h λ.
-    let disc = za * za - 4.0 * ka;
-    let roots: [(f64, f64); 2] = if disc >= 0.0 {
-        let s = disc.sqrt();
-        [((-za + s) / 2.0, 0.0), ((-za - s) / 2.0, 0.0)]
-    } else {
-        let s = (-disc).sqrt();
-        [(-za / 2.0, s / 2.0), (-za / 2.0, -s / 2.0)]
-    };
-    let modulus = |(re, im): (f64, f64)| (re * re + im * im).sqrt();
-    let r = match integrator {
-        Integrator::LeapFrog | Integrator::SymplecticEuler | Integrator::VelocityVerlet => {
-            // r² - (2 - Ka - Za) r + (1 - Za) = 0
-            let b = 2.0 - ka - za;
-            let c = 1.0 - za;
-            let d = b * b - 4.0 * c;
-            if d >= 0.0 {
-                let s = d.sqrt();
-                ((b + s) / 2.0).abs().max(((b - s) / 2.0).abs())
-            } else {
-                c.abs().sqrt()
+    // One step of the scheme applied to the state (x, w = h v), in algorithmic units:
+    // the acceleration term is h² a = -Ka x - Za w.
+    let step = |x: f64, w: f64| -> (f64, f64) {
+        let acc = |x: f64, w: f64| -ka * x - za * w;
+        match integrator {
+            Integrator::LeapFrog | Integrator::SymplecticEuler => {
+                let w1 = w + acc(x, w);
+                (x + w1, w1)
+            }
+            Integrator::ExplicitEuler => (x + w, w + acc(x, w)),
+            Integrator::VelocityVerlet => {
+                let wh = w + 0.5 * acc(x, w);
+                let x1 = x + wh;
+                (x1, wh + 0.5 * acc(x1, wh))
+            }
+            Integrator::Rk4 => {
+                let f = |x: f64, w: f64| (w, acc(x, w));
+                let k1 = f(x, w);
+                let k2 = f(x + 0.5 * k1.0, w + 0.5 * k1.1);
+                let k3 = f(x + 0.5 * k2.0, w + 0.5 * k2.1);
+                let k4 = f(x + k3.0, w + k3.1);
+                (
+                    x + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) / 6.0,
+                    w + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) / 6.0,
+                )
+            }
+            Integrator::ImplicitEuler { .. } => {
+                // (x1, w1) solves x1 = x + w1, w1 = w - Ka x1 - Za w1.
+                let det = 1.0 + za + ka;
+                let w1 = (w - ka * x) / det;
+                (x + w1, w1)
             }
         }
-        Integrator::ExplicitEuler => roots
-            .iter()
-            .map(|&(re, im)| modulus((1.0 + re, im)))
-            .fold(0.0, f64::max),
-        Integrator::Rk4 => roots
-            .iter()
-            .map(|&z| {
-                // 1 + z + z²/2 + z³/6 + z⁴/24, in complex arithmetic.
-                let mul =
-                    |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
-                let z2 = mul(z, z);
-                let z3 = mul(z2, z);
-                let z4 = mul(z3, z);
-                modulus((
-                    1.0 + z.0 + z2.0 / 2.0 + z3.0 / 6.0 + z4.0 / 24.0,
-                    z.1 + z2.1 / 2.0 + z3.1 / 6.0 + z4.1 / 24.0,
-                ))
-            })
-            .fold(0.0, f64::max),
-        Integrator::ImplicitEuler { .. } => 0.0,
     };
-    r
+    // The matrix, column by column, then its eigenvalues from trace and determinant.
+    let (a, c) = step(1.0, 0.0);
+    let (b, d) = step(0.0, 1.0);
+    let (trace, det) = (a + d, a * d - b * c);
+    let disc = trace * trace / 4.0 - det;
+    if disc >= 0.0 {
+        let s = disc.sqrt();
+        (trace / 2.0 + s).abs().max((trace / 2.0 - s).abs())
+    } else {
+        det.abs().sqrt()
+    }
 }
 
 /// True when a single oscillator of `(ka, za)` is stable under `integrator`.
@@ -93,16 +94,23 @@ pub fn oscillator_stable(integrator: Integrator, ka: f32, za: f32) -> bool {
 }
 
 /// The largest `Ka` a single oscillator of damping `za` stands under `integrator`
-/// (`f32::INFINITY` for implicit Euler; 0 when no stiffness is stable at that damping).
+/// (`f32::INFINITY` for implicit Euler; 0 when no stiffness is stable at that damping). The
+/// stable set need not start at 0 (explicit Euler and RK4 at high damping): this is its upper end.
 pub fn ka_limit(integrator: Integrator, za: f32) -> f32 {
     if let Integrator::ImplicitEuler { .. } = integrator {
         return f32::INFINITY;
     }
-    let (mut lo, mut hi) = (0.0_f32, 64.0_f32);
-    if !oscillator_stable(integrator, 1e-6, za) {
+    const TOP: f32 = 64.0;
+    const SAMPLES: usize = 1024;
+    let at = |k: usize| TOP * k as f32 / SAMPLES as f32;
+    let Some(last) = (1..=SAMPLES)
+        .rev()
+        .find(|&k| oscillator_stable(integrator, at(k), za))
+    else {
         return 0.0;
-    }
-    for _ in 0..60 {
+    };
+    let (mut lo, mut hi) = (at(last), at(last + 1));
+    for _ in 0..40 {
         let mid = 0.5 * (lo + hi);
         if oscillator_stable(integrator, mid, za) {
             lo = mid;

@@ -1,0 +1,182 @@
+//! Chart drawing (plotters, bitmap backend) and the CSV behind each chart.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use plotters::prelude::*;
+
+/// One curve: a label and its points.
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Points `(x, y)`; non-finite or non-positive ones are left out of log charts.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Colour of the `i`-th series.
+pub fn color(i: usize) -> RGBColor {
+    const PALETTE: [RGBColor; 6] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+    ];
+    PALETTE[i % PALETTE.len()]
+}
+
+type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
+
+/// Writes `series` as CSV: `series,x,y`.
+pub fn write_csv(path: &Path, x: &str, y: &str, series: &[Series]) -> Result<()> {
+    let mut out = format!("series,{x},{y}\n");
+    for s in series {
+        for (a, b) in &s.points {
+            writeln!(out, "{},{a:e},{b:e}", s.label)?;
+        }
+    }
+    std::fs::write(path, out)?;
+    Ok(())
+}
+
+/// A log-log chart of `series`, with a note under the title.
+pub fn loglog(
+    path: &Path,
+    title: &str,
+    note: &str,
+    x: &str,
+    y: &str,
+    series: &[Series],
+) -> Result<()> {
+    let usable = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite() && p.0 > 0.0 && p.1 > 0.0;
+    let all: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().filter(usable).copied())
+        .collect();
+    let (x0, x1) = bounds(all.iter().map(|p| p.0));
+    let (y0, y1) = bounds(all.iter().map(|p| p.1));
+    let root = BitMapBackend::new(path, (900, 620)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, body) = root.split_vertically(50);
+    top.draw(&Text::new(
+        title.to_string(),
+        (20, 8),
+        ("sans-serif", 22).into_font(),
+    ))?;
+    top.draw(&Text::new(
+        note.to_string(),
+        (20, 32),
+        ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90)),
+    ))?;
+    let mut chart = ChartBuilder::on(&body)
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(75)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc(x)
+        .y_desc(y)
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 15))
+        .draw()?;
+    for (i, s) in series.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = s.points.iter().filter(usable).copied().collect();
+        let c = color(i);
+        chart
+            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
+            .label(s.label.clone())
+            .legend(move |(px, py)| {
+                PathElement::new(vec![(px, py), (px + 20, py)], c.stroke_width(2))
+            });
+        chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, c.filled())))?;
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    if lo > hi {
+        (1e-3, 1.0)
+    } else {
+        (lo / 1.5, hi * 1.5)
+    }
+}
+
+/// One panel of the stability map: measured unstable cells, and the theoretical boundary.
+pub struct StabilityPanel {
+    /// Integrator name.
+    pub title: String,
+    /// `(ka, za, diverged)` per cell.
+    pub cells: Vec<(f32, f32, bool)>,
+    /// The theoretical boundary `(ka_limit, za)`.
+    pub boundary: Vec<(f64, f64)>,
+}
+
+/// The stability maps, two rows of three panels, in the (Ka, Za) plane.
+pub fn stability_map(
+    path: &Path,
+    panels: &[StabilityPanel],
+    ka_max: f64,
+    za_max: f64,
+    cell: (f64, f64),
+) -> Result<()> {
+    let root = BitMapBackend::new(path, (1350, 860)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, body) = root.split_vertically(50);
+    top.draw(&Text::new(
+        "Stability maps: one mass on a spring-damper to a fixed point".to_string(),
+        (20, 8),
+        ("sans-serif", 22).into_font(),
+    ))?;
+    top.draw(&Text::new(
+        "red: measured divergence within 2000 steps; black: theoretical boundary from each scheme's amplification matrix (LeapFrog Ka + 2Za < 4, Za < 2; RK4 Ka ≤ 8 undamped; explicit Euler Ka < Za)".to_string(),
+        (20, 32),
+        ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90)),
+    ))?;
+    for (panel, area) in panels.iter().zip(body.split_evenly((2, 3))) {
+        let mut chart = ChartBuilder::on(&area)
+            .caption(&panel.title, ("sans-serif", 17))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0.0..ka_max, 0.0..za_max)?;
+        chart
+            .configure_mesh()
+            .x_desc("Ka")
+            .y_desc("Za")
+            .label_style(("sans-serif", 12))
+            .draw()?;
+        chart.draw_series(panel.cells.iter().filter(|c| c.2).map(|&(ka, za, _)| {
+            let (ka, za) = (f64::from(ka), f64::from(za));
+            Rectangle::new(
+                [
+                    (ka - cell.0 / 2.0, za - cell.1 / 2.0),
+                    (ka + cell.0 / 2.0, za + cell.1 / 2.0),
+                ],
+                RGBColor(230, 90, 80).filled(),
+            )
+        }))?;
+        // Dots, not a line: the boundary has several branches (explicit Euler, RK4).
+        let (dx, dy) = (ka_max / 500.0, za_max / 250.0);
+        let inside = |p: &&(f64, f64)| p.0.is_finite() && p.0 <= ka_max;
+        chart.draw_series(
+            panel.boundary.iter().filter(inside).map(|&(x, y)| {
+                Rectangle::new([(x - dx, y - dy), (x + dx, y + dy)], BLACK.filled())
+            }),
+        )?;
+    }
+    root.present()?;
+    Ok(())
+}
