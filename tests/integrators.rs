@@ -67,7 +67,8 @@ fn plugin_run(integrator: Integrator, n: u64) -> Vec<(Vec2, Vec2)> {
         .collect()
 }
 
-fn core_run(integrator: Integrator, steps: u64) -> Vec<(Vec2, Vec2)> {
+/// The same model, in the core solver.
+fn core_model() -> Model<Vec2> {
     let mut m = Model::<Vec2>::new();
     for (i, &(x, v)) in start().iter().enumerate() {
         if i == 0 {
@@ -80,6 +81,11 @@ fn core_run(integrator: Integrator, steps: u64) -> Vec<(Vec2, Vec2)> {
         m.add_link(i, i + 1, LinkLaw::spring_damper(K, Z, 0.3))
             .unwrap();
     }
+    m
+}
+
+fn core_run(integrator: Integrator, steps: u64) -> Vec<(Vec2, Vec2)> {
+    let mut m = core_model();
     let par = Parallelism::Sequential;
     for _ in 0..steps {
         m.step(1.0 / FE, integrator, &par, Some(Vec2::new(0.0, -9.81)));
@@ -106,24 +112,14 @@ fn every_integrator_gives_the_core_bits_through_the_ecs() {
 fn rk4_is_far_more_accurate_than_leapfrog_at_the_same_step() {
     // Against a reference computed with RK4 at a 16× smaller step (the core, same model).
     let reference = {
-        let mut m = Model::<Vec2>::new();
-        for (i, &(x, v)) in start().iter().enumerate() {
-            if i == 0 {
-                m.add_fixed(x).unwrap();
-            } else {
-                m.add_particle(1.0, x, v).unwrap();
-            }
-        }
-        for i in 0..2 {
-            m.add_link(i, i + 1, LinkLaw::spring_damper(K, Z, 0.3))
-                .unwrap();
-        }
+        let mut m = core_model();
+        let g = Some(Vec2::new(0.0, -9.81));
         for _ in 0..125 * 16 {
             m.step(
                 1.0 / (16.0 * FE),
                 Integrator::Rk4,
                 &Parallelism::Sequential,
-                Some(Vec2::new(0.0, -9.81)),
+                g,
             );
         }
         m.masses.state[2].position

@@ -59,7 +59,7 @@ impl<V: Vector> MassTable<V> {
     /// True when a macro-link with group mask `mask` acts on mass `i` (mobile and in a group).
     #[inline]
     pub fn feels(&self, i: usize, mask: u32) -> bool {
-        self.inv_mass[i] > 0.0 && self.groups[i] & mask != 0
+        crate::macro_links::feels(self.inv_mass[i], self.groups[i], mask)
     }
 }
 

@@ -1,5 +1,6 @@
 //! Viscous drag against the medium: `F = -c v` on every mobile mass in the groups.
 
+use crate::macro_links::feels;
 use crate::model::MassTable;
 use crate::parallel::Parallelism;
 use crate::vector::Vector;
@@ -13,7 +14,7 @@ pub fn apply_drag<V: Vector>(
 ) {
     let (state, inv_mass, groups) = (&masses.state, &masses.inv_mass, &masses.groups);
     par.for_each(&mut masses.force, |i, f| {
-        if inv_mass[i] > 0.0 && groups[i] & mask != 0 {
+        if feels(inv_mass[i], groups[i], mask) {
             *f -= state[i].velocity * coefficient;
         }
     });

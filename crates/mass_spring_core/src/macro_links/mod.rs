@@ -14,3 +14,10 @@ pub use drag::apply_drag;
 pub use gravity::apply_gravity;
 pub use plane::{Plane, PlaneContact, apply_plane_contacts};
 pub use wind::{apply_surface_wind, apply_wind, triangle_normal};
+
+/// True when a macro-link with group mask `mask` acts on a mass of inverse mass `inv_mass` and
+/// groups `groups`: mobile, and in one of the groups.
+#[inline]
+pub(crate) fn feels(inv_mass: f32, groups: u32, mask: u32) -> bool {
+    inv_mass > 0.0 && groups & mask != 0
+}

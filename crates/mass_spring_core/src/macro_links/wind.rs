@@ -2,6 +2,7 @@
 //! (3D triangles), a pressure along the normal `F = c A ((w - v) · n) n`, shared by the three
 //! corners.
 
+use crate::macro_links::feels;
 use crate::model::MassTable;
 use crate::parallel::Parallelism;
 use crate::vector::Vector;
@@ -16,7 +17,7 @@ pub fn apply_wind<V: Vector>(
 ) {
     let (state, inv_mass, groups) = (&masses.state, &masses.inv_mass, &masses.groups);
     par.for_each(&mut masses.force, |i, f| {
-        if inv_mass[i] > 0.0 && groups[i] & mask != 0 {
+        if feels(inv_mass[i], groups[i], mask) {
             let s = state[i];
             *f += (wind(s.position) - s.velocity) * coefficient;
         }
