@@ -1,0 +1,55 @@
+//! # mass_spring_scene
+//!
+//! Mass-spring models as RON files (`docs/scene-format.md`): [`SceneFile`] is the file as
+//! written, [`SceneFile::build`] validates it and builds a [`Scene`] for the core solver in the
+//! file's dimension. Errors name the file and the line and column (syntax), or the mass or link
+//! (values): see [`SceneError`].
+//!
+//! ```
+//! let text = r#"(
+//!     dimension: 2,
+//!     sample_rate: 1000.0,
+//!     masses: [
+//!         (name: "left", fixed: true, position: (0.0, 0.0)),
+//!         (name: "bob", mass: 1.0, position: (1.0, 0.0), velocity: (0.0, 0.5)),
+//!     ],
+//!     links: [(a: "left", b: "bob", stiffness: 400.0, damping: 0.2)],
+//!     gravity: (0.0, -9.81),
+//! )"#;
+//! let file = mass_spring_scene::parse(text, "rope.ron").unwrap();
+//! let scene = file.build::<glam::Vec2>("rope.ron").unwrap();
+//! assert_eq!(scene.model.masses.len(), 2);
+//! ```
+
+mod build;
+mod coords;
+mod error;
+mod format;
+
+pub use build::{Ground, Scene};
+pub use coords::Coords;
+pub use error::SceneError;
+pub use format::{ContactsEntry, GroundEntry, LinkEntry, MassEntry, SceneFile};
+
+/// RON as scene files use it: optional fields are written bare (`mass: 1.0`, not `Some(1.0)`).
+fn options() -> ron::Options {
+    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+}
+
+/// Parses a scene from RON text; `file` names it in errors.
+pub fn parse(text: &str, file: &str) -> Result<SceneFile, SceneError> {
+    options()
+        .from_str::<SceneFile>(text)
+        .map_err(|e| SceneError {
+            file: file.into(),
+            position: Some((e.span.start.line, e.span.start.col)),
+            message: e.code.to_string(),
+        })
+}
+
+/// Writes a scene as pretty RON.
+pub fn to_ron(scene: &SceneFile) -> String {
+    options()
+        .to_string_pretty(scene, ron::ser::PrettyConfig::default())
+        .expect("a scene file always serialises")
+}

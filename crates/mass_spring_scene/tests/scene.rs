@@ -1,0 +1,155 @@
+//! The scene format: the issue's minimal form, every dimension, a round trip, and every error.
+
+use glam::{Vec2, Vec3};
+use mass_spring_scene::{SceneFile, parse, to_ron};
+
+const MINIMAL: &str = r#"(
+    dimension: 2,                 // 1, 2 or 3: every vector in the file has that many numbers
+    sample_rate: 1000.0,          // Fe, steps per simulated second
+    integrator: "leapfrog",
+    masses: [
+        (name: "left", fixed: true, position: (0.0, 0.0)),
+        (name: "bob", mass: 1.0, position: (1.0, 0.0), velocity: (0.0, 0.5), radius: 0.05),
+    ],
+    links: [
+        // physical units; rest_length defaults to the initial distance
+        (a: "left", b: "bob", stiffness: 400.0, damping: 0.2),
+        // the same law in algorithmic units (h = 1/Fe, m = mass of the mobile end)
+        (a: "left", b: "bob", ka: 0.1, za: 0.001),
+    ],
+    gravity: (0.0, -9.81),                                   // optional macro-links from here on
+    drag: 0.01,
+    contacts: (stiffness: 10000.0, damping: 1.0),            // between all masses that have a radius
+    ground: (height: 0.0, stiffness: 10000.0, damping: 1.0), // the plane y = height
+)"#;
+
+#[test]
+fn the_minimal_form_builds() {
+    let scene = parse(MINIMAL, "minimal.ron")
+        .unwrap()
+        .build::<Vec2>("minimal.ron")
+        .unwrap();
+    assert_eq!(scene.names, ["left", "bob"]);
+    assert_eq!(scene.model.masses.len(), 2);
+    assert!(scene.model.masses.is_fixed(0));
+    assert_eq!(scene.model.masses.state[1].velocity, Vec2::new(0.0, 0.5));
+    assert_eq!(scene.model.masses.radius[1], 0.05);
+    let laws = &scene.model.links.law;
+    assert_eq!((laws[0].stiffness(), laws[0].damping()), (400.0, 0.2));
+    // ka = 0.1 with m = 1 (the mobile end), h = 1e-3: k = 1e5; za = 0.001: z = 1.
+    assert!((laws[1].stiffness() - 1e5).abs() < 1.0);
+    assert!((laws[1].damping() - 1.0).abs() < 1e-5);
+    assert_eq!(laws[0].rest_length(), Some(1.0), "the initial distance");
+    assert_eq!(scene.gravity, Some(Vec2::new(0.0, -9.81)));
+    assert_eq!(scene.drag, Some(0.01));
+    assert_eq!(scene.contacts.unwrap().stiffness, 10000.0);
+    assert_eq!(scene.ground.unwrap().damping, 1.0);
+}
+
+#[test]
+fn one_and_three_dimensions_and_trailing_commas() {
+    let one = r#"(dimension: 1, sample_rate: 100.0, masses: [(name: "a", position: (2.5,),),],)"#;
+    let s = parse(one, "one.ron")
+        .unwrap()
+        .build::<f32>("one.ron")
+        .unwrap();
+    assert_eq!(s.model.masses.state[0].position, 2.5);
+    let three = r#"(dimension: 3, sample_rate: 100.0, integrator: "rk4",
+        masses: [(name: "a", position: (1, 2, 3)), (name: "b", fixed: true, position: (0.0, 0.0, 0.0))],
+        links: [(a: "a", b: "b", ka: 0.2, rest_length: 1.0, break_force: 5.0)])"#;
+    let s = parse(three, "three.ron")
+        .unwrap()
+        .build::<Vec3>("three.ron")
+        .unwrap();
+    assert_eq!(s.model.masses.state[0].position, Vec3::new(1.0, 2.0, 3.0));
+    assert_eq!(s.integrator.name(), "rk4");
+    assert_eq!(s.model.links.ruptures.len(), 1);
+}
+
+#[test]
+fn round_trip_gives_the_same_model() {
+    let file = parse(MINIMAL, "minimal.ron").unwrap();
+    let text = to_ron(&file);
+    let again: SceneFile = parse(&text, "again.ron").unwrap();
+    assert_eq!(again, file, "{text}");
+    let (a, b) = (
+        file.build::<Vec2>("a").unwrap(),
+        again.build::<Vec2>("b").unwrap(),
+    );
+    assert_eq!(a.model.masses.state, b.model.masses.state);
+    assert_eq!(a.model.links.law, b.model.links.law);
+}
+
+fn error(text: &str) -> String {
+    let e = match parse(text, "bad.ron") {
+        Err(e) => e,
+        Ok(f) => f.build::<Vec2>("bad.ron").unwrap_err(),
+    };
+    e.to_string()
+}
+
+#[test]
+fn every_error_names_the_file_and_where() {
+    let head =
+        r#"(dimension: 2, sample_rate: 1000.0, masses: [(name: "a", position: (0.0, 0.0)), "#;
+    let cases: [(String, &str); 11] = [
+        (
+            "(dimension: 2, sample_rate: 1000.0,\n  masses: [ (name: \"a\" position: (0, 0)) ])"
+                .into(),
+            "bad.ron:2:",
+        ),
+        (
+            format!(
+                "{head}(name: \"b\", position: (1.0, 0.0))], links: [(a: \"a\", b: \"c\", stiffness: 1.0)])"
+            ),
+            "no mass named \"c\"",
+        ),
+        (
+            format!(
+                "{head}(name: \"b\", position: (1.0, 0.0))], links: [(a: \"a\", b: \"a\", stiffness: 1.0)])"
+            ),
+            "to itself",
+        ),
+        (
+            format!("{head}(name: \"b\", mass: 0.0, position: (1.0, 0.0))])"),
+            "mass \"b\" (#1): mass 0",
+        ),
+        (
+            format!("{head}(name: \"b\", mass: -2.0, position: (1.0, 0.0))])"),
+            "mass -2",
+        ),
+        (
+            format!("{head}(name: \"b\", mass: NaN, position: (1.0, 0.0))])"),
+            "mass NaN",
+        ),
+        (
+            format!("{head}(name: \"b\", position: (inf, 0.0))])"),
+            "not finite",
+        ),
+        (
+            format!("{head}(name: \"b\", position: (1.0, 0.0, 0.0))])"),
+            "3 numbers for a 2D scene",
+        ),
+        (
+            "(dimension: 2, sample_rate: 1000.0, integrator: \"verlet\")".into(),
+            "unknown integrator \"verlet\"",
+        ),
+        (
+            "(dimension: 2, sample_rate: 1000.0, gravty: (0.0, 1.0))".into(),
+            "bad.ron:1:",
+        ),
+        (
+            format!("{head}(name: \"a\", position: (1.0, 0.0))])"),
+            "used twice",
+        ),
+    ];
+    for (text, expected) in cases {
+        let message = error(&text);
+        assert!(message.starts_with("bad.ron"), "{message}");
+        assert!(
+            message.contains(expected),
+            "expected {expected:?} in: {message}"
+        );
+    }
+}
+
