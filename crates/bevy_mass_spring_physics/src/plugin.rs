@@ -10,7 +10,7 @@ use mass_spring_core::Integrator;
 
 use crate::clock::{MassSpringClock, SimulationBehind, StepMode};
 use crate::dimension::PhysicsVector;
-use crate::divergence::{DivergenceCause, DivergencePolicy, SimulationDiverged, StabilityWarning};
+use crate::divergence::{DivergencePolicy, SimulationDiverged, StabilityWarning};
 use crate::errors::{LinkBroken, ModelError};
 use crate::gravity::{Gravity, apply_gravity_system};
 use crate::link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
@@ -161,7 +161,6 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
                 .register_type::<Drag>()
                 .register_type::<Contacts>()
                 .register_type::<DivergencePolicy>()
-                .register_type::<DivergenceCause>()
                 .add_systems(First, start_frame)
                 .add_systems(self.schedule, run_simulation.in_set(StepSimulation));
         }

@@ -18,14 +18,12 @@ use mass_spring_core::{
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
-use crate::divergence::{
-    DivergenceCause, DivergencePolicy, DivergenceWatch, SimulationDiverged, StabilityWarning,
-    classify,
-};
+use crate::divergence::{DivergenceCause, DivergencePolicy, SimulationDiverged, StabilityWarning};
 use crate::errors::{LinkBroken, ModelError, ModelErrorKind};
 use crate::link::{Link, LinkIndex, OnBreak};
 use crate::macro_links::WindSurface;
 use crate::pmat::{MacroLinkGroups, MassIndex, PMat};
+use mass_spring_core::divergence::{DivergenceWatch, classify};
 
 /// The PMat query a rebuild reads.
 type PMatRow<'a, V> = (

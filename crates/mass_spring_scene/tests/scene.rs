@@ -152,4 +152,3 @@ fn every_error_names_the_file_and_where() {
         );
     }
 }
-
