@@ -255,3 +255,82 @@ impl SceneFile {
         })
     }
 }
+
+/// What one step of a scene reported.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepOutcome {
+    /// The state stayed finite.
+    pub finite: bool,
+    /// Rupture links that broke during the step.
+    pub broken: usize,
+}
+
+impl<V: Vector> Scene<V> {
+    /// One step without Bevy, with the scene's macro-links, in the plugin's order: gravity,
+    /// drag, ground, contacts, links, integration (once per pass), then ruptures.
+    pub fn step(
+        &mut self,
+        grid: &mut mass_spring_core::macro_links::ContactGrid,
+        par: &mass_spring_core::Parallelism,
+        broken: &mut Vec<(u32, mass_spring_core::BreakCause)>,
+    ) -> StepOutcome {
+        use mass_spring_core::macro_links::{
+            Plane, PlaneContact, apply_drag, apply_gravity, apply_plane_contacts,
+        };
+        use mass_spring_core::model::ALL_GROUPS;
+        let h = 1.0 / self.sample_rate;
+        let mut finite = true;
+        for pass in 0..self.integrator.passes() {
+            let model = &mut self.model;
+            model.clear_forces(par);
+            if let Some(g) = self.gravity {
+                apply_gravity(&mut model.masses, g, par);
+            }
+            if let Some(c) = self.drag {
+                apply_drag(&mut model.masses, c, ALL_GROUPS, par);
+            }
+            if let Some(g) = self.ground {
+                let up = if V::DIM == 1 {
+                    glam::Vec3::X
+                } else {
+                    glam::Vec3::Y
+                };
+                let plane = Plane {
+                    normal: V::from_vec3(up),
+                    offset: g.height,
+                };
+                let law = PlaneContact {
+                    stiffness: g.stiffness,
+                    damping: g.damping,
+                    friction: 0.0,
+                };
+                apply_plane_contacts(&mut model.masses, &[plane], law, ALL_GROUPS, par);
+            }
+            if let Some(law) = self.contacts {
+                grid.apply(&mut model.masses, law, ALL_GROUPS, None, par);
+            }
+            model.distribute_link_forces(par);
+            finite &= self.integrator.integrate_pass(model, pass, h, par);
+        }
+        let before = broken.len();
+        self.model.break_links(broken);
+        StepOutcome {
+            finite,
+            broken: broken.len() - before,
+        }
+    }
+
+    /// Total energy: kinetic, links, and gravity's potential `-m g·x`.
+    pub fn energy(&self) -> f64 {
+        let m = &self.model;
+        let mut e = f64::from(m.kinetic_energy()) + f64::from(m.link_potential_energy());
+        if let Some(g) = self.gravity {
+            for (s, &mass) in m.masses.state.iter().zip(&m.masses.mass) {
+                if mass.is_finite() {
+                    e -= f64::from(mass * g.dot(s.position));
+                }
+            }
+        }
+        e
+    }
+}

@@ -26,7 +26,7 @@ mod coords;
 mod error;
 mod format;
 
-pub use build::{Ground, Scene};
+pub use build::{Ground, Scene, StepOutcome};
 pub use coords::Coords;
 pub use error::SceneError;
 pub use format::{ContactsEntry, GroundEntry, LinkEntry, MassEntry, SceneFile};

@@ -1,0 +1,212 @@
+//! The `mass-spring` command as a user runs it: CSV and JSON shapes, thread-count determinism,
+//! the stability check, and every error leaving no partial output.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mass-spring"))
+}
+
+fn rope() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes/rope.ron")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("mass-spring-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn run_writes_the_csv_and_the_summary() {
+    let out = tmp("rope.csv");
+    let o = bin()
+        .args([
+            "run",
+            rope().to_str().unwrap(),
+            "--steps",
+            "100",
+            "--record-every",
+            "10",
+            "--summary",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "step,time,name,x,y,z,vx,vy,vz");
+    // 9 masses × (step 0 and 10 records).
+    assert_eq!(lines.len(), 1 + 9 * 11);
+    assert!(
+        lines[1].starts_with("0,0,left,-1,0,0,0,0,0"),
+        "{}",
+        lines[1]
+    );
+    let last: Vec<&str> = lines.last().unwrap().split(',').collect();
+    assert_eq!(
+        (last[0], last[2], last[5]),
+        ("100", "right", "0"),
+        "z unused in 2D"
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["steps"], 100);
+    assert_eq!(summary["masses"], 9);
+    assert_eq!(summary["links"], 8);
+    assert_eq!(summary["links_broken"], 0);
+    assert_eq!(summary["diverged"], false);
+    assert!(summary["divergence"].is_null());
+    assert!(summary["step_seconds"].as_f64().unwrap() > 0.0);
+    // Released from rest under gravity: the energy (with gravity's potential) is conserved
+    // up to the damping and the scheme.
+    let (e0, e1) = (
+        summary["energy_start"].as_f64().unwrap(),
+        summary["energy_end"].as_f64().unwrap(),
+    );
+    assert!((e1 - e0).abs() < 0.05 * 9.81, "{e0} → {e1}");
+}
+
+/// A 2D sheet of 130 × 130 masses (past the parallel threshold), written as a scene.
+fn big_scene() -> PathBuf {
+    let path = tmp("sheet.ron");
+    let n = 130;
+    let mut s =
+        String::from("(dimension: 2, sample_rate: 1000.0, gravity: (0.0, -9.81), masses: [\n");
+    for j in 0..n {
+        for i in 0..n {
+            let fixed = if j == 0 { "fixed: true, " } else { "" };
+            s += &format!(
+                "(name: \"m{i}_{j}\", {fixed}position: ({}, {})),\n",
+                i as f32 * 0.01,
+                -(j as f32) * 0.01
+            );
+        }
+    }
+    s += "], links: [\n";
+    for j in 0..n {
+        for i in 0..n {
+            if i + 1 < n {
+                s += &format!(
+                    "(a: \"m{i}_{j}\", b: \"m{}_{j}\", ka: 0.1, za: 0.01),\n",
+                    i + 1
+                );
+            }
+            if j + 1 < n {
+                s += &format!(
+                    "(a: \"m{i}_{j}\", b: \"m{i}_{}\", ka: 0.1, za: 0.01),\n",
+                    j + 1
+                );
+            }
+        }
+    }
+    s += "])";
+    std::fs::write(&path, s).unwrap();
+    path
+}
+
+#[test]
+fn results_are_identical_for_any_thread_count() {
+    let scene = big_scene();
+    let run = |threads: &str, out: &Path| {
+        let o = bin()
+            .args([
+                "run",
+                scene.to_str().unwrap(),
+                "--steps",
+                "50",
+                "--record-every",
+                "50",
+                "--threads",
+                threads,
+                "--out",
+            ])
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(out).unwrap()
+    };
+    let one = run("1", &tmp("one.csv"));
+    let two = run("2", &tmp("two.csv"));
+    assert!(one.len() > 100_000);
+    assert!(one == two, "the CSVs differ between 1 and 2 threads");
+}
+
+#[test]
+fn check_reports_the_stability_predictor() {
+    let o = bin()
+        .args(["check", rope().to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["stable"], true);
+    assert!(r["highest_mode_ka"].as_f64().unwrap() <= 4.0 * 2.0 * 0.004 + 1e-6);
+    assert!((r["limit"].as_f64().unwrap() - (4.0 - 2.0 * 0.0008)).abs() < 0.05);
+    assert!(r["advice"].as_str().unwrap().contains("stable"));
+
+    let path = tmp("stiff.ron");
+    std::fs::write(
+        &path,
+        r#"(dimension: 1, sample_rate: 100.0, masses: [(name: "a", fixed: true, position: (0.0)),
+        (name: "b", position: (1.0))], links: [(a: "a", b: "b", ka: 5.0)])"#,
+    )
+    .unwrap();
+    let o = bin()
+        .args(["check", path.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "unstable: exit 1");
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["stable"], false);
+    assert!(r["advice"].as_str().unwrap().contains("raise Fe"));
+}
+
+#[test]
+fn bad_input_exits_2_with_one_message_and_no_output_file() {
+    let cases: [(&str, &str); 4] = [
+        (
+            "(dimension: 2, sample_rate: 1000.0,\n masses: [(name: \"a\" position: (0.0, 0.0))])",
+            "bad.ron:2:",
+        ),
+        (
+            "(dimension: 2, sample_rate: 1000.0, masses: [(name: \"a\", position: (0.0, 0.0))], links: [(a: \"a\", b: \"zz\", stiffness: 1.0)])",
+            "no mass named \"zz\"",
+        ),
+        (
+            "(dimension: 2, sample_rate: 1000.0, integrator: \"euler\")",
+            "unknown integrator",
+        ),
+        (
+            "(dimension: 2, sample_rate: 1000.0, masses: [(name: \"a\", mass: -1.0, position: (0.0, 0.0))])",
+            "mass -1",
+        ),
+    ];
+    for (text, expected) in cases {
+        let scene = tmp("bad.ron");
+        std::fs::write(&scene, text).unwrap();
+        let out = tmp("never.csv");
+        let o = bin()
+            .args(["run", scene.to_str().unwrap(), "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.lines().count(), 1, "one message: {err}");
+        assert!(err.contains("bad.ron") && err.contains(expected), "{err}");
+        assert!(
+            !out.exists() && !out.with_extension("csv.partial").exists(),
+            "no partial output"
+        );
+    }
+    let o = bin()
+        .args(["run", rope().to_str().unwrap(), "--steps", "ten"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--steps: 'ten' is not valid"));
+}
