@@ -118,7 +118,8 @@ impl SceneFile {
             } else {
                 m.mass.unwrap_or(1.0)
             };
-            if !m.fixed && !(mass.is_finite() && mass > 0.0) {
+            let valid = m.fixed || mass.is_finite() && mass > 0.0;
+            if !valid {
                 return Err(SceneError::at(
                     file,
                     format!(
