@@ -152,3 +152,51 @@ fn every_error_names_the_file_and_where() {
         );
     }
 }
+
+#[test]
+fn every_scene_in_assets_loads_and_runs() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "ron") {
+            continue;
+        }
+        let name = path.display().to_string();
+        let file = parse(&std::fs::read_to_string(&path).unwrap(), &name).unwrap();
+        let par = mass_spring_core::Parallelism::Sequential;
+        let mut grid = mass_spring_core::macro_links::ContactGrid::new();
+        let mut broken = Vec::new();
+        let (finite, stable) = match file.dimension {
+            2 => {
+                let mut s = file.build::<Vec2>(&name).unwrap();
+                let stable = mass_spring_core::stability::predict(
+                    &s.model,
+                    1.0 / s.sample_rate,
+                    s.integrator,
+                )
+                .stable;
+                (
+                    (0..1000).all(|_| s.step(&mut grid, &par, &mut broken).finite),
+                    stable,
+                )
+            }
+            _ => {
+                let mut s = file.build::<Vec3>(&name).unwrap();
+                let stable = mass_spring_core::stability::predict(
+                    &s.model,
+                    1.0 / s.sample_rate,
+                    s.integrator,
+                )
+                .stable;
+                (
+                    (0..1000).all(|_| s.step(&mut grid, &par, &mut broken).finite),
+                    stable,
+                )
+            }
+        };
+        assert!(finite && stable, "{name}");
+        count += 1;
+    }
+    assert!(count >= 1);
+}
