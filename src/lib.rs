@@ -31,12 +31,18 @@ pub use bevy_mass_spring_physics::{
 };
 pub use mass_spring_core;
 
+/// Scene files as assets: `MassSpringScene(asset_server.load("scenes/x.ron"))`.
+#[cfg(feature = "scene")]
+pub use bevy_mass_spring_assets as assets;
+
 /// Renderer systems: they read PMat state and link topology, never write physics.
 #[cfg(feature = "render")]
 pub use bevy_mass_spring_render as render;
 
 /// Everything a game needs to build, run and draw a model.
 pub mod prelude {
+    #[cfg(feature = "scene")]
+    pub use bevy_mass_spring_assets::{MassSpringScene, MassSpringScenePlugin, SceneLoadError};
     pub use bevy_mass_spring_physics::prelude::*;
     #[cfg(feature = "render")]
     pub use bevy_mass_spring_render::prelude::*;

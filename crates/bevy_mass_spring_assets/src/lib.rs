@@ -1,0 +1,241 @@
+//! # bevy_mass_spring_assets
+//!
+//! Scene files (`docs/scene-format.md`) as Bevy assets. Load one and put its handle on an entity:
+//!
+//! ```no_run
+//! # use bevy::prelude::*;
+//! # use bevy_mass_spring_assets::MassSpringScene;
+//! fn setup(mut commands: Commands, assets: Res<AssetServer>) {
+//!     commands.spawn(MassSpringScene(assets.load("scenes/rope.ron")));
+//! }
+//! ```
+//!
+//! When the asset loads — and again each time it is modified (hot reload with bevy's
+//! `file_watcher` feature, or `AssetServer::reload`) — its PMats and Links are spawned as
+//! children of that entity (the previous ones despawned), named after the file's masses, and its
+//! sample rate, integrator and macro-links (gravity, drag, contacts, ground) are applied to the
+//! world of its dimension. A scene that does not validate is reported (a log line and a
+//! [`SceneLoadError`] message) and the previous model stays.
+
+use bevy::asset::io::Reader;
+use bevy::asset::{AssetLoader, LoadContext};
+use bevy::prelude::*;
+use bevy_mass_spring_physics::{
+    Condition, Contacts, Drag, Gravity, Ground, Link, MassSpringClock, MassSpringSolver, PMat,
+    Param, PhysicsVector, Rupture,
+};
+use mass_spring_core::Vector;
+use mass_spring_scene::{SceneError, SceneFile};
+
+/// A scene file, parsed (validation against a world happens when it is spawned).
+#[derive(Asset, TypePath, Clone, Debug)]
+pub struct SceneAsset {
+    /// The file as written.
+    pub file: SceneFile,
+    /// Its asset path, for messages.
+    pub path: String,
+}
+
+/// Loads `.ron` scene files.
+#[derive(Default, TypePath)]
+pub struct SceneLoader;
+
+impl AssetLoader for SceneLoader {
+    type Asset = SceneAsset;
+    type Settings = ();
+    type Error = SceneError;
+
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        _settings: &(),
+        load_context: &mut LoadContext<'_>,
+    ) -> Result<SceneAsset, SceneError> {
+        let path = load_context.path().to_string();
+        let mut bytes = Vec::new();
+        reader
+            .read_to_end(&mut bytes)
+            .await
+            .map_err(|e| SceneError {
+                file: path.clone(),
+                position: None,
+                message: format!("cannot read: {e}"),
+            })?;
+        let text = String::from_utf8(bytes).map_err(|e| SceneError {
+            file: path.clone(),
+            position: None,
+            message: format!("not UTF-8: {e}"),
+        })?;
+        let file = mass_spring_scene::parse(&text, &path)?;
+        Ok(SceneAsset { file, path })
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["ron"]
+    }
+}
+
+/// Put on an entity: the scene whose model it holds (as its children).
+#[derive(Component, Clone, Debug)]
+pub struct MassSpringScene(pub Handle<SceneAsset>);
+
+/// Marks the entities a scene spawned.
+#[derive(Component, Clone, Copy, Debug)]
+pub struct SpawnedByScene;
+
+/// A scene that could not be spawned: the message names the file and the mass or link.
+#[derive(Message, Clone, Debug)]
+pub struct SceneLoadError(pub SceneError);
+
+/// Registers the asset and the spawning for the world of dimension `V`.
+pub struct MassSpringScenePlugin<V: PhysicsVector>(core::marker::PhantomData<fn() -> V>);
+
+impl<V: PhysicsVector> Default for MassSpringScenePlugin<V> {
+    fn default() -> Self {
+        MassSpringScenePlugin(core::marker::PhantomData)
+    }
+}
+
+impl<V: PhysicsVector> Plugin for MassSpringScenePlugin<V> {
+    fn build(&self, app: &mut App) {
+        if !app.world().contains_resource::<Assets<SceneAsset>>() {
+            app.init_asset::<SceneAsset>()
+                .register_asset_loader(SceneLoader)
+                .add_message::<SceneLoadError>();
+        }
+        app.add_systems(PreUpdate, spawn_scenes::<V>);
+    }
+}
+
+fn coords<V: Vector>(c: &mass_spring_scene::Coords) -> V {
+    let mut v = [0.0_f32; 3];
+    for (d, x) in c.0.iter().take(3).enumerate() {
+        v[d] = *x;
+    }
+    V::from_vec3(v.into())
+}
+
+/// Spawns (or respawns) the model of every scene that loaded or changed.
+#[allow(clippy::too_many_arguments)]
+fn spawn_scenes<V: PhysicsVector>(
+    mut commands: Commands,
+    mut events: MessageReader<AssetEvent<SceneAsset>>,
+    assets: Res<Assets<SceneAsset>>,
+    roots: Query<(Entity, &MassSpringScene, Option<&Children>)>,
+    spawned: Query<(), With<SpawnedByScene>>,
+    mut clock: ResMut<MassSpringClock>,
+    mut solver: ResMut<MassSpringSolver<V>>,
+    mut errors: MessageWriter<SceneLoadError>,
+) {
+    // A reload may report both `Modified` and `LoadedWithDependencies`: spawn once.
+    let mut changed: Vec<AssetId<SceneAsset>> = Vec::new();
+    for event in events.read() {
+        if let AssetEvent::LoadedWithDependencies { id } | AssetEvent::Modified { id } = *event
+            && !changed.contains(&id)
+        {
+            changed.push(id);
+        }
+    }
+    for id in changed {
+        let Some(scene) = assets.get(id) else {
+            continue;
+        };
+        if scene.file.dimension as usize != V::DIM {
+            continue; // another dimension's world
+        }
+        // Validate first: a bad edit keeps the running model.
+        let built = match scene.file.build::<V>(&scene.path) {
+            Ok(built) => built,
+            Err(e) => {
+                error!("mass-spring: {e}");
+                errors.write(SceneLoadError(e));
+                continue;
+            }
+        };
+        for (root, handle, children) in &roots {
+            if handle.0.id() != id {
+                continue;
+            }
+            for child in children.into_iter().flatten() {
+                if spawned.contains(*child) {
+                    commands.entity(*child).despawn();
+                }
+            }
+            let file = &scene.file;
+            let ids: Vec<Entity> = file
+                .masses
+                .iter()
+                .map(|m| {
+                    let position = coords::<V>(&m.position);
+                    let mut pmat = if m.fixed {
+                        PMat::fixed(position)
+                    } else {
+                        PMat::particle(m.mass.unwrap_or(1.0), position)
+                    };
+                    if let (false, Some(v)) = (m.fixed, &m.velocity) {
+                        pmat.velocity = coords::<V>(v);
+                    }
+                    pmat.radius = m.radius.unwrap_or(0.0);
+                    commands
+                        .spawn((
+                            pmat,
+                            Name::new(m.name.clone()),
+                            SpawnedByScene,
+                            ChildOf(root),
+                        ))
+                        .id()
+                })
+                .collect();
+            let index = |name: &str| file.masses.iter().position(|m| m.name == name);
+            for l in &file.links {
+                // Validated: both ends exist.
+                let (Some(a), Some(b)) = (index(&l.a), index(&l.b)) else {
+                    continue;
+                };
+                let mut link = Link::spring(ids[a], ids[b]);
+                link.stiffness = l
+                    .stiffness
+                    .map(Param::Physical)
+                    .or(l.ka.map(Param::Algorithmic));
+                link.damping = l
+                    .damping
+                    .map(Param::Physical)
+                    .or(l.za.map(Param::Algorithmic));
+                link.rest_length = l.rest_length;
+                link.condition = match (l.active_below, l.active_above) {
+                    (Some(d), _) => Condition::Below(d),
+                    (_, Some(d)) => Condition::Above(d),
+                    _ => Condition::Always,
+                };
+                if l.break_distance.is_some() || l.break_force.is_some() {
+                    link.rupture = Some(Rupture {
+                        break_distance: l.break_distance,
+                        break_force: l.break_force,
+                        ..default()
+                    });
+                }
+                commands.spawn((link, SpawnedByScene, ChildOf(root)));
+            }
+        }
+        clock.sample_rate = built.sample_rate;
+        solver.set_integrator(built.integrator);
+        match built.gravity {
+            Some(g) => commands.insert_resource(Gravity(g)),
+            None => commands.remove_resource::<Gravity<V>>(),
+        }
+        match built.drag {
+            Some(c) => commands.insert_resource(Drag::new(c)),
+            None => commands.remove_resource::<Drag>(),
+        }
+        match built.contacts {
+            Some(c) => commands.insert_resource(Contacts::new(c.stiffness, c.damping)),
+            None => commands.remove_resource::<Contacts>(),
+        }
+        match built.ground {
+            Some(g) => {
+                commands.insert_resource(Ground::<V>::floor(g.height, g.stiffness, g.damping))
+            }
+            None => commands.remove_resource::<Ground<V>>(),
+        }
+    }
+}
