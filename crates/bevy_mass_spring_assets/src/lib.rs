@@ -161,7 +161,8 @@ fn spawn_scenes<V: PhysicsVector>(
                     commands.entity(*child).despawn();
                 }
             }
-            let file = &scene.file;
+            // Builders become plain masses and links, named as the file can refer to them.
+            let file = &scene.file.expanded();
             let ids: Vec<Entity> = file
                 .masses
                 .iter()

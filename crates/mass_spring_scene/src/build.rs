@@ -69,8 +69,23 @@ fn finite_non_negative(file: &str, what: &str, v: Option<f32>) -> Result<Option<
 }
 
 impl SceneFile {
+    /// The same scene with its builders expanded into plain masses and links.
+    pub fn expanded(&self) -> SceneFile {
+        let mut out = self.clone();
+        out.builders.clear();
+        for b in &self.builders {
+            let (masses, links) = b.expand();
+            out.masses.extend(masses);
+            out.links.extend(links);
+        }
+        out
+    }
+
     /// Validates the file and builds it for dimension `V` (whose `DIM` must be `dimension`).
     pub fn build<V: Vector>(&self, file: &str) -> Result<Scene<V>, SceneError> {
+        if !self.builders.is_empty() {
+            return self.expanded().build(file);
+        }
         if self.dimension as usize != V::DIM {
             return Err(SceneError::at(
                 file,

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::builders::Builder;
 use crate::coords::Coords;
 
 /// A whole scene file.
@@ -23,6 +24,9 @@ pub struct SceneFile {
     /// The links.
     #[serde(default)]
     pub links: Vec<LinkEntry>,
+    /// Shapes expanded into more masses and links (after those above).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub builders: Vec<Builder>,
     /// Uniform gravity, a vector.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gravity: Option<Coords>,

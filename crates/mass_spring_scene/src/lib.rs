@@ -22,11 +22,13 @@
 //! ```
 
 mod build;
+mod builders;
 mod coords;
 mod error;
 mod format;
 
 pub use build::{Ground, Scene, StepOutcome};
+pub use builders::{Builder, LawEntry, Pin};
 pub use coords::Coords;
 pub use error::SceneError;
 pub use format::{ContactsEntry, GroundEntry, LinkEntry, MassEntry, SceneFile};

@@ -200,3 +200,58 @@ fn every_scene_in_assets_loads_and_runs() {
     }
     assert!(count >= 1);
 }
+
+#[test]
+fn builders_expand_to_named_masses_and_links() {
+    let text = r#"(
+        dimension: 2,
+        sample_rate: 1000.0,
+        masses: [(name: "weight", position: (0.0, -0.5))],
+        links: [(a: "rope/4", b: "weight", stiffness: 50.0)],
+        builders: [
+            Rope(name: "rope", from: (-1.0, 0.0), to: (1.0, 0.0), segments: 8, law: (ka: 0.004, za: 0.0004)),
+            Cloth(name: "flag", origin: (0.0, 2.0), across: (0.1, 0.0), down: (0.0, -0.1), columns: 4, rows: 3,
+                  pin: Left, law: (stiffness: 100.0), shear: (stiffness: 20.0), bend: (stiffness: 5.0)),
+            Lattice(name: "jelly", origin: (3.0, 0.0), counts: [3, 3], spacing: 0.1, law: (stiffness: 10.0)),
+            ParticleBox(name: "sand", min: (5.0, 0.0), max: (6.0, 1.0), radius: 0.1),
+        ],
+    )"#;
+    let file = parse(text, "shapes.ron").unwrap();
+    let s = file.build::<Vec2>("shapes.ron").unwrap();
+    let count = |prefix: &str| s.names.iter().filter(|n| n.starts_with(prefix)).count();
+    assert_eq!(count("rope/"), 9);
+    assert_eq!(count("flag/"), 12);
+    assert_eq!(count("jelly/"), 9);
+    assert_eq!(count("sand/"), 25);
+    let idx = |n: &str| s.names.iter().position(|x| x == n).unwrap();
+    assert!(s.model.masses.is_fixed(idx("rope/0")) && s.model.masses.is_fixed(idx("rope/8")));
+    assert!(s.model.masses.is_fixed(idx("flag/0_2")) && !s.model.masses.is_fixed(idx("flag/1_0")));
+    assert_eq!(
+        s.model.masses.state[idx("rope/4")].position,
+        Vec2::new(0.0, 0.0)
+    );
+    assert_eq!(s.model.masses.radius[idx("sand/24")], 0.1);
+    // 1 file link + rope 8 + cloth (17 structural + 12 shear + 10 bend) + lattice (12 + 8).
+    assert_eq!(s.model.links.len(), 1 + 8 + 39 + 20);
+    // The file's own link reaches into the rope by name.
+    let [a, b] = s.model.links.ends[0];
+    assert_eq!(
+        (s.names[a as usize].as_str(), s.names[b as usize].as_str()),
+        ("rope/4", "weight")
+    );
+
+    let again = parse(&to_ron(&file), "again.ron").unwrap();
+    assert_eq!(again, file, "builders round-trip");
+
+    let cube = r#"(dimension: 3, sample_rate: 1000.0,
+        builders: [Lattice(name: "c", origin: (0, 0, 0), counts: [2, 2, 2], spacing: 1.0, span: 1, law: (stiffness: 1.0))])"#;
+    let s = parse(cube, "cube.ron")
+        .unwrap()
+        .build::<Vec3>("cube.ron")
+        .unwrap();
+    assert_eq!(
+        (s.model.masses.len(), s.model.links.len()),
+        (8, 28),
+        "every pair of a 2×2×2 cube"
+    );
+}

@@ -1,0 +1,337 @@
+//! Builders: the shapes scenes are made of, expanded into ordinary masses and links with names a
+//! file can refer to (`"rope/3"`, `"flag/2_5"`).
+//!
+//! - `Rope`: `segments + 1` masses on a straight line, spring-dampers between neighbours;
+//! - `Cloth`: a grid of `columns × rows` masses, structural, shear and bend links, a pinned edge;
+//! - `Lattice`: a 2D or 3D grid linking every pair within `span` cells (miPhysics' topology
+//!   creator);
+//! - `ParticleBox`: particles with a radius on a grid inside a box (for contacts).
+
+use serde::{Deserialize, Serialize};
+
+use crate::coords::Coords;
+use crate::format::{LinkEntry, MassEntry};
+
+/// The law of a builder's links (physical or algorithmic, as in a link entry).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LawEntry {
+    /// `k`, N/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f32>,
+    /// `z`, N·s/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f32>,
+    /// `Ka`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ka: Option<f32>,
+    /// `Za`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub za: Option<f32>,
+}
+
+impl LawEntry {
+    fn link(&self, a: String, b: String) -> LinkEntry {
+        LinkEntry {
+            a,
+            b,
+            stiffness: self.stiffness,
+            damping: self.damping,
+            ka: self.ka,
+            za: self.za,
+            ..LinkEntry::default()
+        }
+    }
+}
+
+/// Which edge of a cloth is pinned.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Pin {
+    /// Nothing.
+    None,
+    /// Row 0.
+    #[default]
+    Top,
+    /// Column 0 (a flag on its pole).
+    Left,
+    /// The two corners of row 0.
+    Corners,
+}
+
+/// A shape, expanded into masses and links.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Builder {
+    /// A rope from `from` to `to`.
+    Rope {
+        /// Prefix of the mass names: `name/0` … `name/segments`.
+        name: String,
+        /// First end.
+        from: Coords,
+        /// Last end.
+        to: Coords,
+        /// Links (masses = segments + 1).
+        segments: u32,
+        /// Mass of each mobile mass (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f32>,
+        /// Both ends fixed (default true).
+        #[serde(default = "yes")]
+        fixed_ends: bool,
+        /// The links' law.
+        law: LawEntry,
+    },
+    /// A cloth in the plane of its two edge vectors.
+    Cloth {
+        /// Prefix: `name/i_j` (column i, row j).
+        name: String,
+        /// Position of mass (0, 0).
+        origin: Coords,
+        /// Step from one column to the next.
+        across: Coords,
+        /// Step from one row to the next.
+        down: Coords,
+        /// Columns.
+        columns: u32,
+        /// Rows.
+        rows: u32,
+        /// Mass of each mobile mass (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f32>,
+        /// Pinned edge.
+        #[serde(default)]
+        pin: Pin,
+        /// Structural links (neighbours).
+        law: LawEntry,
+        /// Shear links (diagonals), if any.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        shear: Option<LawEntry>,
+        /// Bend links (two cells apart), if any.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bend: Option<LawEntry>,
+    },
+    /// A regular grid linking every pair of masses within `span` cells (Chebyshev distance).
+    Lattice {
+        /// Prefix: `name/i_j` or `name/i_j_k`.
+        name: String,
+        /// Position of mass (0, 0, 0).
+        origin: Coords,
+        /// Masses along each axis (as many numbers as the dimension).
+        counts: Vec<u32>,
+        /// Distance between neighbours.
+        spacing: f32,
+        /// Neighbour span (1: nearest and diagonal neighbours).
+        #[serde(default = "one")]
+        span: u32,
+        /// Mass of each mass (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f32>,
+        /// The links' law.
+        law: LawEntry,
+    },
+    /// Particles with a radius on a grid filling a box, no links (contacts act between them).
+    ParticleBox {
+        /// Prefix: `name/n`.
+        name: String,
+        /// One corner.
+        min: Coords,
+        /// The opposite corner.
+        max: Coords,
+        /// Radius of each particle; they are placed `2 radius` apart.
+        radius: f32,
+        /// Mass of each (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f32>,
+    },
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn one() -> u32 {
+    1
+}
+
+fn lerp(a: &Coords, b: &Coords, t: f32) -> Coords {
+    Coords(a.0.iter().zip(&b.0).map(|(x, y)| x + (y - x) * t).collect())
+}
+
+fn offset(origin: &Coords, steps: &[(&Coords, f32)]) -> Coords {
+    let mut p = origin.0.clone();
+    for (step, n) in steps {
+        for (x, s) in p.iter_mut().zip(&step.0) {
+            *x += s * n;
+        }
+    }
+    Coords(p)
+}
+
+fn mass(name: String, position: Coords, fixed: bool, m: Option<f32>) -> MassEntry {
+    MassEntry {
+        name,
+        fixed,
+        mass: if fixed { None } else { m },
+        position,
+        ..MassEntry::default()
+    }
+}
+
+impl Builder {
+    /// The masses and links this shape stands for. Builders never fail: what they produce is
+    /// validated with the rest of the file (a wrong vector length is reported on the mass).
+    pub fn expand(&self) -> (Vec<MassEntry>, Vec<LinkEntry>) {
+        let (mut masses, mut links) = (Vec::new(), Vec::new());
+        match self {
+            Builder::Rope {
+                name,
+                from,
+                to,
+                segments,
+                mass: m,
+                fixed_ends,
+                law,
+            } => {
+                let n = (*segments).max(1);
+                for i in 0..=n {
+                    let fixed = *fixed_ends && (i == 0 || i == n);
+                    masses.push(mass(
+                        format!("{name}/{i}"),
+                        lerp(from, to, i as f32 / n as f32),
+                        fixed,
+                        *m,
+                    ));
+                    if i > 0 {
+                        links.push(law.link(format!("{name}/{}", i - 1), format!("{name}/{i}")));
+                    }
+                }
+            }
+            Builder::Cloth {
+                name,
+                origin,
+                across,
+                down,
+                columns,
+                rows,
+                mass: m,
+                pin,
+                law,
+                shear,
+                bend,
+            } => {
+                let id = |i: u32, j: u32| format!("{name}/{i}_{j}");
+                for j in 0..*rows {
+                    for i in 0..*columns {
+                        let fixed = match pin {
+                            Pin::None => false,
+                            Pin::Top => j == 0,
+                            Pin::Left => i == 0,
+                            Pin::Corners => j == 0 && (i == 0 || i + 1 == *columns),
+                        };
+                        let p = offset(origin, &[(across, i as f32), (down, j as f32)]);
+                        masses.push(mass(id(i, j), p, fixed, *m));
+                    }
+                }
+                for j in 0..*rows {
+                    for i in 0..*columns {
+                        if i + 1 < *columns {
+                            links.push(law.link(id(i, j), id(i + 1, j)));
+                        }
+                        if j + 1 < *rows {
+                            links.push(law.link(id(i, j), id(i, j + 1)));
+                        }
+                        if let Some(s) = shear
+                            && i + 1 < *columns
+                            && j + 1 < *rows
+                        {
+                            links.push(s.link(id(i, j), id(i + 1, j + 1)));
+                            links.push(s.link(id(i + 1, j), id(i, j + 1)));
+                        }
+                        if let Some(b) = bend {
+                            if i + 2 < *columns {
+                                links.push(b.link(id(i, j), id(i + 2, j)));
+                            }
+                            if j + 2 < *rows {
+                                links.push(b.link(id(i, j), id(i, j + 2)));
+                            }
+                        }
+                    }
+                }
+            }
+            Builder::Lattice {
+                name,
+                origin,
+                counts,
+                spacing,
+                span,
+                mass: m,
+                law,
+            } => {
+                let dims = counts.len().clamp(1, 3);
+                let c: [i64; 3] =
+                    core::array::from_fn(|d| i64::from(if d < dims { counts[d] } else { 1 }));
+                let id = |p: [i64; 3]| {
+                    let parts: Vec<String> = p[..dims].iter().map(|v| v.to_string()).collect();
+                    format!("{name}/{}", parts.join("_"))
+                };
+                let cells: Vec<[i64; 3]> = (0..c[2])
+                    .flat_map(|k| (0..c[1]).flat_map(move |j| (0..c[0]).map(move |i| [i, j, k])))
+                    .collect();
+                for p in &cells {
+                    let pos = Coords(
+                        (0..dims)
+                            .map(|d| {
+                                origin.0.get(d).copied().unwrap_or(0.0) + p[d] as f32 * spacing
+                            })
+                            .collect(),
+                    );
+                    masses.push(mass(id(*p), pos, false, *m));
+                }
+                let s = i64::from((*span).max(1));
+                for p in &cells {
+                    for q in &cells {
+                        let d: Vec<i64> = (0..3).map(|k| q[k] - p[k]).collect();
+                        let cheb = d.iter().map(|v| v.abs()).max().unwrap_or(0);
+                        // Each pair once: q after p in lexicographic (k, j, i) order.
+                        let after = (d[2], d[1], d[0]) > (0, 0, 0);
+                        if after && cheb <= s {
+                            links.push(law.link(id(*p), id(*q)));
+                        }
+                    }
+                }
+            }
+            Builder::ParticleBox {
+                name,
+                min,
+                max,
+                radius,
+                mass: m,
+            } => {
+                let step = 2.0 * radius.max(1e-6);
+                let dims = min.0.len().min(max.0.len());
+                let count =
+                    |d: usize| (((max.0[d] - min.0[d]) / step).floor() as i64).max(0) as usize;
+                let n: Vec<usize> = (0..3)
+                    .map(|d| if d < dims { count(d) } else { 1 })
+                    .collect();
+                let mut k = 0;
+                for z in 0..n[2] {
+                    for y in 0..n[1] {
+                        for x in 0..n[0] {
+                            let idx = [x, y, z];
+                            let pos = Coords(
+                                (0..dims)
+                                    .map(|d| min.0[d] + radius + idx[d] as f32 * step)
+                                    .collect(),
+                            );
+                            let mut e = mass(format!("{name}/{k}"), pos, false, *m);
+                            e.radius = Some(*radius);
+                            masses.push(e);
+                            k += 1;
+                        }
+                    }
+                }
+            }
+        }
+        (masses, links)
+    }
+}
