@@ -1,18 +1,17 @@
 //! The seed's rope ("corde"): two fixed points, seven particles and eight spring-dampers under
-//! gravity, a macro-link. The rope is plucked at the start and swings until damping settles it.
-//! Links are coloured by strain: red stretched, blue compressed.
+//! gravity, a macro-link — loaded from `assets/scenes/rope.ron`. Edit that file while the example
+//! runs: the rope is rebuilt from it. The rope is plucked at the start and swings until damping
+//! settles it. Links are coloured by strain: red stretched, blue compressed.
 //!
 //! Keys: `Space` pause/resume, `S` single step (while paused), `P` pluck, `G` gravity on/off,
-//! `R` reset.
+//! `R` reload the scene file.
 //!
-//! `cargo run --release --example rope [-- --screenshot rope.png --frames 120]`
+//! `cargo run --example rope [-- --screenshot rope.png --frames 120]`
 
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
 
-const FE: f32 = 1000.0;
-const PARTICLES: usize = 7;
-const SPAN: f32 = 2.0;
+const SCENE: &str = "scenes/rope.ron";
 
 fn main() {
     App::new()
@@ -25,29 +24,29 @@ fn main() {
                 }),
                 ..default()
             }),
-            MassSpringPlugin2d::default().sample_rate(FE),
+            MassSpringPlugin2d::default(),
+            MassSpringScenePlugin::<Vec2>::default(),
             MassSpringGizmosPlugin::<Vec2>::default(),
             ScreenshotPlugin,
         ))
-        .insert_resource(Gravity(Vec2::new(0.0, -9.81)))
         .insert_resource(MassSpringGizmos {
             mass_radius: 0.04,
             strain_scale: 0.02,
             ..default()
         })
-        .add_systems(Startup, (setup_camera, spawn_rope))
-        .add_systems(Update, (keys, hud))
+        .add_systems(Startup, setup)
+        .add_systems(Update, (pluck_when_loaded, keys, hud))
         .run();
 }
-
-/// Marks every entity of the model, so that a reset can despawn them.
-#[derive(Component)]
-struct RopePart;
 
 #[derive(Component)]
 struct Hud;
 
-fn setup_camera(mut commands: Commands) {
+/// Plucks the rope once after each (re)load.
+#[derive(Resource, Default)]
+struct Plucked(bool);
+
+fn setup(mut commands: Commands, assets: Res<AssetServer>) {
     commands.spawn((
         Camera2d,
         Projection::Orthographic(OrthographicProjection {
@@ -72,43 +71,26 @@ fn setup_camera(mut commands: Commands) {
             ..default()
         },
     ));
-}
-
-fn spawn_rope(mut commands: Commands) {
-    let spacing = SPAN / (PARTICLES + 1) as f32;
-    let x = |i: usize| -SPAN / 2.0 + i as f32 * spacing;
-    let mut chain = vec![
-        commands
-            .spawn((RopePart, PMat::fixed(Vec2::new(x(0), 0.0))))
-            .id(),
-    ];
-    for i in 1..=PARTICLES {
-        chain.push(
-            commands
-                .spawn((RopePart, PMat::particle(1.0, Vec2::new(x(i), 0.0))))
-                .id(),
-        );
-    }
-    chain.push(
-        commands
-            .spawn((RopePart, PMat::fixed(Vec2::new(x(PARTICLES + 1), 0.0))))
-            .id(),
-    );
-    for pair in chain.windows(2) {
-        // Ka = 0.004 at 1 kHz (k = 4000 N/m for m = 1): soft enough to sag visibly.
-        commands.spawn((
-            RopePart,
-            Link::spring_damper(pair[0], pair[1]).ka(0.004).za(0.0004),
-        ));
-    }
-    commands.queue(pluck);
+    commands.spawn(MassSpringScene(assets.load(SCENE)));
+    commands.init_resource::<Plucked>();
 }
 
 /// Gives the third particle an upward kick.
-fn pluck(world: &mut World) {
-    let mut query = world.query::<&mut PMat<Vec2>>();
-    if let Some(mut p) = query.iter_mut(world).filter(|p| !p.is_fixed()).nth(2) {
-        p.velocity.y += 3.0;
+fn pluck(pmats: &mut Query<(&Name, &mut PMat<Vec2>)>) {
+    for (name, mut p) in pmats.iter_mut() {
+        if name.as_str() == "p3" {
+            p.velocity.y += 3.0;
+        }
+    }
+}
+
+fn pluck_when_loaded(mut plucked: ResMut<Plucked>, mut pmats: Query<(&Name, &mut PMat<Vec2>)>) {
+    // Reading `is_added` through `Mut` does not mark the component changed.
+    if pmats.iter_mut().any(|(_, p)| p.is_added()) {
+        plucked.0 = false;
+    } else if !plucked.0 && !pmats.is_empty() {
+        pluck(&mut pmats);
+        plucked.0 = true;
     }
 }
 
@@ -117,7 +99,8 @@ fn keys(
     mut clock: ResMut<MassSpringClock>,
     mut commands: Commands,
     gravity: Option<Res<Gravity<Vec2>>>,
-    parts: Query<Entity, With<RopePart>>,
+    assets: Res<AssetServer>,
+    mut pmats: Query<(&Name, &mut PMat<Vec2>)>,
 ) {
     if input.just_pressed(KeyCode::Space) {
         if clock.paused {
@@ -130,7 +113,7 @@ fn keys(
         clock.single_step();
     }
     if input.just_pressed(KeyCode::KeyP) {
-        commands.queue(pluck);
+        pluck(&mut pmats);
     }
     if input.just_pressed(KeyCode::KeyG) {
         if gravity.is_some() {
@@ -140,10 +123,7 @@ fn keys(
         }
     }
     if input.just_pressed(KeyCode::KeyR) {
-        for e in &parts {
-            commands.entity(e).despawn();
-        }
-        commands.run_system_cached(spawn_rope);
+        assets.reload(SCENE);
     }
 }
 
@@ -154,12 +134,20 @@ fn hud(
     mut text: Single<&mut Text, With<Hud>>,
 ) {
     let model = solver.model();
+    let verdict = solver.stability().map_or("…".to_string(), |r| {
+        format!(
+            "highest mode Ka {:.4} / limit {:.2}",
+            r.highest_mode_ka, r.limit
+        )
+    });
     text.0 = format!(
-        "Fe {} Hz  |  LeapFrog  |  Ka 0.004  Za 0.0004  |  {} masses, {} links\n\
+        "{SCENE}  |  Fe {} Hz  |  {}  |  {} masses, {} links\n\
+         {verdict}\n\
          step {}  ({} this frame){}{}\n\
          energy {:.3} J (kinetic + springs)\n\
-         Space pause  S step  P pluck  G gravity  R reset",
+         Space pause  S step  P pluck  G gravity  R reload (or edit the file)",
         clock.sample_rate,
+        solver.integrator().name(),
         model.masses.len(),
         model.links.len(),
         clock.steps(),
