@@ -164,36 +164,9 @@ fn every_scene_in_assets_loads_and_runs() {
         }
         let name = path.display().to_string();
         let file = parse(&std::fs::read_to_string(&path).unwrap(), &name).unwrap();
-        let par = mass_spring_core::Parallelism::Sequential;
-        let mut grid = mass_spring_core::macro_links::ContactGrid::new();
-        let mut broken = Vec::new();
         let (finite, stable) = match file.dimension {
-            2 => {
-                let mut s = file.build::<Vec2>(&name).unwrap();
-                let stable = mass_spring_core::stability::predict(
-                    &s.model,
-                    1.0 / s.sample_rate,
-                    s.integrator,
-                )
-                .stable;
-                (
-                    (0..1000).all(|_| s.step(&mut grid, &par, &mut broken).finite),
-                    stable,
-                )
-            }
-            _ => {
-                let mut s = file.build::<Vec3>(&name).unwrap();
-                let stable = mass_spring_core::stability::predict(
-                    &s.model,
-                    1.0 / s.sample_rate,
-                    s.integrator,
-                )
-                .stable;
-                (
-                    (0..1000).all(|_| s.step(&mut grid, &par, &mut broken).finite),
-                    stable,
-                )
-            }
+            2 => runs::<Vec2>(&file, &name),
+            _ => runs::<Vec3>(&file, &name),
         };
         assert!(finite && stable, "{name}");
         count += 1;
@@ -254,4 +227,18 @@ fn builders_expand_to_named_masses_and_links() {
         (8, 28),
         "every pair of a 2×2×2 cube"
     );
+}
+
+/// Whether a scene is predicted stable, and stays finite over 1000 steps.
+fn runs<V: mass_spring_core::Vector>(file: &SceneFile, name: &str) -> (bool, bool) {
+    let par = mass_spring_core::Parallelism::Sequential;
+    let mut grid = mass_spring_core::macro_links::ContactGrid::new();
+    let mut broken = Vec::new();
+    let mut s = file.build::<V>(name).unwrap();
+    let stable =
+        mass_spring_core::stability::predict(&s.model, 1.0 / s.sample_rate, s.integrator).stable;
+    (
+        (0..1000).all(|_| s.step(&mut grid, &par, &mut broken).finite),
+        stable,
+    )
 }
