@@ -1,90 +1,159 @@
-//! The seed's rope ("corde"): two fixed points, seven particles and eight spring-dampers under
-//! gravity, a macro-link — loaded from `assets/scenes/rope.ron`. Edit that file while the example
-//! runs: the rope is rebuilt from it. The rope is plucked at the start and swings until damping
-//! settles it. Links are coloured by strain: red stretched, blue compressed.
+//! The seed's rope ("corde"): two fixed points, seven particles and eight spring-dampers, loaded
+//! from `assets/scenes/rope.ron` (2D, under gravity), `rope_1d.ron` (on a line: longitudinal
+//! waves) or `rope_3d.ron`. Edit the file while the example runs: the rope is rebuilt from it.
+//! The rope is plucked at the start and swings until damping settles it; links are coloured by
+//! strain (red stretched, blue compressed).
 //!
-//! Keys: `Space` pause/resume, `S` single step (while paused), `P` pluck, `G` gravity on/off,
-//! `R` reload the scene file.
+//! Keys: `P` pluck, `G` gravity on/off, `L` reload the scene file, and the viewer's keys (shown
+//! in the HUD): `Space` pause, `S` step, `R` reset, `K`/`D`/`F` (+`Shift`) stiffness, damping
+//! and `Fe` up (down), `I` integrator, `H` hide the HUD; drag a mass with the mouse.
 //!
-//! `cargo run --example rope [-- --screenshot rope.png --frames 120]`
+//! `cargo run --example rope [-- --dim 1|2|3] [--screenshot rope.png --frames 120]`
 
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
 
-const SCENE: &str = "scenes/rope.ron";
-
 fn main() {
+    let dim = match parse_dim(std::env::args().skip(1)) {
+        Ok(dim) => dim,
+        Err(message) => {
+            eprintln!("rope: {message}");
+            std::process::exit(2);
+        }
+    };
+    match dim {
+        1 => run::<f32>(),
+        2 => run::<Vec2>(),
+        _ => run::<Vec3>(),
+    }
+}
+
+/// `--dim N`, 2 by default.
+fn parse_dim(args: impl Iterator<Item = String>) -> Result<u32, String> {
+    let mut args = args.peekable();
+    while let Some(arg) = args.next() {
+        if arg == "--dim" {
+            let n = args.next().ok_or("--dim needs 1, 2 or 3")?;
+            return match n.as_str() {
+                "1" => Ok(1),
+                "2" => Ok(2),
+                "3" => Ok(3),
+                _ => Err(format!("--dim: '{n}' is not 1, 2 or 3")),
+            };
+        }
+    }
+    Ok(2)
+}
+
+/// What differs between the three ropes.
+trait RopeWorld: PhysicsVector {
+    const SCENE: &'static str;
+    /// The pluck: a velocity kick.
+    const KICK: Self;
+    /// Gravity, if the dimension has an up.
+    const GRAVITY: Option<Self>;
+    fn camera(commands: &mut Commands);
+}
+
+impl RopeWorld for f32 {
+    const SCENE: &'static str = "scenes/rope_1d.ron";
+    const KICK: f32 = 1.5;
+    const GRAVITY: Option<f32> = None;
+    fn camera(commands: &mut Commands) {
+        commands.spawn((Camera2d, ortho(1.4), Transform::from_xyz(0.0, 0.2, 0.0)));
+    }
+}
+
+impl RopeWorld for Vec2 {
+    const SCENE: &'static str = "scenes/rope.ron";
+    const KICK: Vec2 = Vec2::new(0.0, 3.0);
+    const GRAVITY: Option<Vec2> = Some(Vec2::new(0.0, -9.81));
+    fn camera(commands: &mut Commands) {
+        commands.spawn((Camera2d, ortho(1.8), Transform::from_xyz(0.0, 0.05, 0.0)));
+    }
+}
+
+impl RopeWorld for Vec3 {
+    const SCENE: &'static str = "scenes/rope_3d.ron";
+    const KICK: Vec3 = Vec3::new(0.0, 2.0, 2.5);
+    const GRAVITY: Option<Vec3> = Some(Vec3::new(0.0, -9.81, 0.0));
+    fn camera(commands: &mut Commands) {
+        commands.spawn((
+            Camera3d::default(),
+            Transform::from_xyz(0.9, 0.35, 2.0).looking_at(Vec3::new(0.0, -0.05, 0.0), Vec3::Y),
+        ));
+        commands.spawn((
+            DirectionalLight {
+                illuminance: 8000.0,
+                ..default()
+            },
+            Transform::from_xyz(2.0, 4.0, 3.0).looking_at(Vec3::ZERO, Vec3::Y),
+        ));
+    }
+}
+
+fn ortho(height: f32) -> Projection {
+    Projection::Orthographic(OrthographicProjection {
+        scaling_mode: bevy::camera::ScalingMode::FixedVertical {
+            viewport_height: height,
+        },
+        ..OrthographicProjection::default_2d()
+    })
+}
+
+fn run<V: RopeWorld>() {
     App::new()
         .add_plugins((
             DefaultPlugins.set(WindowPlugin {
                 primary_window: Some(Window {
-                    title: "bevy_mass_spring — rope".into(),
+                    title: format!("bevy_mass_spring — rope ({}D)", V::DIM),
                     resolution: (960, 540).into(),
                     ..default()
                 }),
                 ..default()
             }),
-            MassSpringPlugin2d::default(),
-            MassSpringScenePlugin::<Vec2>::default(),
-            MassSpringGizmosPlugin::<Vec2>::default(),
-            ScreenshotPlugin,
+            MassSpringPlugin::<V>::default(),
+            MassSpringScenePlugin::<V>::default(),
+            MassSpringViewerPlugin::<V>::default(),
         ))
-        .insert_resource(MassSpringGizmos {
-            mass_radius: 0.04,
+        .insert_resource(MassSpringStyle {
+            mass_radius: 0.035,
             strain_scale: 0.02,
             ..default()
         })
-        .add_systems(Startup, setup)
-        .add_systems(Update, (pluck_when_loaded, keys, hud))
+        .insert_resource(HudExtra(format!(
+            "rope ({}D) from assets/{} (edit it while this runs)  |  P pluck  G gravity  L reload",
+            V::DIM,
+            V::SCENE
+        )))
+        .add_systems(Startup, setup::<V>)
+        .add_systems(Update, (pluck_when_loaded::<V>, keys::<V>))
         .run();
 }
-
-#[derive(Component)]
-struct Hud;
 
 /// Plucks the rope once after each (re)load.
 #[derive(Resource, Default)]
 struct Plucked(bool);
 
-fn setup(mut commands: Commands, assets: Res<AssetServer>) {
-    commands.spawn((
-        Camera2d,
-        Projection::Orthographic(OrthographicProjection {
-            scaling_mode: bevy::camera::ScalingMode::FixedVertical {
-                viewport_height: 1.6,
-            },
-            ..OrthographicProjection::default_2d()
-        }),
-        Transform::from_xyz(0.0, -0.3, 0.0),
-    ));
-    commands.spawn((
-        Hud,
-        Text::new(""),
-        TextFont {
-            font_size: FontSize::Px(16.0),
-            ..default()
-        },
-        Node {
-            position_type: PositionType::Absolute,
-            top: Val::Px(10.0),
-            left: Val::Px(10.0),
-            ..default()
-        },
-    ));
-    commands.spawn(MassSpringScene(assets.load(SCENE)));
+fn setup<V: RopeWorld>(mut commands: Commands, assets: Res<AssetServer>) {
+    V::camera(&mut commands);
+    commands.spawn(MassSpringScene(assets.load(V::SCENE)));
     commands.init_resource::<Plucked>();
 }
 
-/// Gives the third particle an upward kick.
-fn pluck(pmats: &mut Query<(&Name, &mut PMat<Vec2>)>) {
+/// Kicks the third particle.
+fn pluck<V: RopeWorld>(pmats: &mut Query<(&Name, &mut PMat<V>)>) {
     for (name, mut p) in pmats.iter_mut() {
         if name.as_str() == "p3" {
-            p.velocity.y += 3.0;
+            p.velocity += V::KICK;
         }
     }
 }
 
-fn pluck_when_loaded(mut plucked: ResMut<Plucked>, mut pmats: Query<(&Name, &mut PMat<Vec2>)>) {
+fn pluck_when_loaded<V: RopeWorld>(
+    mut plucked: ResMut<Plucked>,
+    mut pmats: Query<(&Name, &mut PMat<V>)>,
+) {
     // Reading `is_added` through `Mut` does not mark the component changed.
     if pmats.iter_mut().any(|(_, p)| p.is_added()) {
         plucked.0 = false;
@@ -94,70 +163,26 @@ fn pluck_when_loaded(mut plucked: ResMut<Plucked>, mut pmats: Query<(&Name, &mut
     }
 }
 
-fn keys(
+fn keys<V: RopeWorld>(
     input: Res<ButtonInput<KeyCode>>,
-    mut clock: ResMut<MassSpringClock>,
     mut commands: Commands,
-    gravity: Option<Res<Gravity<Vec2>>>,
+    gravity: Option<Res<Gravity<V>>>,
     assets: Res<AssetServer>,
-    mut pmats: Query<(&Name, &mut PMat<Vec2>)>,
+    mut pmats: Query<(&Name, &mut PMat<V>)>,
 ) {
-    if input.just_pressed(KeyCode::Space) {
-        if clock.paused {
-            clock.resume();
-        } else {
-            clock.pause();
-        }
-    }
-    if input.just_pressed(KeyCode::KeyS) {
-        clock.single_step();
-    }
     if input.just_pressed(KeyCode::KeyP) {
         pluck(&mut pmats);
     }
-    if input.just_pressed(KeyCode::KeyG) {
+    if input.just_pressed(KeyCode::KeyG)
+        && let Some(g) = V::GRAVITY
+    {
         if gravity.is_some() {
-            commands.remove_resource::<Gravity<Vec2>>();
+            commands.remove_resource::<Gravity<V>>();
         } else {
-            commands.insert_resource(Gravity(Vec2::new(0.0, -9.81)));
+            commands.insert_resource(Gravity(g));
         }
     }
-    if input.just_pressed(KeyCode::KeyR) {
-        assets.reload(SCENE);
+    if input.just_pressed(KeyCode::KeyL) {
+        assets.reload(V::SCENE);
     }
-}
-
-fn hud(
-    clock: Res<MassSpringClock>,
-    solver: Res<MassSpringSolver<Vec2>>,
-    gravity: Option<Res<Gravity<Vec2>>>,
-    mut text: Single<&mut Text, With<Hud>>,
-) {
-    let model = solver.model();
-    let verdict = solver.stability().map_or("…".to_string(), |r| {
-        format!(
-            "highest mode Ka {:.4} / limit {:.2}",
-            r.highest_mode_ka, r.limit
-        )
-    });
-    text.0 = format!(
-        "{SCENE}  |  Fe {} Hz  |  {}  |  {} masses, {} links\n\
-         {verdict}\n\
-         step {}  ({} this frame){}{}\n\
-         energy {:.3} J (kinetic + springs)\n\
-         Space pause  S step  P pluck  G gravity  R reload (or edit the file)",
-        clock.sample_rate,
-        solver.integrator().name(),
-        model.masses.len(),
-        model.links.len(),
-        clock.steps(),
-        clock.steps_this_frame(),
-        if clock.paused { "  PAUSED" } else { "" },
-        if gravity.is_some() {
-            ""
-        } else {
-            "  (no gravity)"
-        },
-        solver.energy(),
-    );
 }

@@ -42,6 +42,7 @@ pub struct MassSpringClock {
     last_in_run: bool,
     pass: u32,
     passes: u32,
+    step_seconds: f64,
 }
 
 impl MassSpringClock {
@@ -62,6 +63,7 @@ impl MassSpringClock {
             last_in_run: true,
             pass: 0,
             passes: 1,
+            step_seconds: 0.0,
         }
     }
 
@@ -95,6 +97,18 @@ impl MassSpringClock {
     /// Steps run in the current frame.
     pub fn steps_this_frame(&self) -> u32 {
         self.steps_this_frame
+    }
+
+    /// Wall-clock seconds one step took, averaged over the last run that stepped (the HUD's
+    /// "ms per step"); 0 before the first.
+    pub fn seconds_per_step(&self) -> f64 {
+        self.step_seconds
+    }
+
+    pub(crate) fn record_run(&mut self, steps: u32, seconds: f64) {
+        if steps > 0 {
+            self.step_seconds = seconds / f64::from(steps);
+        }
     }
 
     /// True during the last step of a run (write-back to `Transform` happens then only).

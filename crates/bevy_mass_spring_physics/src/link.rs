@@ -21,6 +21,18 @@ pub enum Param {
 }
 
 impl Param {
+    /// The parameter with its stiffness or damping multiplied by `factor`, in the unit it was
+    /// given in: `k`, `Ka`, `z`, `Za` and `ζ` scale linearly; a frequency by `sqrt(factor)`
+    /// (exact for a spring well below the LeapFrog limit, where `k ∝ f²`).
+    pub fn scaled(self, factor: f32) -> Param {
+        match self {
+            Param::Physical(v) => Param::Physical(v * factor),
+            Param::Algorithmic(v) => Param::Algorithmic(v * factor),
+            Param::Frequency(f) => Param::Frequency(f * factor.sqrt()),
+            Param::DampingRatio(r) => Param::DampingRatio(r * factor),
+        }
+    }
+
     /// `k`; NaN for a parameter that is not a stiffness (reported as invalid).
     fn stiffness(self, mass: f32, h: f32) -> f32 {
         match self {

@@ -71,7 +71,10 @@ pub fn run_simulation(world: &mut World) {
 /// Runs exactly `steps` physics steps now, whatever the clock says (headless use: tests,
 /// offline runs). Stops early if a step diverges (the clock is then paused).
 pub fn run_steps(world: &mut World, steps: u32) {
+    let start = bevy::platform::time::Instant::now();
+    let mut done = 0;
     for k in 0..steps {
+        done += 1;
         let was_paused = {
             let mut clock = world.resource_mut::<MassSpringClock>();
             clock.begin_step(k + 1 == steps);
@@ -90,6 +93,10 @@ pub fn run_steps(world: &mut World, steps: u32) {
             break;
         }
     }
+    let seconds = start.elapsed().as_secs_f64();
+    world
+        .resource_mut::<MassSpringClock>()
+        .record_run(done, seconds);
 }
 
 /// Resets the per-frame step budget and logs when the simulation falls behind or catches up.

@@ -84,6 +84,8 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     watch: DivergenceWatch<V::Dense>,
     stability: Option<StabilityReport>,
     recheck: bool,
+    rebuilds: u64,
+    revision: u64,
 }
 
 impl<V: PhysicsVector> MassSpringSolver<V> {
@@ -109,6 +111,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             watch: DivergenceWatch::default(),
             stability: None,
             recheck: true,
+            rebuilds: 0,
+            revision: 0,
         }
     }
 
@@ -218,6 +222,18 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             .collect();
         order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         order.into_iter().take(n).map(|(_, i)| i).collect()
+    }
+
+    /// How many times the dense tables were rebuilt from the components. Dense indices (and
+    /// [`MassSpringSolver::mass_entity`]) hold until it changes: renderers cache by it.
+    pub fn rebuilds(&self) -> u64 {
+        self.rebuilds
+    }
+
+    /// Changes whenever the topology, a link or mass parameter, `Fe` or the integrator changes
+    /// (each time the stability predictor runs).
+    pub fn revision(&self) -> u64 {
+        self.revision
     }
 
     /// Rebuilds the dense tables from the components at the next step.
@@ -482,6 +498,8 @@ pub(crate) fn sync_in<V: PhysicsVector>(
         // Re-resolve the links whose law may have changed (every link when `h` or a mass did).
         // A changed end, a link not in the tables, or an invalid value is a topology change.
         let edited: Vec<(Entity, LinkIndex)> = links.p0().iter().map(|(e, i)| (e, *i)).collect();
+        // An edited law may move the stability verdict.
+        solver.recheck |= !edited.is_empty();
         let pmats = pmats.p1();
         let links = links.p1();
         let todo: Vec<(Entity, LinkIndex)> = if relaw {
@@ -535,6 +553,7 @@ pub(crate) fn sync_in<V: PhysicsVector>(
             &mut commands,
             &mut errors,
         );
+        solver.rebuilds += 1;
     }
     let recheck = core::mem::take(&mut solver.recheck);
     if rebuild || relaw || recheck {
@@ -548,6 +567,7 @@ pub(crate) fn sync_in<V: PhysicsVector>(
             });
         }
         solver.stability = Some(report);
+        solver.revision += 1;
     }
     solver.model.clear_forces(&solver.par);
 }

@@ -1,20 +1,49 @@
 //! # bevy_mass_spring_render
 //!
 //! Renderer systems for `bevy_mass_spring`. They run outside the physics schedule and only read
-//! `PMat` state and `Link` topology: the physics never depends on them.
+//! the solver's state and topology (and `PMat`/`Link` components): the physics never depends on
+//! them, and builds and tests without them.
 //!
-//! For now: [`MassSpringGizmosPlugin`], which draws masses and links with gizmos.
+//! - [`MassSpringRenderPlugin`]: masses and links as two dynamic meshes per world, surfaces
+//!   ([`MassSpringSurface`]) as lit meshes, optional interpolation — for models of any size;
+//! - [`MassSpringGizmosPlugin`]: the same with gizmos, for debugging small models;
+//! - [`MassSpringDragPlugin`]: click a mass and drag it with a spring to the cursor;
+//! - [`MassSpringControlsPlugin`]: pause, single step, reset, live tuning of `Ka`, `Za`, `Fe`
+//!   and the integrator;
+//! - [`MassSpringHudPlugin`]: what the simulation is doing, with the stability verdict;
+//! - [`ScreenshotPlugin`]: `--screenshot PATH [--frames N]` for scripts;
+//! - [`MassSpringViewerPlugin`]: all of the above, as the examples use them.
 
+mod buffers;
+mod controls;
+mod drag;
 mod gizmos;
-
-pub use gizmos::{MassSpringGizmos, MassSpringGizmosPlugin};
-pub use screenshot::{ScreenshotPlugin, ScreenshotRequest};
-
+mod hud;
+mod model_mesh;
 mod screenshot;
+mod style;
+mod surface;
+mod viewer;
+
+pub use buffers::{Glyph, fill_lines, vertex_normals};
+pub use controls::{MassSpringControlsPlugin, ResetSimulation, Tuning, scale_links};
+pub use drag::{DragHandle, MassSpringDragPlugin};
+pub use gizmos::MassSpringGizmosPlugin;
+pub use hud::{HudExtra, LinkFamily, MassSpringHudPlugin, main_link_family};
+pub use model_mesh::{
+    DrawnPositions, LinksMesh, MassSpringDraw, MassSpringRenderPlugin, MassesMesh,
+};
+pub use screenshot::{ScreenshotPlugin, ScreenshotRequest};
+pub use style::{LinkColoring, MassColoring, MassSpringStyle, Palette};
+pub use surface::MassSpringSurface;
+pub use viewer::MassSpringViewerPlugin;
 
 /// The renderer's public items.
 pub mod prelude {
     pub use crate::{
-        MassSpringGizmos, MassSpringGizmosPlugin, ScreenshotPlugin, ScreenshotRequest,
+        DragHandle, HudExtra, LinkColoring, MassColoring, MassSpringControlsPlugin,
+        MassSpringDragPlugin, MassSpringGizmosPlugin, MassSpringHudPlugin, MassSpringRenderPlugin,
+        MassSpringStyle, MassSpringSurface, MassSpringViewerPlugin, ResetSimulation,
+        ScreenshotPlugin, ScreenshotRequest,
     };
 }

@@ -1,0 +1,286 @@
+//! The heads-up display every example shows: sample rate and integrator, `Ka`/`Za` of the main
+//! link family, model size, milliseconds per physics step and steps per frame, energy, the
+//! stability predictor's verdict, and the last divergence, in red.
+
+use core::marker::PhantomData;
+
+use bevy::platform::collections::HashMap;
+use bevy::prelude::*;
+use bevy_mass_spring_physics::{
+    MassSpringClock, MassSpringSolver, PhysicsVector, SimulationDiverged,
+};
+use mass_spring_core::units::reference_mass;
+use mass_spring_core::{Model, Vector};
+
+use crate::controls::Tuning;
+
+/// Lines an example adds to the HUD: its title, its own keys (a resource).
+#[derive(Resource, Clone, Debug, Default)]
+pub struct HudExtra(pub String);
+
+/// The links sharing the most common `(Ka, Za)` pair (to 3 significant digits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkFamily {
+    /// `Ka = h² k / m`, `m` the lighter mobile end.
+    pub ka: f32,
+    /// `Za = h z / m`.
+    pub za: f32,
+    /// Links in the family.
+    pub links: usize,
+}
+
+fn round3(x: f32) -> f32 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let scale = 10f32.powi(2 - x.abs().log10().floor() as i32);
+    (x * scale).round() / scale
+}
+
+/// The main link family of a model stepped at `h`: the most common `(Ka, Za)` among links
+/// with a mobile end (ties go to the first seen). `None` without such links.
+pub fn main_link_family<V: Vector>(model: &Model<V>, h: f32) -> Option<LinkFamily> {
+    let mut counts: HashMap<(u32, u32), (usize, usize)> = HashMap::default();
+    let links = &model.links;
+    for l in 0..links.len() {
+        let [a, b] = links.ends[l];
+        let Some(m) = reference_mass(model.masses.mass[a as usize], model.masses.mass[b as usize])
+        else {
+            continue;
+        };
+        let law = &links.law[l];
+        let ka = round3(h * h * law.elastic.stiffness() / m);
+        let za = round3(h * law.damping / m);
+        let entry = counts.entry((ka.to_bits(), za.to_bits())).or_insert((0, l));
+        entry.0 += 1;
+    }
+    let (&(ka, za), &(n, _)) = counts
+        .iter()
+        .max_by(|x, y| x.1.0.cmp(&y.1.0).then(y.1.1.cmp(&x.1.1)))?;
+    Some(LinkFamily {
+        ka: f32::from_bits(ka),
+        za: f32::from_bits(za),
+        links: n,
+    })
+}
+
+/// Shows the HUD for the world of dimension `V` (`H` hides it).
+pub struct MassSpringHudPlugin<V: PhysicsVector>(PhantomData<fn() -> V>);
+
+impl<V: PhysicsVector> Default for MassSpringHudPlugin<V> {
+    fn default() -> Self {
+        MassSpringHudPlugin(PhantomData)
+    }
+}
+
+impl<V: PhysicsVector> Plugin for MassSpringHudPlugin<V> {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<HudExtra>()
+            .init_resource::<Tuning>()
+            .init_resource::<HudState>()
+            .add_systems(Startup, spawn_hud)
+            .add_systems(Update, (watch_divergence, update_hud::<V>).chain());
+    }
+}
+
+#[derive(Component)]
+struct HudText;
+
+#[derive(Component)]
+struct HudAlert;
+
+#[derive(Resource, Default)]
+struct HudState {
+    family: Option<LinkFamily>,
+    revision: Option<u64>,
+    diverged: Option<String>,
+    frame_seconds: f32,
+}
+
+fn spawn_hud(mut commands: Commands) {
+    let font = TextFont {
+        font_size: FontSize::Px(14.0),
+        ..default()
+    };
+    commands
+        .spawn((
+            Node {
+                position_type: PositionType::Absolute,
+                top: Val::Px(8.0),
+                left: Val::Px(8.0),
+                flex_direction: FlexDirection::Column,
+                padding: UiRect::all(Val::Px(6.0)),
+                ..default()
+            },
+            BackgroundColor(Color::srgba(0.0, 0.0, 0.0, 0.45)),
+        ))
+        .with_children(|hud| {
+            hud.spawn((HudText, Text::new(""), font.clone()));
+            hud.spawn((
+                HudAlert,
+                Text::new(""),
+                font,
+                TextColor(Color::srgb(1.0, 0.35, 0.3)),
+            ));
+        });
+}
+
+fn watch_divergence(
+    mut diverged: MessageReader<SimulationDiverged>,
+    mut resets: MessageReader<crate::controls::ResetSimulation>,
+    mut state: ResMut<HudState>,
+) {
+    if resets.read().count() > 0 {
+        state.diverged = None;
+    }
+    if let Some(d) = diverged.read().last() {
+        state.diverged = Some(format!(
+            "DIVERGED at step {} ({}): {}",
+            d.step,
+            d.cause.name(),
+            d.cause.advice()
+        ));
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn update_hud<V: PhysicsVector>(
+    input: Res<ButtonInput<KeyCode>>,
+    time: Res<Time>,
+    clock: Res<MassSpringClock>,
+    solver: Res<MassSpringSolver<V>>,
+    tuning: Res<Tuning>,
+    extra: Res<HudExtra>,
+    mut state: ResMut<HudState>,
+    mut text: Query<(&mut Text, &ChildOf), With<HudText>>,
+    mut alert: Query<&mut Text, (With<HudAlert>, Without<HudText>)>,
+    mut visibility: Query<&mut Visibility, With<Node>>,
+) {
+    let Ok((mut text, parent)) = text.single_mut() else {
+        return;
+    };
+    if input.just_pressed(KeyCode::KeyH)
+        && let Ok(mut v) = visibility.get_mut(parent.parent())
+    {
+        *v = match *v {
+            Visibility::Hidden => Visibility::Inherited,
+            _ => Visibility::Hidden,
+        };
+    }
+    // Smoothed frame time, so the numbers can be read.
+    let dt = time.delta_secs();
+    state.frame_seconds = if state.frame_seconds == 0.0 {
+        dt
+    } else {
+        0.95 * state.frame_seconds + 0.05 * dt
+    };
+    let model = solver.model();
+    if state.revision != Some(solver.revision()) {
+        state.revision = Some(solver.revision());
+        state.family = main_link_family(model, clock.h());
+    }
+    let fixed = (0..model.masses.len())
+        .filter(|&i| model.masses.is_fixed(i))
+        .count();
+    let family = state.family.map_or("no links".to_string(), |f| {
+        format!(
+            "Ka {} Za {} ({} of {} links)",
+            f.ka,
+            f.za,
+            f.links,
+            model.links.len()
+        )
+    });
+    let tuned = if tuning.stiffness_scale != 1.0 || tuning.damping_scale != 1.0 {
+        format!(
+            "  [tuned: k x{:.3}, z x{:.3}]",
+            tuning.stiffness_scale, tuning.damping_scale
+        )
+    } else {
+        String::new()
+    };
+    let verdict = solver
+        .stability()
+        .map_or("predictor: not run yet".to_string(), |r| {
+            if r.stable {
+                format!(
+                    "stable: highest mode Ka {:.4}, Za {:.4} < limit {:.3} (margin {:.0} %)",
+                    r.highest_mode_ka,
+                    r.highest_mode_za,
+                    r.limit,
+                    100.0 * r.margin
+                )
+            } else {
+                format!("UNSTABLE: {}", r.advice)
+            }
+        });
+    let ms_step = 1e3 * clock.seconds_per_step();
+    let status = if clock.paused {
+        "  PAUSED"
+    } else if clock.is_behind() {
+        "  (behind real time)"
+    } else {
+        ""
+    };
+    let header = if extra.0.is_empty() {
+        String::new()
+    } else {
+        format!("{}\n", extra.0)
+    };
+    text.0 = format!(
+        "{header}{} at Fe {} Hz (h = {:.3} ms)  |  {} masses ({fixed} fixed), {} links\n\
+         {family}{tuned}\n\
+         {verdict}\n\
+         {:.4} ms/step x {} steps this frame  |  frame {:.1} ms  |  t = {:.2} s{status}\n\
+         energy {:.5} J (kinetic + links)\n\
+         Space pause  S step  R reset  K/D/F (+Shift) stiffness/damping/Fe  I integrator  H hide  drag: mouse",
+        solver.integrator().name(),
+        clock.sample_rate,
+        1e3 * clock.h(),
+        model.masses.len(),
+        model.links.len(),
+        ms_step,
+        clock.steps_this_frame(),
+        1e3 * state.frame_seconds,
+        clock.simulated_seconds(),
+        solver.energy(),
+    );
+    if let Ok(mut alert) = alert.single_mut() {
+        let message = state.diverged.clone().unwrap_or_default();
+        if alert.0 != message {
+            alert.0 = message;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mass_spring_core::LinkLaw;
+
+    #[test]
+    fn main_family_is_the_most_common_ka_za() {
+        // A rope of 4 links at Ka 0.01, Za 0.001, plus 2 stiffer links; h = 1 ms, m = 2 kg.
+        let h = 1e-3;
+        let m = 2.0;
+        let mut model = Model::<f32>::new();
+        let fixed = model.add_fixed(0.0).unwrap();
+        let masses: Vec<u32> = (1..=6)
+            .map(|i| model.add_particle(m, i as f32, 0.0).unwrap())
+            .collect();
+        let law = |ka: f32, za: f32| LinkLaw::spring_damper(ka * m / (h * h), za * m / h, 1.0);
+        let mut prev = fixed;
+        for &i in &masses[..4] {
+            model.add_link(prev, i, law(0.01, 0.001)).unwrap();
+            prev = i;
+        }
+        model.add_link(masses[3], masses[4], law(0.5, 0.0)).unwrap();
+        model.add_link(masses[4], masses[5], law(0.5, 0.0)).unwrap();
+        let family = main_link_family(&model, h).unwrap();
+        assert_eq!(family.links, 4);
+        assert!((family.ka - 0.01).abs() < 1e-6, "{family:?}");
+        assert!((family.za - 0.001).abs() < 1e-7, "{family:?}");
+        assert_eq!(round3(0.0123456), 0.0123);
+        assert_eq!(round3(1234.5), 1230.0);
+    }
+}

@@ -1,0 +1,393 @@
+//! The model as two dynamic meshes per world: every mass a small glyph in one triangle mesh,
+//! every link a segment in one line-list mesh, both with vertex colours. Two entities, whatever
+//! the model's size: a frame costs one dense pass over the solver's tables (no entity per mass or
+//! line), which keeps 100k masses interactive (`benches/render.rs`).
+//!
+//! 3D worlds draw with `Mesh3d` (lit glyphs, unlit lines) for a `Camera3d`; 1D and 2D worlds
+//! with `Mesh2d` for a `Camera2d`. [`MassSpringSurface`](crate::MassSpringSurface)s are drawn
+//! too. The systems read the solver and the clock, and write only their own meshes.
+
+use core::marker::PhantomData;
+
+use bevy::asset::RenderAssetUsages;
+use bevy::camera::visibility::NoFrustumCulling;
+use bevy::mesh::{Indices, PrimitiveTopology, VertexAttributeValues};
+use bevy::prelude::*;
+use bevy_mass_spring_physics::{MassSpringClock, MassSpringSolver, PhysicsVector};
+use mass_spring_core::Vector;
+
+use crate::buffers::{Glyph, fill_lines};
+use crate::style::MassSpringStyle;
+use crate::surface::update_surfaces;
+
+/// Draws the masses and links of the world of dimension `V` as two dynamic meshes.
+pub struct MassSpringRenderPlugin<V: PhysicsVector>(PhantomData<fn() -> V>);
+
+impl<V: PhysicsVector> Default for MassSpringRenderPlugin<V> {
+    fn default() -> Self {
+        MassSpringRenderPlugin(PhantomData)
+    }
+}
+
+impl<V: PhysicsVector> Plugin for MassSpringRenderPlugin<V> {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<MassSpringStyle>()
+            .init_resource::<DrawnPositions<V>>()
+            .add_systems(Startup, spawn_model_meshes::<V>)
+            // Right after each fixed-timestep run of the physics, for interpolation.
+            .add_systems(FixedPostUpdate, snapshot::<V>)
+            .configure_sets(
+                PostUpdate,
+                (MassSpringDraw::Positions, MassSpringDraw::Meshes).chain(),
+            )
+            .add_systems(
+                PostUpdate,
+                (
+                    interpolate::<V>.in_set(MassSpringDraw::Positions),
+                    (update_model_meshes::<V>, update_surfaces::<V>).in_set(MassSpringDraw::Meshes),
+                ),
+            );
+    }
+}
+
+/// The renderers' systems in `PostUpdate`, in this order.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum MassSpringDraw {
+    /// [`DrawnPositions`] are computed (interpolated or copied).
+    Positions,
+    /// Meshes are refilled from them.
+    Meshes,
+}
+
+/// Marks the entity holding the masses' mesh of world `V`.
+#[derive(Component)]
+pub struct MassesMesh<V: PhysicsVector>(PhantomData<fn() -> V>);
+
+/// Marks the entity holding the links' mesh of world `V`.
+#[derive(Component)]
+pub struct LinksMesh<V: PhysicsVector>(PhantomData<fn() -> V>);
+
+/// The positions the renderers draw this frame, by dense mass index (a resource): the solver's
+/// state, or with [`MassSpringStyle::interpolate`] a blend of the last two fixed-timestep runs.
+#[derive(Resource)]
+pub struct DrawnPositions<V: PhysicsVector> {
+    /// World-space position of each dense mass.
+    pub positions: Vec<Vec3>,
+    /// The solver's [`rebuilds`](MassSpringSolver::rebuilds) these indices belong to.
+    pub rebuilds: u64,
+    previous: Vec<Vec3>,
+    current: Vec<Vec3>,
+    snapshot_step: Option<u64>,
+    _world: PhantomData<fn() -> V>,
+}
+
+impl<V: PhysicsVector> Default for DrawnPositions<V> {
+    fn default() -> Self {
+        DrawnPositions {
+            positions: Vec::new(),
+            rebuilds: u64::MAX,
+            previous: Vec::new(),
+            current: Vec::new(),
+            snapshot_step: None,
+            _world: PhantomData,
+        }
+    }
+}
+
+fn copy_positions<V: PhysicsVector>(solver: &MassSpringSolver<V>, out: &mut Vec<Vec3>) {
+    out.clear();
+    out.extend(
+        solver
+            .model()
+            .masses
+            .state
+            .iter()
+            .map(|s| s.position.to_vec3()),
+    );
+}
+
+/// After a fixed-timestep run: the last two states, for interpolation.
+fn snapshot<V: PhysicsVector>(
+    solver: Res<MassSpringSolver<V>>,
+    clock: Res<MassSpringClock>,
+    style: Res<MassSpringStyle>,
+    mut drawn: ResMut<DrawnPositions<V>>,
+) {
+    if !style.interpolate {
+        return;
+    }
+    let drawn = &mut *drawn;
+    let same_tables =
+        drawn.current.len() == solver.model().masses.len() && drawn.rebuilds == solver.rebuilds();
+    if same_tables && drawn.snapshot_step != Some(clock.steps()) {
+        core::mem::swap(&mut drawn.previous, &mut drawn.current);
+        copy_positions(&solver, &mut drawn.current);
+    } else {
+        // New tables, or no step since the last run (paused): nothing to blend.
+        copy_positions(&solver, &mut drawn.current);
+        drawn.previous.clone_from(&drawn.current);
+    }
+    drawn.snapshot_step = Some(clock.steps());
+    drawn.rebuilds = solver.rebuilds();
+}
+
+/// The positions to draw this frame.
+fn interpolate<V: PhysicsVector>(
+    solver: Res<MassSpringSolver<V>>,
+    clock: Res<MassSpringClock>,
+    style: Res<MassSpringStyle>,
+    fixed: Res<Time<Fixed>>,
+    mut drawn: ResMut<DrawnPositions<V>>,
+) {
+    let drawn = &mut *drawn;
+    // The snapshots hold only if the physics ran in the fixed timestep and nothing since.
+    let blend = style.interpolate
+        && drawn.snapshot_step == Some(clock.steps())
+        && drawn.rebuilds == solver.rebuilds()
+        && drawn.current.len() == solver.model().masses.len();
+    if blend {
+        let alpha = fixed.overstep_fraction().clamp(0.0, 1.0);
+        drawn.positions.clear();
+        drawn.positions.extend(
+            drawn
+                .previous
+                .iter()
+                .zip(&drawn.current)
+                .map(|(a, b)| a.lerp(*b, alpha)),
+        );
+    } else {
+        copy_positions(&solver, &mut drawn.positions);
+        drawn.rebuilds = solver.rebuilds();
+        drawn.snapshot_step = None;
+    }
+}
+
+/// Vertices of the placeholder an empty model draws: one degenerate primitive at the origin
+/// (the GPU allocator refuses empty buffers).
+const PLACEHOLDER: [[f32; 3]; 3] = [[0.0; 3]; 3];
+
+fn empty_mesh(topology: PrimitiveTopology) -> Mesh {
+    // Kept in the main world too: the buffers are rewritten in place every frame.
+    Mesh::new(topology, RenderAssetUsages::default())
+        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, PLACEHOLDER.to_vec())
+        .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, vec![[0.0f32; 4]; 3])
+}
+
+fn spawn_model_meshes<V: PhysicsVector>(
+    mut commands: Commands,
+    mut meshes: ResMut<Assets<Mesh>>,
+    standard: Option<ResMut<Assets<StandardMaterial>>>,
+    color: Option<ResMut<Assets<ColorMaterial>>>,
+) {
+    let mut masses = empty_mesh(PrimitiveTopology::TriangleList);
+    if V::DIM == 3 {
+        masses.insert_attribute(Mesh::ATTRIBUTE_NORMAL, vec![[0.0, 0.0, 1.0]; 3]);
+    }
+    let masses = meshes.add(masses);
+    let links = meshes.add(empty_mesh(PrimitiveTopology::LineList));
+    let name = |what: &str| Name::new(format!("mass-spring {what} ({}D)", V::DIM));
+    if V::DIM == 3 {
+        let Some(mut materials) = standard else {
+            warn!(
+                "mass-spring render: no StandardMaterial assets (add PbrPlugin); 3D model not drawn"
+            );
+            return;
+        };
+        let lit = materials.add(StandardMaterial {
+            perceptual_roughness: 0.6,
+            ..default()
+        });
+        let unlit = materials.add(StandardMaterial {
+            unlit: true,
+            ..default()
+        });
+        commands.spawn((
+            name("masses"),
+            MassesMesh::<V>(PhantomData),
+            Mesh3d(masses),
+            MeshMaterial3d(lit),
+            NoFrustumCulling,
+        ));
+        commands.spawn((
+            name("links"),
+            LinksMesh::<V>(PhantomData),
+            Mesh3d(links),
+            MeshMaterial3d(unlit),
+            NoFrustumCulling,
+        ));
+    } else {
+        let Some(mut materials) = color else {
+            warn!(
+                "mass-spring render: no ColorMaterial assets (add SpriteRenderPlugin); 2D model not drawn"
+            );
+            return;
+        };
+        let white = materials.add(ColorMaterial::default());
+        // Masses in front of links.
+        commands.spawn((
+            name("masses"),
+            MassesMesh::<V>(PhantomData),
+            Mesh2d(masses),
+            MeshMaterial2d(white.clone()),
+            Transform::from_xyz(0.0, 0.0, 0.2),
+            NoFrustumCulling,
+        ));
+        commands.spawn((
+            name("links"),
+            LinksMesh::<V>(PhantomData),
+            Mesh2d(links),
+            MeshMaterial2d(white),
+            Transform::from_xyz(0.0, 0.0, 0.1),
+            NoFrustumCulling,
+        ));
+    }
+}
+
+/// CPU-side buffers kept between frames, so that a frame allocates nothing.
+#[derive(Default)]
+struct Buffers {
+    positions: Vec<[f32; 3]>,
+    colors: Vec<[f32; 4]>,
+    glyph_count: usize,
+}
+
+fn write_attribute(mesh: &mut Mesh, attribute: bevy::mesh::MeshVertexAttribute, data: &[[f32; 3]]) {
+    if let Ok(Some(VertexAttributeValues::Float32x3(values))) =
+        mesh.try_attribute_mut_option(attribute)
+    {
+        values.clear();
+        values.extend_from_slice(data);
+    }
+}
+
+fn write_colors(mesh: &mut Mesh, data: &[[f32; 4]]) {
+    if let Ok(Some(VertexAttributeValues::Float32x4(values))) =
+        mesh.try_attribute_mut_option(Mesh::ATTRIBUTE_COLOR)
+    {
+        values.clear();
+        values.extend_from_slice(data);
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn update_model_meshes<V: PhysicsVector>(
+    solver: Res<MassSpringSolver<V>>,
+    style: Res<MassSpringStyle>,
+    drawn: Res<DrawnPositions<V>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    masses_mesh: Query<(AnyOf<(&Mesh3d, &Mesh2d)>, &mut Visibility), With<MassesMesh<V>>>,
+    links_mesh: Query<
+        (AnyOf<(&Mesh3d, &Mesh2d)>, &mut Visibility),
+        (With<LinksMesh<V>>, Without<MassesMesh<V>>),
+    >,
+    mut mass_buffers: Local<Buffers>,
+    mut link_buffers: Local<Buffers>,
+) {
+    let model = solver.model();
+    let positions = &drawn.positions;
+    if positions.len() != model.masses.len() {
+        return;
+    }
+    let palette = style.palette();
+    let handle = |(m3, m2): (Option<&Mesh3d>, Option<&Mesh2d>)| {
+        m3.map(|m| m.0.id()).or(m2.map(|m| m.0.id()))
+    };
+
+    for ((mesh, mut visibility), show) in masses_mesh.into_iter().map(|q| (q, style.show_masses)) {
+        visibility.set_if_neq(if show {
+            Visibility::Inherited
+        } else {
+            Visibility::Hidden
+        });
+        let (Some(id), true) = (handle(mesh), show) else {
+            continue;
+        };
+        let Some(mut mesh) = meshes.get_mut(id) else {
+            continue;
+        };
+        let masses = &model.masses;
+        let glyph = if V::DIM == 3 {
+            Glyph::sphere_for(masses.len())
+        } else {
+            Glyph::disc(12)
+        };
+        let b = &mut *mass_buffers;
+        if masses.is_empty() {
+            if b.glyph_count != 0 {
+                // Everything despawned: back to the placeholder.
+                b.glyph_count = 0;
+                write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &PLACEHOLDER);
+                write_colors(&mut mesh, &[[0.0; 4]; 3]);
+                if V::DIM == 3 {
+                    write_attribute(&mut mesh, Mesh::ATTRIBUTE_NORMAL, &[[0.0, 0.0, 1.0]; 3]);
+                }
+                mesh.insert_indices(Indices::U32(vec![0, 1, 2]));
+            }
+            continue;
+        }
+        glyph.fill(
+            (0..masses.len()).map(|i| (positions[i], style.drawn_radius(masses.radius[i]))),
+            &mut b.positions,
+        );
+        b.colors.clear();
+        for i in 0..masses.len() {
+            let speed = masses.state[i].velocity.length();
+            let color = palette.mass_color(masses.is_fixed(i), speed).to_f32_array();
+            b.colors.extend(core::iter::repeat_n(color, glyph.len()));
+        }
+        write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &b.positions);
+        write_colors(&mut mesh, &b.colors);
+        if b.glyph_count != masses.len() {
+            b.glyph_count = masses.len();
+            // The glyph may change with the count: normals and indices follow.
+            if V::DIM == 3 {
+                mesh.insert_attribute(Mesh::ATTRIBUTE_NORMAL, glyph.normals(masses.len()));
+            }
+            mesh.insert_indices(Indices::U32(glyph.indices(masses.len())));
+        }
+    }
+
+    for ((mesh, mut visibility), show) in links_mesh.into_iter().map(|q| (q, style.show_links)) {
+        visibility.set_if_neq(if show {
+            Visibility::Inherited
+        } else {
+            Visibility::Hidden
+        });
+        let (Some(id), true) = (handle(mesh), show) else {
+            continue;
+        };
+        let Some(mut mesh) = meshes.get_mut(id) else {
+            continue;
+        };
+        let links = &model.links;
+        let b = &mut *link_buffers;
+        if links.is_empty() {
+            b.positions.clear();
+            b.positions.extend_from_slice(&PLACEHOLDER[..2]);
+            b.colors.clear();
+            b.colors.extend([[0.0; 4]; 2]);
+            write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &b.positions);
+            write_colors(&mut mesh, &b.colors);
+            continue;
+        }
+        let visible = |l: usize| style.show_inactive_links || links.active[l];
+        fill_lines(
+            (0..links.len()).map(|l| {
+                let [a, c] = links.ends[l];
+                (positions[a as usize], positions[c as usize], visible(l))
+            }),
+            &mut b.positions,
+        );
+        b.colors.clear();
+        for l in 0..links.len() {
+            let [a, c] = links.ends[l];
+            let d = positions[a as usize].distance(positions[c as usize]);
+            let color = palette
+                .link_color(links.active[l], d, links.law[l].rest_length())
+                .to_f32_array();
+            b.colors.extend([color, color]);
+        }
+        write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &b.positions);
+        write_colors(&mut mesh, &b.colors);
+    }
+}
