@@ -18,7 +18,7 @@ const SCENE: &str = "scenes/flag.ron";
 const COLUMNS: usize = 24;
 const ROWS: usize = 16;
 
-fn main() {
+fn main() -> AppExit {
     App::new()
         .add_plugins((
             DefaultPlugins.set(WindowPlugin {
@@ -45,7 +45,7 @@ fn main() {
         .insert_resource(breeze())
         .add_systems(Startup, setup)
         .add_systems(Update, (build_surface, keys))
-        .run();
+        .run()
 }
 
 /// A breeze along the flag (+x) with side gusts travelling down it.

@@ -13,12 +13,12 @@
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
 
-fn main() {
+fn main() -> AppExit {
     let dim = match parse_dim(std::env::args().skip(1)) {
         Ok(dim) => dim,
         Err(message) => {
             eprintln!("rope: {message}");
-            std::process::exit(2);
+            return AppExit::from_code(2);
         }
     };
     match dim {
@@ -101,7 +101,7 @@ fn ortho(height: f32) -> Projection {
     })
 }
 
-fn run<V: RopeWorld>() {
+fn run<V: RopeWorld>() -> AppExit {
     App::new()
         .add_plugins((
             DefaultPlugins.set(WindowPlugin {
@@ -128,7 +128,7 @@ fn run<V: RopeWorld>() {
         )))
         .add_systems(Startup, setup::<V>)
         .add_systems(Update, (pluck_when_loaded::<V>, keys::<V>))
-        .run();
+        .run()
 }
 
 /// Plucks the rope once after each (re)load.

@@ -166,3 +166,27 @@ fn the_predictor_warns_when_a_model_is_built_past_the_limit() {
         report.highest_mode_ka
     );
 }
+
+#[test]
+fn editing_a_link_reruns_the_predictor() {
+    // Stable as built (Ka 1); the edit to Ka 5 alone (no rebuild, same Fe) must be re-checked.
+    let (mut app, _) = oscillator(1.0, 0.0, DivergencePolicy::Continue);
+    collect_messages::<StabilityWarning>(&mut app);
+    run_until(&mut app, 10);
+    let solver = app.world().resource::<MassSpringSolver<Vec3>>();
+    let (rebuilds, revision) = (solver.rebuilds(), solver.revision());
+    assert!(solver.stability().unwrap().stable);
+    {
+        let mut q = app.world_mut().query::<&mut Link>();
+        let mut link = q.single_mut(app.world_mut()).unwrap();
+        link.stiffness = link.stiffness.map(|k| k.scaled(5.0));
+    }
+    run_more(&mut app, 1);
+    let solver = app.world().resource::<MassSpringSolver<Vec3>>();
+    assert_eq!(solver.rebuilds(), rebuilds, "an edit is applied in place");
+    assert_eq!(solver.revision(), revision + 1);
+    let report = solver.stability().unwrap();
+    assert!(!report.stable);
+    assert!((report.highest_mode_ka - 5.0).abs() < 1e-3, "{report:?}");
+    assert_eq!(collected::<StabilityWarning>(&app).len(), 1);
+}

@@ -24,6 +24,10 @@ pub enum DivergencePolicy {
     Reset,
     /// Report and keep going (non-finite values are still never written to components).
     Continue,
+    /// Restore the state from before the runaway began and stop this world only: the clock
+    /// runs on for the others (two worlds side by side, one diverging). Any edit of one of its
+    /// PMats, or a spawn or despawn, thaws it.
+    Freeze,
 }
 
 /// Written when a world diverges.

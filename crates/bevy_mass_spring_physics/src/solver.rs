@@ -86,6 +86,7 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     recheck: bool,
     rebuilds: u64,
     revision: u64,
+    frozen: bool,
 }
 
 impl<V: PhysicsVector> MassSpringSolver<V> {
@@ -113,6 +114,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             recheck: true,
             rebuilds: 0,
             revision: 0,
+            frozen: false,
         }
     }
 
@@ -222,6 +224,11 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             .collect();
         order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         order.into_iter().take(n).map(|(_, i)| i).collect()
+    }
+
+    /// True while this world is stopped by [`DivergencePolicy::Freeze`].
+    pub fn is_frozen(&self) -> bool {
+        self.frozen
     }
 
     /// How many times the dense tables were rebuilt from the components. Dense indices (and
@@ -409,6 +416,10 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                 let (_, _, index, _) = pmats.get(e).ok()?;
                 self.mass_of(e, *index)
             };
+            if is_foreign(&link, |e| pmats.contains(e), entities) {
+                // Both ends belong to another dimension's world: its solver owns the link.
+                continue;
+            }
             *index = LinkIndex::NONE;
             match self.resolve(&link, end) {
                 Ok(r) => match self
@@ -437,6 +448,14 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             }
         }
     }
+}
+
+/// True for a link whose two ends are live entities but not PMats of this world (they belong to
+/// another dimension's world, which simulates the link).
+fn is_foreign(link: &Link, is_pmat: impl Fn(Entity) -> bool, entities: &Entities) -> bool {
+    [link.a, link.b]
+        .iter()
+        .all(|&e| !is_pmat(e) && entities.contains_spawned(e))
 }
 
 fn valid_radius(radius: f32) -> bool {
@@ -480,6 +499,10 @@ pub(crate) fn sync_in<V: PhysicsVector>(
         || pmats.p1().count() != solver.mass_entities.len()
         || links.p1().count() != solver.link_count;
     rebuild |= extras.changed();
+    if solver.frozen && (rebuild || !pmats.p0().is_empty()) {
+        // Edited after a divergence (a reset, say): it steps again.
+        solver.frozen = false;
+    }
 
     if !rebuild {
         for (entity, pmat, &index) in &pmats.p0() {
@@ -510,6 +533,12 @@ pub(crate) fn sync_in<V: PhysicsVector>(
             edited
         };
         for (entity, index) in todo {
+            if links
+                .get(entity)
+                .is_ok_and(|(_, link, _)| is_foreign(link, |e| pmats.contains(e), entities))
+            {
+                continue;
+            }
             let l = index.0 as usize;
             let resolved = links.get(entity).ok().and_then(|(_, link, _)| {
                 let end = |e: Entity| {
@@ -577,7 +606,7 @@ pub(crate) fn in_pass<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     clock: Res<MassSpringClock>,
 ) -> bool {
-    clock.pass() < solver.integrator.passes()
+    clock.pass() < solver.integrator.passes() && !solver.frozen
 }
 
 /// Run condition: the last pass of the step.
@@ -654,6 +683,14 @@ pub(crate) fn integrate<V: PhysicsVector>(
             }
         }
         DivergencePolicy::Continue => {}
+        DivergencePolicy::Freeze => {
+            if solver.watch.good.len() == solver.model.masses.len() {
+                solver.model.masses.state.clone_from(&solver.watch.good);
+            } else {
+                solver.rebuild = true;
+            }
+            solver.frozen = true;
+        }
     }
     solver.watch.reset();
     diverged.write(SimulationDiverged {

@@ -202,18 +202,23 @@ fn update_hud<V: PhysicsVector>(
     let verdict = solver
         .stability()
         .map_or("predictor: not run yet".to_string(), |r| {
-            if r.stable {
-                format!(
-                    "stable: highest mode Ka {:.4}, Za {:.4} < limit {:.3} (margin {:.0} %)",
-                    r.highest_mode_ka,
-                    r.highest_mode_za,
-                    r.limit,
-                    100.0 * r.margin
-                )
-            } else {
-                format!("UNSTABLE: {}", r.advice)
-            }
-        });
+            if r.stable && r.by_gershgorin {
+            format!(
+                "predictor (links): stable, highest mode Ka <= {:.4} (Gershgorin bound) < limit {:.3}",
+                r.highest_mode_ka, r.limit
+            )
+        } else if r.stable {
+            format!(
+                "predictor (links): stable, highest mode Ka {:.4}, Za {:.4} < limit {:.3} (margin {:.1} %)",
+                r.highest_mode_ka,
+                r.highest_mode_za,
+                r.limit,
+                100.0 * r.margin
+            )
+        } else {
+            format!("predictor (links): UNSTABLE: {}", r.advice)
+        }
+    });
     let ms_step = 1e3 * clock.seconds_per_step();
     let status = if clock.paused {
         "  PAUSED"

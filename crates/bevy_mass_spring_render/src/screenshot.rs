@@ -1,6 +1,9 @@
 //! `--screenshot PATH [--frames N]`: run N frames (default 120), save the window as a PNG, exit.
 //! Every windowed example accepts it, so that a script can look at them under Xvfb.
 //!
+//! Each frame then advances time by exactly one fixed timestep (`1/64 s` by default, whatever
+//! the machine's speed): frame N shows the same simulated instant on every machine.
+//!
 //! Before exiting 0 it checks what it saw: the image is not blank (its luminance varies, and
 //! enough pixels differ from the background) and the model is in view (most PMats project inside
 //! the window). Otherwise it says which check failed and exits 1.
@@ -137,7 +140,9 @@ impl Plugin for ScreenshotPlugin {
     fn build(&self, app: &mut App) {
         match ScreenshotRequest::from_args(std::env::args().skip(1)) {
             Ok(Some(request)) => {
-                app.insert_resource(request).add_systems(Last, capture);
+                app.insert_resource(request)
+                    .insert_resource(bevy::time::TimeUpdateStrategy::FixedTimesteps(1))
+                    .add_systems(Last, capture);
             }
             Ok(None) => {}
             Err(message) => {
@@ -217,28 +222,30 @@ fn capture(
     } else if request.elapsed == request.frames {
         let positions = pmats.positions();
         let in_view = fraction_in_view(&cameras, &positions);
-        if positions.is_empty() || in_view < MIN_IN_VIEW {
-            error!(
-                "screenshot: the model is not in view: {:.0} % of {} PMats inside the window (< {:.0} %)",
+        // Saved either way, so that a failure can be looked at.
+        let view = if positions.is_empty() || in_view < MIN_IN_VIEW {
+            Err(format!(
+                "the model is not in view: {:.0} % of {} PMats inside the window (< {:.0} %)",
                 100.0 * in_view,
                 positions.len(),
                 100.0 * MIN_IN_VIEW
-            );
-            exit.write(AppExit::from_code(1));
-            return;
-        }
+            ))
+        } else {
+            Ok(())
+        };
         commands
             .spawn(Screenshot::primary_window())
             .observe(save_to_disk(request.path.clone()))
             .observe(
-                |captured: On<ScreenshotCaptured>, mut request: ResMut<ScreenshotRequest>| {
+                move |captured: On<ScreenshotCaptured>, mut request: ResMut<ScreenshotRequest>| {
                     let stats = captured
                         .image
                         .data
                         .as_deref()
                         .map(image_stats)
                         .ok_or_else(|| "the captured image has no pixels".to_string());
-                    request.verdict = Some(stats.and_then(ImageStats::check));
+                    let verdict = view.clone().and(stats).and_then(ImageStats::check);
+                    request.verdict = Some(verdict);
                     request.captured = true;
                 },
             );

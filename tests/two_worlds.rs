@@ -1,0 +1,98 @@
+//! Two worlds in one App (1D and 2D): each solver simulates only its own links, and with
+//! `DivergencePolicy::Freeze` a diverging world stops while the other runs on, unchanged.
+
+mod common;
+
+use bevy::prelude::*;
+use bevy_mass_spring::prelude::*;
+use common::*;
+
+/// An oscillator in each world: 1D at `ka_1d`, 2D at `ka_2d` (along x), undamped, displaced 0.1.
+fn two_oscillators(ka_1d: f32, ka_2d: f32) -> (App, [Entity; 2], [Entity; 2]) {
+    let mut app = headless_app::<f32>(1000.0, 1);
+    app.add_plugins(MassSpringPlugin2d::default())
+        .insert_resource(DivergencePolicy::Freeze);
+    collect_messages::<ModelError>(&mut app);
+    collect_messages::<SimulationDiverged>(&mut app);
+    let a1 = spawn(&mut app, PMat::fixed(0.0f32));
+    let b1 = spawn(&mut app, PMat::particle(1.0, 1.1f32));
+    let l1 = spawn(&mut app, Link::spring(a1, b1).ka(ka_1d).rest_length(1.0));
+    let a2 = spawn(&mut app, PMat::fixed(Vec2::ZERO));
+    let b2 = spawn(&mut app, PMat::particle(1.0, Vec2::new(1.1, 0.0)));
+    let l2 = spawn(&mut app, Link::spring(a2, b2).ka(ka_2d).rest_length(1.0));
+    (app, [b1, b2], [l1, l2])
+}
+
+#[test]
+fn each_world_simulates_its_own_links_only() {
+    let (mut app, _, [l1, l2]) = two_oscillators(0.1, 0.2);
+    run_until(&mut app, 100);
+    assert!(
+        collected::<ModelError>(&app).is_empty(),
+        "{:?}",
+        collected::<ModelError>(&app)
+    );
+    let one = app.world().resource::<MassSpringSolver<f32>>();
+    let two = app.world().resource::<MassSpringSolver<Vec2>>();
+    assert_eq!((one.simulated_links(), two.simulated_links()), (1, 1));
+    assert_eq!(one.link_entity(0), Some(l1));
+    assert_eq!(two.link_entity(0), Some(l2));
+    // Each world's predictor sees its own link only: the Gershgorin bound (2 Ka for a mass on a
+    // spring to a fixed point, where the exact mode is Ka) follows each world's own Ka.
+    let (r1, r2) = (one.stability().unwrap(), two.stability().unwrap());
+    assert!(r1.by_gershgorin && r2.by_gershgorin);
+    let (k1, k2) = (r1.highest_mode_ka, r2.highest_mode_ka);
+    assert!(
+        (k1 - 0.2).abs() < 1e-5 && (k2 - 0.4).abs() < 1e-5,
+        "{k1} {k2}"
+    );
+}
+
+#[test]
+fn a_frozen_world_stops_while_the_other_runs_on() {
+    // 1D: Ka = 6, past LeapFrog's limit 4. 2D: Ka = 0.1, period 2π / acos(1 − Ka/2) samples.
+    let (mut app, [b1, b2], [l1, _]) = two_oscillators(6.0, 0.1);
+    trace::<Vec2>(&mut app, b2);
+    run_until(&mut app, 2000);
+
+    let diverged = collected::<SimulationDiverged>(&app);
+    assert_eq!(diverged.len(), 1, "{diverged:?}");
+    assert_eq!(diverged[0].cause, DivergenceCause::TooStiff);
+    assert_eq!(diverged[0].masses, vec![b1]);
+    assert!(!app.world().resource::<MassSpringClock>().paused);
+    assert!(app.world().resource::<MassSpringSolver<f32>>().is_frozen());
+
+    // Frozen: the 1D mass holds a finite state and no longer moves.
+    let frozen_at = app.world().get::<PMat<f32>>(b1).unwrap().position;
+    assert!(frozen_at.is_finite());
+    run_more(&mut app, 500);
+    assert_eq!(
+        app.world().get::<PMat<f32>>(b1).unwrap().position,
+        frozen_at
+    );
+
+    // The 2D world never noticed: its period is LeapFrog's exact one.
+    let xs: Vec<f64> = traced::<Vec2>(&app)
+        .iter()
+        .map(|p| f64::from(p.x))
+        .collect();
+    let expected = core::f64::consts::TAU / (1.0 - 0.1f64 / 2.0).acos();
+    let period = measured_period(&xs, 1.0);
+    assert!(
+        ((period - expected) / expected).abs() < 1e-4,
+        "{period} vs {expected}"
+    );
+
+    // An edit thaws it: a stable stiffness and a new start, and it oscillates again.
+    app.world_mut().get_mut::<Link>(l1).unwrap().stiffness = Some(Param::Algorithmic(0.1));
+    {
+        let mut p = app.world_mut().get_mut::<PMat<f32>>(b1).unwrap();
+        p.position = 1.1;
+        p.velocity = 0.0;
+    }
+    run_more(&mut app, 50);
+    assert!(!app.world().resource::<MassSpringSolver<f32>>().is_frozen());
+    let x = app.world().get::<PMat<f32>>(b1).unwrap().position;
+    assert!(x < 1.1 && x > 0.9, "{x}");
+    assert!(collected::<ModelError>(&app).is_empty());
+}
