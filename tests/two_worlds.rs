@@ -9,8 +9,16 @@ use common::*;
 
 /// An oscillator in each world: 1D at `ka_1d`, 2D at `ka_2d` (along x), undamped, displaced 0.1.
 fn two_oscillators(ka_1d: f32, ka_2d: f32) -> (App, [Entity; 2], [Entity; 2]) {
+    two_oscillators_with(ka_1d, ka_2d, Integrator::LeapFrog)
+}
+
+fn two_oscillators_with(
+    ka_1d: f32,
+    ka_2d: f32,
+    integrator_2d: Integrator,
+) -> (App, [Entity; 2], [Entity; 2]) {
     let mut app = headless_app::<f32>(1000.0, 1);
-    app.add_plugins(MassSpringPlugin2d::default())
+    app.add_plugins(MassSpringPlugin2d::default().integrator(integrator_2d))
         .insert_resource(DivergencePolicy::Freeze);
     collect_messages::<ModelError>(&mut app);
     collect_messages::<SimulationDiverged>(&mut app);
@@ -95,4 +103,29 @@ fn a_frozen_world_stops_while_the_other_runs_on() {
     let x = app.world().get::<PMat<f32>>(b1).unwrap().position;
     assert!(x < 1.1 && x > 0.9, "{x}");
     assert!(collected::<ModelError>(&app).is_empty());
+}
+
+#[test]
+fn a_one_pass_world_beside_a_four_pass_world_is_still_watched() {
+    // RK4 makes the schedule run four passes a step; the LeapFrog world acts in the first only,
+    // and its divergence watch must run there. RK4 at Ka = 0.1 is stable and unaffected.
+    let (mut app, [b1, b2], _) = two_oscillators_with(6.0, 0.1, Integrator::Rk4);
+    run_until(&mut app, 200);
+    let diverged = collected::<SimulationDiverged>(&app);
+    assert_eq!(diverged.len(), 1, "{diverged:?}");
+    assert_eq!(diverged[0].masses, vec![b1]);
+    assert!(diverged[0].step < 50, "{}", diverged[0].step);
+    assert!(app.world().resource::<MassSpringSolver<f32>>().is_frozen());
+    // RK4 loses energy by |r|² = 1 − (ωh)⁶/72 + (ωh)⁸/576 per step (ωh = √Ka), nothing more.
+    let x = app.world().get::<PMat<Vec2>>(b2).unwrap().position.x;
+    assert!((0.9..=1.1 + 1e-4).contains(&x), "{x}");
+    let e = f64::from(app.world().resource::<MassSpringSolver<Vec2>>().energy());
+    let wh2 = 0.1f64;
+    let per_step = 1.0 - wh2.powi(3) / 72.0 + wh2.powi(4) / 576.0;
+    let e0 = 0.5 * (0.1 * 1e6) * 0.1 * 0.1; // ½ k A², k = Ka m Fe²
+    let expected = e0 * per_step.powi(steps(&app) as i32);
+    assert!(
+        ((e - expected) / expected).abs() < 2e-4,
+        "{e} vs {expected}"
+    );
 }

@@ -634,7 +634,8 @@ pub(crate) fn integrate<V: PhysicsVector>(
         solver
             .integrator
             .integrate_pass(&mut solver.model, clock.pass(), solver.h, &solver.par);
-    if !clock.is_last_pass() {
+    // This world's last pass (another world's integrator may make more).
+    if clock.pass() + 1 < solver.integrator.passes() {
         return;
     }
     let cause = if !finite {

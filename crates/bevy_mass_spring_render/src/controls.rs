@@ -59,13 +59,27 @@ impl<V: PhysicsVector> Default for MassSpringControlsPlugin<V> {
 
 impl<V: PhysicsVector> Plugin for MassSpringControlsPlugin<V> {
     fn build(&self, app: &mut App) {
-        app.add_message::<ResetSimulation>()
-            .init_resource::<Tuning>()
-            .init_resource::<SpawnState<V>>()
+        // The keys act once however many worlds there are; `I` cycles the first world's
+        // integrator. Each world restores its own PMats on reset.
+        if !app.world().contains_resource::<ControlKeys>() {
+            app.insert_resource(ControlKeys)
+                .add_message::<ResetSimulation>()
+                .init_resource::<Tuning>()
+                .add_systems(Update, (keys, integrator_key::<V>).before(ResetSystems));
+        }
+        app.init_resource::<SpawnState<V>>()
             .add_systems(PreUpdate, remember_spawn_state::<V>)
-            .add_systems(Update, (keys::<V>, reset::<V>).chain());
+            .add_systems(Update, reset::<V>.in_set(ResetSystems));
     }
 }
+
+/// Present once the shared keys are installed.
+#[derive(Resource)]
+struct ControlKeys;
+
+/// The systems that carry out [`ResetSimulation`], after the keys.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct ResetSystems;
 
 /// The state each PMat and Link was spawned with, for [`ResetSimulation`].
 #[derive(Resource)]
@@ -121,11 +135,9 @@ pub fn scale_links<'a>(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn keys<V: PhysicsVector>(
+fn keys(
     input: Res<ButtonInput<KeyCode>>,
     mut clock: ResMut<MassSpringClock>,
-    mut solver: ResMut<MassSpringSolver<V>>,
     mut tuning: ResMut<Tuning>,
     mut links: Query<&mut Link, Without<DragHandle>>,
     mut resets: MessageWriter<ResetSimulation>,
@@ -163,6 +175,12 @@ fn keys<V: PhysicsVector>(
         // Keep the per-frame budget at a tenth of a second of simulated time.
         clock.max_steps_per_frame = (fe / 10.0).ceil().max(1.0) as u32;
     }
+}
+
+fn integrator_key<V: PhysicsVector>(
+    input: Res<ButtonInput<KeyCode>>,
+    mut solver: ResMut<MassSpringSolver<V>>,
+) {
     if input.just_pressed(KeyCode::KeyI) {
         let all = Integrator::ALL;
         let next = all
@@ -199,5 +217,5 @@ fn reset<V: PhysicsVector>(
         }
     }
     clock.resume();
-    info!("mass-spring: reset");
+    debug!("mass-spring: reset ({}D world)", V::DIM);
 }

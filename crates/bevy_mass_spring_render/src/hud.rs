@@ -216,7 +216,8 @@ fn update_hud<V: PhysicsVector>(
                 100.0 * r.margin
             )
         } else {
-            format!("predictor (links): UNSTABLE: {}", r.advice)
+            // Bevy's default font has no '×'.
+            format!("predictor (links): UNSTABLE: {}", r.advice.replace('×', "x"))
         }
     });
     let ms_step = 1e3 * clock.seconds_per_step();
