@@ -52,7 +52,7 @@ fn setup(
 ) {
     commands.spawn((
         Camera3d::default(),
-        Transform::from_xyz(1.1, 0.9, 1.6).looking_at(Vec3::new(0.0, 0.25, 0.0), Vec3::Y),
+        Transform::from_xyz(1.3, 1.0, 2.1).looking_at(Vec3::new(0.0, 0.45, 0.0), Vec3::Y),
     ));
     commands.spawn((
         DirectionalLight {
