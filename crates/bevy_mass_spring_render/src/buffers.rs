@@ -158,19 +158,18 @@ impl Glyph {
         masses: impl ExactSizeIterator<Item = (Vec3, f32)>,
         out: &mut Vec<[f32; 3]>,
     ) {
-        out.clear();
-        out.reserve(masses.len() * self.vertices.len());
-        for (centre, radius) in masses {
+        let n = self.vertices.len();
+        // Sized once, then written through slices: no capacity check per vertex.
+        out.resize(masses.len() * n, [0.0; 3]);
+        for (copy, (centre, radius)) in out.chunks_exact_mut(n.max(1)).zip(masses) {
             let (centre, radius) = if centre.is_finite() && radius.is_finite() {
                 (centre, radius)
             } else {
                 (Vec3::ZERO, 0.0)
             };
-            out.extend(
-                self.vertices
-                    .iter()
-                    .map(|&v| (centre + v * radius).to_array()),
-            );
+            for (o, &v) in copy.iter_mut().zip(&self.vertices) {
+                *o = (centre + v * radius).to_array();
+            }
         }
     }
 }
@@ -181,16 +180,15 @@ pub fn fill_lines(
     ends: impl ExactSizeIterator<Item = (Vec3, Vec3, bool)>,
     out: &mut Vec<[f32; 3]>,
 ) {
-    out.clear();
-    out.reserve(2 * ends.len());
-    for (a, b, visible) in ends {
+    out.resize(2 * ends.len(), [0.0; 3]);
+    for (pair, (a, b, visible)) in out.chunks_exact_mut(2).zip(ends) {
         if visible && a.is_finite() && b.is_finite() {
-            out.push(a.to_array());
-            out.push(b.to_array());
+            pair[0] = a.to_array();
+            pair[1] = b.to_array();
         } else {
-            let p = if a.is_finite() { a } else { Vec3::ZERO };
-            out.push(p.to_array());
-            out.push(p.to_array());
+            let p = if a.is_finite() { a } else { Vec3::ZERO }.to_array();
+            pair[0] = p;
+            pair[1] = p;
         }
     }
 }

@@ -97,6 +97,7 @@ impl<V: PhysicsVector> Default for SpawnState<V> {
     }
 }
 
+#[allow(clippy::type_complexity)]
 fn remember_spawn_state<V: PhysicsVector>(
     mut state: ResMut<SpawnState<V>>,
     pmats: Query<(Entity, &PMat<V>), (Added<PMat<V>>, Without<DragHandle>)>,

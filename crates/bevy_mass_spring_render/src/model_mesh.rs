@@ -17,7 +17,7 @@ use bevy_mass_spring_physics::{MassSpringClock, MassSpringSolver, PhysicsVector}
 use mass_spring_core::Vector;
 
 use crate::buffers::{Glyph, fill_lines};
-use crate::style::MassSpringStyle;
+use crate::style::{MassSpringStyle, Palette};
 use crate::surface::update_surfaces;
 
 /// Draws the masses and links of the world of dimension `V` as two dynamic meshes.
@@ -204,6 +204,7 @@ fn spawn_model_meshes<V: PhysicsVector>(
         commands.spawn((
             name("masses"),
             MassesMesh::<V>(PhantomData),
+            Visibility::default(),
             Mesh3d(masses),
             MeshMaterial3d(lit),
             NoFrustumCulling,
@@ -211,6 +212,7 @@ fn spawn_model_meshes<V: PhysicsVector>(
         commands.spawn((
             name("links"),
             LinksMesh::<V>(PhantomData),
+            Visibility::default(),
             Mesh3d(links),
             MeshMaterial3d(unlit),
             NoFrustumCulling,
@@ -227,6 +229,7 @@ fn spawn_model_meshes<V: PhysicsVector>(
         commands.spawn((
             name("masses"),
             MassesMesh::<V>(PhantomData),
+            Visibility::default(),
             Mesh2d(masses),
             MeshMaterial2d(white.clone()),
             Transform::from_xyz(0.0, 0.0, 0.2),
@@ -235,6 +238,7 @@ fn spawn_model_meshes<V: PhysicsVector>(
         commands.spawn((
             name("links"),
             LinksMesh::<V>(PhantomData),
+            Visibility::default(),
             Mesh2d(links),
             MeshMaterial2d(white),
             Transform::from_xyz(0.0, 0.0, 0.1),
@@ -243,45 +247,68 @@ fn spawn_model_meshes<V: PhysicsVector>(
     }
 }
 
-/// CPU-side buffers kept between frames, so that a frame allocates nothing.
+/// What the masses' mesh holds, to skip what has not changed.
 #[derive(Default)]
-struct Buffers {
-    positions: Vec<[f32; 3]>,
-    colors: Vec<[f32; 4]>,
+struct MassMeshState {
     glyph_count: usize,
+    /// Tables and palette the colours were written for (static unless coloured by speed).
+    colors_for: Option<(u64, u64, usize, Palette)>,
+}
+
+/// The mesh's own position (or normal) buffer, written in place: no copy per frame.
+fn vec3_attribute(
+    mesh: &mut Mesh,
+    attribute: bevy::mesh::MeshVertexAttribute,
+) -> Option<&mut Vec<[f32; 3]>> {
+    match mesh.try_attribute_mut_option(attribute) {
+        Ok(Some(VertexAttributeValues::Float32x3(values))) => Some(values),
+        _ => None,
+    }
+}
+
+fn color_attribute(mesh: &mut Mesh) -> Option<&mut Vec<[f32; 4]>> {
+    match mesh.try_attribute_mut_option(Mesh::ATTRIBUTE_COLOR) {
+        Ok(Some(VertexAttributeValues::Float32x4(values))) => Some(values),
+        _ => None,
+    }
 }
 
 fn write_attribute(mesh: &mut Mesh, attribute: bevy::mesh::MeshVertexAttribute, data: &[[f32; 3]]) {
-    if let Ok(Some(VertexAttributeValues::Float32x3(values))) =
-        mesh.try_attribute_mut_option(attribute)
-    {
+    if let Some(values) = vec3_attribute(mesh, attribute) {
         values.clear();
         values.extend_from_slice(data);
     }
 }
 
 fn write_colors(mesh: &mut Mesh, data: &[[f32; 4]]) {
-    if let Ok(Some(VertexAttributeValues::Float32x4(values))) =
-        mesh.try_attribute_mut_option(Mesh::ATTRIBUTE_COLOR)
-    {
+    if let Some(values) = color_attribute(mesh) {
         values.clear();
         values.extend_from_slice(data);
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+fn show_if(visibility: Option<Mut<Visibility>>, show: bool) {
+    if let Some(mut visibility) = visibility {
+        visibility.set_if_neq(if show {
+            Visibility::Inherited
+        } else {
+            Visibility::Hidden
+        });
+    }
+}
+
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn update_model_meshes<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     style: Res<MassSpringStyle>,
     drawn: Res<DrawnPositions<V>>,
     mut meshes: ResMut<Assets<Mesh>>,
-    masses_mesh: Query<(AnyOf<(&Mesh3d, &Mesh2d)>, &mut Visibility), With<MassesMesh<V>>>,
+    masses_mesh: Query<(AnyOf<(&Mesh3d, &Mesh2d)>, Option<&mut Visibility>), With<MassesMesh<V>>>,
     links_mesh: Query<
-        (AnyOf<(&Mesh3d, &Mesh2d)>, &mut Visibility),
+        (AnyOf<(&Mesh3d, &Mesh2d)>, Option<&mut Visibility>),
         (With<LinksMesh<V>>, Without<MassesMesh<V>>),
     >,
-    mut mass_buffers: Local<Buffers>,
-    mut link_buffers: Local<Buffers>,
+    mut mass_state: Local<MassMeshState>,
 ) {
     let model = solver.model();
     let positions = &drawn.positions;
@@ -293,12 +320,8 @@ fn update_model_meshes<V: PhysicsVector>(
         m3.map(|m| m.0.id()).or(m2.map(|m| m.0.id()))
     };
 
-    for ((mesh, mut visibility), show) in masses_mesh.into_iter().map(|q| (q, style.show_masses)) {
-        visibility.set_if_neq(if show {
-            Visibility::Inherited
-        } else {
-            Visibility::Hidden
-        });
+    for ((mesh, visibility), show) in masses_mesh.into_iter().map(|q| (q, style.show_masses)) {
+        show_if(visibility, show);
         let (Some(id), true) = (handle(mesh), show) else {
             continue;
         };
@@ -311,11 +334,12 @@ fn update_model_meshes<V: PhysicsVector>(
         } else {
             Glyph::disc(12)
         };
-        let b = &mut *mass_buffers;
+        let state = &mut *mass_state;
         if masses.is_empty() {
-            if b.glyph_count != 0 {
+            if state.glyph_count != 0 {
                 // Everything despawned: back to the placeholder.
-                b.glyph_count = 0;
+                state.glyph_count = 0;
+                state.colors_for = None;
                 write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &PLACEHOLDER);
                 write_colors(&mut mesh, &[[0.0; 4]; 3]);
                 if V::DIM == 3 {
@@ -325,20 +349,25 @@ fn update_model_meshes<V: PhysicsVector>(
             }
             continue;
         }
-        glyph.fill(
-            (0..masses.len()).map(|i| (positions[i], style.drawn_radius(masses.radius[i]))),
-            &mut b.positions,
-        );
-        b.colors.clear();
-        for i in 0..masses.len() {
-            let speed = masses.state[i].velocity.length();
-            let color = palette.mass_color(masses.is_fixed(i), speed).to_f32_array();
-            b.colors.extend(core::iter::repeat_n(color, glyph.len()));
+        if let Some(out) = vec3_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION) {
+            glyph.fill(
+                (0..masses.len()).map(|i| (positions[i], style.drawn_radius(masses.radius[i]))),
+                out,
+            );
         }
-        write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &b.positions);
-        write_colors(&mut mesh, &b.colors);
-        if b.glyph_count != masses.len() {
-            b.glyph_count = masses.len();
+        let colors_for = (solver.rebuilds(), solver.revision(), masses.len(), palette);
+        if (palette.by_speed() || state.colors_for != Some(colors_for))
+            && let Some(out) = color_attribute(&mut mesh)
+        {
+            out.resize(masses.len() * glyph.len(), [0.0; 4]);
+            for (i, copy) in out.chunks_exact_mut(glyph.len()).enumerate() {
+                let speed = masses.state[i].velocity.length();
+                copy.fill(palette.mass_color(masses.is_fixed(i), speed).to_f32_array());
+            }
+            state.colors_for = Some(colors_for);
+        }
+        if state.glyph_count != masses.len() {
+            state.glyph_count = masses.len();
             // The glyph may change with the count: normals and indices follow.
             if V::DIM == 3 {
                 mesh.insert_attribute(Mesh::ATTRIBUTE_NORMAL, glyph.normals(masses.len()));
@@ -347,12 +376,8 @@ fn update_model_meshes<V: PhysicsVector>(
         }
     }
 
-    for ((mesh, mut visibility), show) in links_mesh.into_iter().map(|q| (q, style.show_links)) {
-        visibility.set_if_neq(if show {
-            Visibility::Inherited
-        } else {
-            Visibility::Hidden
-        });
+    for ((mesh, visibility), show) in links_mesh.into_iter().map(|q| (q, style.show_links)) {
+        show_if(visibility, show);
         let (Some(id), true) = (handle(mesh), show) else {
             continue;
         };
@@ -360,34 +385,32 @@ fn update_model_meshes<V: PhysicsVector>(
             continue;
         };
         let links = &model.links;
-        let b = &mut *link_buffers;
         if links.is_empty() {
-            b.positions.clear();
-            b.positions.extend_from_slice(&PLACEHOLDER[..2]);
-            b.colors.clear();
-            b.colors.extend([[0.0; 4]; 2]);
-            write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &b.positions);
-            write_colors(&mut mesh, &b.colors);
+            write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &PLACEHOLDER[..2]);
+            write_colors(&mut mesh, &[[0.0; 4]; 2]);
             continue;
         }
         let visible = |l: usize| style.show_inactive_links || links.active[l];
-        fill_lines(
-            (0..links.len()).map(|l| {
-                let [a, c] = links.ends[l];
-                (positions[a as usize], positions[c as usize], visible(l))
-            }),
-            &mut b.positions,
-        );
-        b.colors.clear();
-        for l in 0..links.len() {
-            let [a, c] = links.ends[l];
-            let d = positions[a as usize].distance(positions[c as usize]);
-            let color = palette
-                .link_color(links.active[l], d, links.law[l].rest_length())
-                .to_f32_array();
-            b.colors.extend([color, color]);
+        if let Some(out) = vec3_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION) {
+            fill_lines(
+                (0..links.len()).map(|l| {
+                    let [a, c] = links.ends[l];
+                    (positions[a as usize], positions[c as usize], visible(l))
+                }),
+                out,
+            );
         }
-        write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &b.positions);
-        write_colors(&mut mesh, &b.colors);
+        if let Some(out) = color_attribute(&mut mesh) {
+            out.resize(2 * links.len(), [0.0; 4]);
+            let laws = links.ends.iter().zip(&links.law).zip(&links.active);
+            for (pair, ((&[a, c], law), &active)) in out.chunks_exact_mut(2).zip(laws) {
+                let d = positions[a as usize].distance(positions[c as usize]);
+                let color = palette
+                    .link_color(active, d, law.rest_length())
+                    .to_f32_array();
+                pair[0] = color;
+                pair[1] = color;
+            }
+        }
     }
 }
