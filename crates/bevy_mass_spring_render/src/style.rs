@@ -191,6 +191,10 @@ impl Palette {
 mod tests {
     use super::*;
 
+    fn close(a: LinearRgba, b: LinearRgba) -> bool {
+        a.to_vec4().distance(b.to_vec4()) < 1e-5
+    }
+
     #[test]
     fn strain_saturates_at_the_scale() {
         let style = MassSpringStyle::default();
@@ -201,7 +205,7 @@ mod tests {
         );
         let l0 = 2.0;
         // 5 % stretched is the full colour, and so is 10 %; at rest, the rest colour.
-        assert_eq!(palette.strain_color(2.1, l0), stretched);
+        assert!(close(palette.strain_color(2.1, l0), stretched));
         assert_eq!(palette.strain_color(2.2, l0), stretched);
         assert_eq!(
             palette.strain_color(1.8, l0),

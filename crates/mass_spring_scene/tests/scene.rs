@@ -165,13 +165,15 @@ fn every_scene_in_assets_loads_and_runs() {
         let name = path.display().to_string();
         let file = parse(&std::fs::read_to_string(&path).unwrap(), &name).unwrap();
         let (finite, stable) = match file.dimension {
+            1 => runs::<f32>(&file, &name),
             2 => runs::<Vec2>(&file, &name),
             _ => runs::<Vec3>(&file, &name),
         };
         assert!(finite && stable, "{name}");
         count += 1;
     }
-    assert!(count >= 1);
+    // rope (1D, 2D, 3D), flag, jelly.
+    assert!(count >= 5, "{count}");
 }
 
 #[test]

@@ -1,0 +1,222 @@
+//! The renderer's systems in a headless App (no window, no GPU: meshes are filled, not drawn):
+//! the meshes hold what the solver holds, interpolation blends the last two fixed-timestep runs
+//! by the overstep fraction, and the keys pause, reset and tune the model.
+
+use std::time::Duration;
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_mass_spring_physics::prelude::*;
+use bevy_mass_spring_render::prelude::*;
+use bevy_mass_spring_render::{DrawnPositions, Glyph, MassesMesh};
+
+/// One fixed timestep at bevy's default 64 Hz.
+const FIXED: Duration = Duration::from_micros(15_625);
+
+fn app(frame: Duration) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin::default(),
+        MassSpringPlugin2d::default().sample_rate(1000.0),
+        MassSpringRenderPlugin::<Vec2>::default(),
+        MassSpringControlsPlugin::<Vec2>::default(),
+    ))
+    .init_asset::<Mesh>()
+    .init_asset::<ColorMaterial>()
+    // Keys are pressed by hand below: no input plugin to clear them.
+    .init_resource::<ButtonInput<KeyCode>>()
+    .insert_resource(TimeUpdateStrategy::ManualDuration(frame));
+    app
+}
+
+/// A mass on a spring-damper to a fixed point, displaced along x.
+fn oscillator(app: &mut App) -> (Entity, Entity) {
+    let anchor = app.world_mut().spawn(PMat::fixed(Vec2::ZERO)).id();
+    let bob = app
+        .world_mut()
+        .spawn(PMat::particle(1.0, Vec2::new(1.2, 0.0)).with_radius(0.1))
+        .id();
+    let link = app
+        .world_mut()
+        .spawn(
+            Link::spring_damper(anchor, bob)
+                .ka(0.1)
+                .za(0.001)
+                .rest_length(1.0),
+        )
+        .id();
+    (bob, link)
+}
+
+fn press(app: &mut App, key: KeyCode, shift: bool) {
+    let mut input = app.world_mut().resource_mut::<ButtonInput<KeyCode>>();
+    if shift {
+        input.press(KeyCode::ShiftLeft);
+    }
+    input.press(key);
+    app.update();
+    let mut input = app.world_mut().resource_mut::<ButtonInput<KeyCode>>();
+    input.release_all();
+    input.clear();
+}
+
+fn masses_mesh(app: &mut App) -> Mesh {
+    let world = app.world_mut();
+    let handle = world
+        .query_filtered::<&Mesh2d, With<MassesMesh<Vec2>>>()
+        .single(world)
+        .unwrap()
+        .0
+        .clone();
+    world
+        .resource::<Assets<Mesh>>()
+        .get(&handle)
+        .unwrap()
+        .clone()
+}
+
+#[test]
+fn the_masses_mesh_holds_a_glyph_at_each_solver_position() {
+    let mut app = app(FIXED);
+    app.insert_resource(MassSpringStyle {
+        interpolate: false,
+        ..default()
+    });
+    let (bob, _) = oscillator(&mut app);
+    for _ in 0..5 {
+        app.update();
+    }
+    let state = *app.world().get::<PMat<Vec2>>(bob).unwrap();
+    let mesh = masses_mesh(&mut app);
+    let glyph = Glyph::disc(12);
+    let positions = mesh
+        .attribute(Mesh::ATTRIBUTE_POSITION)
+        .unwrap()
+        .as_float3()
+        .unwrap();
+    assert_eq!(positions.len(), 2 * glyph.len());
+    // Bob is mass 1: its glyph's centre is its position, its rim at its radius.
+    let centre = Vec3::from_array(positions[glyph.len()]);
+    assert_eq!(centre, state.position.extend(0.0));
+    let rim = Vec3::from_array(positions[glyph.len() + 1]);
+    assert!((rim.distance(centre) - 0.1).abs() < 1e-6);
+    // The anchor has no radius: it is drawn with the style's default.
+    let anchor_rim = Vec3::from_array(positions[1]);
+    assert!((anchor_rim.length() - MassSpringStyle::default().mass_radius).abs() < 1e-6);
+}
+
+/// Bob's position after every fixed-timestep run.
+#[derive(Resource, Default)]
+struct Runs(Vec<Vec2>);
+
+#[test]
+fn interpolation_blends_the_last_two_runs_by_the_overstep() {
+    // Frames of 1.5 fixed steps: one run then two, the overstep fraction 0.5 then 0.
+    let mut app = app(FIXED.mul_f64(1.5));
+    let (bob, _) = oscillator(&mut app);
+    app.init_resource::<Runs>().add_systems(
+        FixedPostUpdate,
+        move |mut runs: ResMut<Runs>, pmats: Query<&PMat<Vec2>>| {
+            runs.0.push(pmats.get(bob).unwrap().position);
+        },
+    );
+    let mut checked = 0;
+    for _ in 0..12 {
+        app.update();
+        let runs = &app.world().resource::<Runs>().0;
+        let alpha = app.world().resource::<Time<Fixed>>().overstep_fraction();
+        let drawn = &app.world().resource::<DrawnPositions<Vec2>>().positions;
+        if runs.len() >= 2 && drawn.len() == 2 {
+            let drawn = drawn[1];
+            let (a, b) = (runs[runs.len() - 2], runs[runs.len() - 1]);
+            assert_ne!(a, b);
+            let expected = a.lerp(b, alpha).extend(0.0);
+            assert!(
+                drawn.distance(expected) < 1e-6,
+                "{drawn} vs {expected} at {alpha}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 10);
+}
+
+#[test]
+fn keys_pause_step_tune_and_reset() {
+    let mut app = app(FIXED);
+    let (bob, link) = oscillator(&mut app);
+    for _ in 0..10 {
+        app.update();
+    }
+    // Space pauses; S runs exactly one step.
+    press(&mut app, KeyCode::Space, false);
+    let steps = app.world().resource::<MassSpringClock>().steps();
+    app.update();
+    assert_eq!(app.world().resource::<MassSpringClock>().steps(), steps);
+    // Keys act in `Update`, after this frame's physics: the step runs in the next frame.
+    press(&mut app, KeyCode::KeyS, false);
+    app.update();
+    assert_eq!(app.world().resource::<MassSpringClock>().steps(), steps + 1);
+
+    // K scales every stiffness by 1.25 in the unit it was given, Shift+D divides the damping;
+    // the predictor sees it at the next step.
+    let before = app
+        .world()
+        .resource::<MassSpringSolver<Vec2>>()
+        .stability()
+        .unwrap()
+        .highest_mode_ka;
+    press(&mut app, KeyCode::KeyK, false);
+    press(&mut app, KeyCode::KeyD, true);
+    let l = app.world().get::<Link>(link).unwrap();
+    assert_eq!(l.stiffness, Some(Param::Algorithmic(0.1 * 1.25)));
+    assert_eq!(l.damping, Some(Param::Algorithmic(0.001 / 1.25)));
+    press(&mut app, KeyCode::KeyS, false);
+    app.update();
+    let after = app
+        .world()
+        .resource::<MassSpringSolver<Vec2>>()
+        .stability()
+        .unwrap()
+        .highest_mode_ka;
+    assert!((after / before - 1.25).abs() < 1e-5, "{before} → {after}");
+    // F raises Fe by the same factor.
+    press(&mut app, KeyCode::KeyF, false);
+    assert_eq!(
+        app.world().resource::<MassSpringClock>().sample_rate,
+        1000.0 * 1.25
+    );
+
+    // R: back to the spawn state (at rest at x = 1.2), and running again.
+    press(&mut app, KeyCode::KeyR, false);
+    assert!(!app.world().resource::<MassSpringClock>().paused);
+    let p = app.world().get::<PMat<Vec2>>(bob).unwrap();
+    assert_eq!((p.position, p.velocity), (Vec2::new(1.2, 0.0), Vec2::ZERO));
+    let steps = app.world().resource::<MassSpringClock>().steps();
+    app.update();
+    assert!(app.world().resource::<MassSpringClock>().steps() > steps);
+}
+
+#[test]
+fn reset_mends_broken_links() {
+    let mut app = app(FIXED);
+    let (bob, link) = oscillator(&mut app);
+    app.world_mut()
+        .get_mut::<Link>(link)
+        .unwrap()
+        .rupture
+        .get_or_insert_default()
+        .break_distance = Some(1.1);
+    // Released at 1.2 > 1.1: the link breaks at once and bob drifts away at rest.
+    for _ in 0..3 {
+        app.update();
+    }
+    assert!(app.world().get::<Link>(link).unwrap().broken);
+    press(&mut app, KeyCode::KeyR, false);
+    assert!(!app.world().get::<Link>(link).unwrap().broken);
+    assert_eq!(
+        app.world().get::<PMat<Vec2>>(bob).unwrap().position,
+        Vec2::new(1.2, 0.0)
+    );
+}
