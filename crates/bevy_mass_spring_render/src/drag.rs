@@ -126,9 +126,20 @@ fn drag<V: PhysicsVector>(
                 let screen = camera.world_to_viewport(camera_transform, world).ok()?;
                 Some((screen.distance(cursor), e, world, p.is_fixed()))
             })
-            .filter(|(d, ..)| *d <= settings.pick_radius_px)
             .min_by(|a, b| a.0.total_cmp(&b.0));
+        let nearest = match nearest {
+            Some(n) if n.0 <= settings.pick_radius_px => Some(n),
+            Some((d, ..)) => {
+                debug!(
+                    "mass-spring: no mass within {} px of the cursor {cursor} (nearest {d:.0} px)",
+                    settings.pick_radius_px
+                );
+                None
+            }
+            None => None,
+        };
         if let Some((_, mass, at, fixed)) = nearest {
+            debug!("mass-spring: dragging {mass} (fixed: {fixed})");
             let plane = (at, camera_transform.forward().as_vec3());
             let cursor_mass = (!fixed).then(|| {
                 let point = commands
