@@ -220,3 +220,61 @@ fn reset_mends_broken_links() {
         Vec2::new(1.2, 0.0)
     );
 }
+
+/// Every text the HUD shows, joined.
+fn hud_text(app: &mut App) -> String {
+    let world = app.world_mut();
+    let texts: Vec<String> = world
+        .query::<&Text>()
+        .iter(world)
+        .map(|t| t.0.clone())
+        .collect();
+    texts.join("\n")
+}
+
+#[test]
+fn the_hud_says_what_the_simulation_does() {
+    let mut app = app(FIXED);
+    app.add_plugins(MassSpringHudPlugin::<Vec2>::default())
+        .insert_resource(HudExtra("an oscillator".into()));
+    oscillator(&mut app);
+    for _ in 0..5 {
+        app.update();
+    }
+    let text = hud_text(&mut app);
+    for expected in [
+        "an oscillator",
+        "leapfrog at Fe 1000 Hz (h = 1.000 ms)",
+        "2 masses (1 fixed), 1 links",
+        // The main link family, in algorithmic units as given.
+        "Ka 0.1 Za 0.001 (1 of 1 links)",
+        "predictor (links): stable",
+    ] {
+        assert!(text.contains(expected), "'{expected}' not in:\n{text}");
+    }
+    // 1000 Hz in frames of 1/64 s: 15 or 16 steps a frame.
+    assert!(
+        text.contains("ms/step x 15 steps this frame")
+            || text.contains("ms/step x 16 steps this frame"),
+        "{text}"
+    );
+    assert!(!text.contains("DIVERGED"));
+
+    // Past LeapFrog's limit: the predictor's advice, then the divergence, in the HUD.
+    for mut link in app
+        .world_mut()
+        .query::<&mut Link>()
+        .iter_mut(app.world_mut())
+    {
+        link.stiffness = Some(Param::Algorithmic(6.0));
+    }
+    for _ in 0..10 {
+        app.update();
+    }
+    let text = hud_text(&mut app);
+    assert!(text.contains("UNSTABLE"), "{text}");
+    assert!(text.contains("lower the stiffness x0.666"), "{text}");
+    assert!(text.contains("DIVERGED at step"), "{text}");
+    assert!(text.contains("too-stiff"), "{text}");
+    assert!(text.contains("PAUSED"), "{text}");
+}
