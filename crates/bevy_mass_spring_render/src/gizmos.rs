@@ -8,7 +8,7 @@ use core::marker::PhantomData;
 use bevy::prelude::*;
 use bevy_mass_spring_physics::{Link, MassSpringSolver, PMat, PhysicsVector};
 
-use crate::style::MassSpringStyle;
+use crate::style::{LinkState, MassSpringStyle};
 
 /// Draws every `PMat<V>` and `Link` of a world of dimension `V` with gizmos.
 pub struct MassSpringGizmosPlugin<V: PhysicsVector>(PhantomData<fn() -> V>);
@@ -52,7 +52,12 @@ fn draw<V: PhysicsVector>(
                 continue;
             }
             let rest = link.rest_length.filter(|_| link.stiffness.is_some());
-            let color = palette.link_color(active, pa.distance(pb), rest);
+            let state = match (link.broken, active) {
+                (true, _) => LinkState::Broken,
+                (false, true) => LinkState::Active,
+                (false, false) => LinkState::Off,
+            };
+            let color = palette.link_color(state, pa.distance(pb), rest);
             if V::DIM == 3 {
                 gizmos.line(pa, pb, color);
             } else {

@@ -34,7 +34,7 @@ pub use model_mesh::{
     DrawnPositions, LinksMesh, MassSpringDraw, MassSpringRenderPlugin, MassesMesh,
 };
 pub use screenshot::{ScreenshotPlugin, ScreenshotRequest};
-pub use style::{LinkColoring, MassColoring, MassSpringStyle, Palette};
+pub use style::{LinkColoring, LinkState, MassColoring, MassSpringStyle, Palette};
 pub use surface::MassSpringSurface;
 pub use viewer::MassSpringViewerPlugin;
 

@@ -14,10 +14,10 @@ use bevy::camera::visibility::NoFrustumCulling;
 use bevy::mesh::{Indices, PrimitiveTopology, VertexAttributeValues};
 use bevy::prelude::*;
 use bevy_mass_spring_physics::{MassSpringClock, MassSpringSolver, PhysicsVector};
-use mass_spring_core::Vector;
+use mass_spring_core::{Activity, Vector};
 
 use crate::buffers::{Glyph, fill_lines};
-use crate::style::{MassSpringStyle, Palette};
+use crate::style::{LinkState, MassSpringStyle, Palette};
 use crate::surface::update_surfaces;
 
 /// Draws the masses and links of the world of dimension `V` as two dynamic meshes.
@@ -403,10 +403,18 @@ fn update_model_meshes<V: PhysicsVector>(
         if let Some(out) = color_attribute(&mut mesh) {
             out.resize(2 * links.len(), [0.0; 4]);
             let laws = links.ends.iter().zip(&links.law).zip(&links.active);
-            for (pair, ((&[a, c], law), &active)) in out.chunks_exact_mut(2).zip(laws) {
+            let activity = links.activity.iter();
+            for (pair, (((&[a, c], law), &active), &activity)) in
+                out.chunks_exact_mut(2).zip(laws.zip(activity))
+            {
                 let d = positions[a as usize].distance(positions[c as usize]);
+                let state = match (active, activity) {
+                    (_, Activity::Broken) => LinkState::Broken,
+                    (true, _) => LinkState::Active,
+                    (false, _) => LinkState::Off,
+                };
                 let color = palette
-                    .link_color(active, d, law.rest_length())
+                    .link_color(state, d, law.rest_length())
                     .to_f32_array();
                 pair[0] = color;
                 pair[1] = color;

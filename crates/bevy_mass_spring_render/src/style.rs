@@ -21,8 +21,20 @@ pub enum LinkColoring {
     /// Relative strain `(d − l0)/l0`: `compressed_color` ← `rest_color` → `stretched_color`,
     /// saturating at `strain_scale`. Links without a rest length use `rest_color`.
     Strain,
-    /// `rest_color` while the link acts, `inactive_color` while its condition keeps it off.
+    /// `rest_color` while the link acts, `inactive_color` while its condition keeps it off,
+    /// `broken_color` once broken (inactive and broken links show with `show_inactive_links`).
     Activity,
+}
+
+/// What a link is doing now, for its colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LinkState {
+    /// It acts.
+    Active,
+    /// Its condition keeps it off for now (conditional links).
+    Off,
+    /// Broken for good (rupture links).
+    Broken,
 }
 
 /// Colours, sizes and switches of the renderers (a resource).
@@ -49,8 +61,10 @@ pub struct MassSpringStyle {
     pub stretched_color: Color,
     /// Link colour when compressed by `strain_scale` or more.
     pub compressed_color: Color,
-    /// Colour of inactive links (drawn only with `show_inactive_links`).
+    /// Colour of links switched off by their condition (drawn with `show_inactive_links`).
     pub inactive_color: Color,
+    /// Colour of broken links (drawn with `show_inactive_links`).
+    pub broken_color: Color,
     /// Relative strain drawn with the full stretched/compressed colour.
     pub strain_scale: f32,
     /// Draw the masses.
@@ -78,6 +92,7 @@ impl Default for MassSpringStyle {
             stretched_color: Color::srgb(0.95, 0.3, 0.25),
             compressed_color: Color::srgb(0.3, 0.55, 0.95),
             inactive_color: Color::srgba(0.5, 0.5, 0.5, 0.5),
+            broken_color: Color::srgba(0.6, 0.2, 0.2, 0.6),
             strain_scale: 0.05,
             show_masses: true,
             show_links: true,
@@ -102,6 +117,7 @@ impl MassSpringStyle {
             stretched: self.stretched_color.to_linear(),
             compressed: self.compressed_color.to_linear(),
             inactive: self.inactive_color.to_linear(),
+            broken: self.broken_color.to_linear(),
             strain_scale: self.strain_scale,
             by_strain: self.link_coloring == LinkColoring::Strain,
             by_speed,
@@ -130,6 +146,7 @@ pub struct Palette {
     stretched: LinearRgba,
     compressed: LinearRgba,
     inactive: LinearRgba,
+    broken: LinearRgba,
     strain_scale: f32,
     by_strain: bool,
     by_speed: bool,
@@ -156,13 +173,14 @@ impl Palette {
         mix(self.rest, target, strain.abs())
     }
 
-    /// The colour of a link: `active` says whether it acts now, `rest_length` is its elastic
-    /// rest length if it has one, `d` its length.
-    pub fn link_color(&self, active: bool, d: f32, rest_length: Option<f32>) -> LinearRgba {
-        match (active, rest_length) {
-            (false, _) => self.inactive,
-            (true, Some(l0)) if self.by_strain => self.strain_color(d, l0),
-            _ => self.rest,
+    /// The colour of a link in `state`, of length `d` and elastic rest length `rest_length`
+    /// (if it has one).
+    pub fn link_color(&self, state: LinkState, d: f32, rest_length: Option<f32>) -> LinearRgba {
+        match (state, rest_length) {
+            (LinkState::Broken, _) => self.broken,
+            (LinkState::Off, _) => self.inactive,
+            (LinkState::Active, Some(l0)) if self.by_strain => self.strain_color(d, l0),
+            (LinkState::Active, _) => self.rest,
         }
     }
 
@@ -216,15 +234,24 @@ mod tests {
         let half = palette.strain_color(2.05, l0);
         assert!((half.red - (rest.red + stretched.red) / 2.0).abs() < 1e-5);
         assert_eq!(
-            palette.link_color(false, 2.2, Some(l0)),
+            palette.link_color(LinkState::Off, 2.2, Some(l0)),
             style.inactive_color.to_linear()
         );
-        assert_eq!(palette.link_color(true, 2.2, None), rest);
+        assert_eq!(palette.link_color(LinkState::Active, 2.2, None), rest);
+        assert_eq!(
+            palette.link_color(LinkState::Broken, 2.0, Some(l0)),
+            style.broken_color.to_linear()
+        );
         let activity = MassSpringStyle {
             link_coloring: LinkColoring::Activity,
             ..default()
         };
-        assert_eq!(activity.palette().link_color(true, 2.2, Some(l0)), rest);
+        assert_eq!(
+            activity
+                .palette()
+                .link_color(LinkState::Active, 2.2, Some(l0)),
+            rest
+        );
     }
 
     #[test]
