@@ -1,6 +1,7 @@
 //! Surfaces — cloth, the skin of a soft body — as lit meshes whose vertices are PMats, with the
 //! normals recomputed every frame. Put a [`MassSpringSurface`] on an entity with a material
-//! (`MeshMaterial3d`); the renderer gives it its mesh and keeps it in step with the masses.
+//! (`MeshMaterial3d` in 3D, `MeshMaterial2d` in 1D and 2D, where the surface is a filled flat
+//! shape); the renderer gives it its mesh and keeps it in step with the masses.
 
 use core::marker::PhantomData;
 
@@ -84,12 +85,13 @@ pub(crate) fn update_surfaces<V: PhysicsVector>(
         Ref<MassSpringSurface<V>>,
         Option<&mut SurfaceTopology>,
         Option<&Mesh3d>,
+        Option<&Mesh2d>,
     )>,
 ) {
     if drawn.positions.len() != solver.model().masses.len() {
         return;
     }
-    for (entity, surface, topology, mesh) in &mut surfaces {
+    for (entity, surface, topology, mesh3d, mesh2d) in &mut surfaces {
         let Some(mut topology) = topology else {
             // First sight: the topology component and an empty mesh, filled next frame.
             // A degenerate triangle until then: the GPU allocator refuses empty buffers.
@@ -100,16 +102,22 @@ pub(crate) fn update_surfaces<V: PhysicsVector>(
             .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, vec![[0.0f32; 3]; 3])
             .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, vec![[0.0f32, 0.0, 1.0]; 3])
             .with_inserted_indices(Indices::U32(vec![0, 1, 2]));
-            commands.entity(entity).insert((
-                SurfaceTopology {
-                    rebuilds: u64::MAX,
-                    ..default()
-                },
-                Mesh3d(meshes.add(mesh)),
-            ));
+            let mesh = meshes.add(mesh);
+            let mut entity = commands.entity(entity);
+            entity.insert(SurfaceTopology {
+                rebuilds: u64::MAX,
+                ..default()
+            });
+            // Lit in 3D (`MeshMaterial3d`), flat in 1D and 2D (`MeshMaterial2d`, `Camera2d`).
+            if V::DIM == 3 {
+                entity.insert(Mesh3d(mesh));
+            } else {
+                entity.insert(Mesh2d(mesh));
+            }
             continue;
         };
-        let Some(mesh) = mesh.and_then(|m| meshes.get_mut(&m.0)) else {
+        let handle = mesh3d.map(|m| m.0.id()).or(mesh2d.map(|m| m.0.id()));
+        let Some(mesh) = handle.and_then(|id| meshes.get_mut(id)) else {
             continue;
         };
         let mut mesh = mesh;

@@ -4,6 +4,7 @@
 
 use std::time::Duration;
 
+use bevy::mesh::VertexAttributeValues;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_mass_spring_physics::prelude::*;
@@ -277,4 +278,64 @@ fn the_hud_says_what_the_simulation_does() {
     assert!(text.contains("DIVERGED at step"), "{text}");
     assert!(text.contains("too-stiff"), "{text}");
     assert!(text.contains("PAUSED"), "{text}");
+}
+
+#[test]
+fn a_surface_mesh_follows_its_pmats() {
+    let mut app = app(FIXED);
+    app.insert_resource(MassSpringStyle {
+        interpolate: false,
+        ..default()
+    });
+    let corners = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
+    let [a, b, c, d] =
+        corners.map(|(x, y)| app.world_mut().spawn(PMat::fixed(Vec2::new(x, y))).id());
+    let surface = app
+        .world_mut()
+        .spawn(MassSpringSurface::<Vec2>::new(vec![[a, b, c], [a, c, d]]))
+        .id();
+    let mesh_of = |app: &mut App| {
+        let handle = app.world().get::<Mesh2d>(surface).unwrap().0.clone();
+        app.world()
+            .resource::<Assets<Mesh>>()
+            .get(&handle)
+            .unwrap()
+            .clone()
+    };
+    for _ in 0..3 {
+        app.update();
+    }
+    let mesh = mesh_of(&mut app);
+    let positions = mesh
+        .attribute(Mesh::ATTRIBUTE_POSITION)
+        .unwrap()
+        .as_float3()
+        .unwrap();
+    assert_eq!(
+        positions,
+        &[
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0]
+        ]
+    );
+    let Some(VertexAttributeValues::Float32x3(normals)) = mesh.attribute(Mesh::ATTRIBUTE_NORMAL)
+    else {
+        panic!("no normals");
+    };
+    // Counter-clockwise triangles face +z.
+    assert!(normals.iter().all(|n| *n == [0.0, 0.0, 1.0]), "{normals:?}");
+
+    // A PMat moved by the game: the mesh follows at the next frame.
+    app.world_mut().get_mut::<PMat<Vec2>>(c).unwrap().position = Vec2::new(2.0, 3.0);
+    app.update();
+    app.update();
+    let mesh = mesh_of(&mut app);
+    let positions = mesh
+        .attribute(Mesh::ATTRIBUTE_POSITION)
+        .unwrap()
+        .as_float3()
+        .unwrap();
+    assert_eq!(positions[2], [2.0, 3.0, 0.0]);
 }
