@@ -115,9 +115,9 @@ impl ScreenshotRequest {
                 }
                 "--frames" => {
                     let n = args.next().ok_or("--frames needs a number")?;
-                    frames = n
-                        .parse()
-                        .map_err(|_| format!("--frames: '{n}' is not a frame count"))?;
+                    frames = n.parse().ok().filter(|&f: &u32| f > 0).ok_or_else(|| {
+                        format!("--frames: '{n}' is not a frame count (1 or more)")
+                    })?;
                 }
                 _ => {}
             }
@@ -223,7 +223,9 @@ fn capture(
         let positions = pmats.positions();
         let in_view = fraction_in_view(&cameras, &positions);
         // Saved either way, so that a failure can be looked at.
-        let view = if positions.is_empty() || in_view < MIN_IN_VIEW {
+        let view = if positions.is_empty() {
+            Err("the model is not in view: no PMat exists yet".to_string())
+        } else if in_view < MIN_IN_VIEW {
             Err(format!(
                 "the model is not in view: {:.0} % of {} PMats inside the window (< {:.0} %)",
                 100.0 * in_view,
@@ -293,5 +295,7 @@ mod tests {
         );
         let err = ScreenshotRequest::from_args(args("--screenshot a.png --frames x")).unwrap_err();
         assert!(err.contains("'x'"), "{err}");
+        assert!(ScreenshotRequest::from_args(args("--screenshot a.png --frames 0")).is_err());
+        assert!(ScreenshotRequest::from_args(args("--screenshot")).is_err());
     }
 }
