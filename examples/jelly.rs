@@ -7,7 +7,7 @@
 //! `Space` pause, `S` step, `R` reset, `K`/`D`/`F` (+`Shift`) tuning, `I` integrator; drag the
 //! jelly with the mouse.
 //!
-//! `cargo run --example jelly [-- --screenshot jelly.png --frames 150]`
+//! `cargo run --example jelly [-- --screenshot jelly.png --frames 28]`
 
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;

@@ -46,7 +46,7 @@ shot rope_3d     120 rope --dim 3
 shot flag        256 flag
 shot particles   256 particles
 shot fracture     40 fracture
-shot jelly        40 jelly
+shot jelly        28 jelly
 shot stability    90 stability
 shot integration 120 integration
 
