@@ -15,6 +15,7 @@ use std::time::Instant;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_mass_spring::prelude::*;
+use bevy_mass_spring::render::grid_triangles;
 use bevy_mass_spring::run_steps;
 
 /// A side × side cloth in the x–y plane, top row fixed, with its triangles.
@@ -34,7 +35,6 @@ fn spawn_cloth(app: &mut App, side: usize, surface: bool) -> usize {
     }
     let id = |i: usize, j: usize| ids[j * side + i];
     let mut links = 0;
-    let mut triangles = Vec::new();
     for j in 0..side {
         for i in 0..side {
             let mut link = |a, b| {
@@ -50,12 +50,11 @@ fn spawn_cloth(app: &mut App, side: usize, surface: bool) -> usize {
             if i + 1 < side && j + 1 < side {
                 link(id(i, j), id(i + 1, j + 1));
                 link(id(i + 1, j), id(i, j + 1));
-                triangles.push([id(i, j), id(i, j + 1), id(i + 1, j + 1)]);
-                triangles.push([id(i, j), id(i + 1, j + 1), id(i + 1, j)]);
             }
         }
     }
     if surface {
+        let triangles = grid_triangles(side, side, |i, j| Some(id(i, j)));
         world.spawn(MassSpringSurface::<Vec3>::new(triangles));
     }
     links

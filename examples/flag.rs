@@ -13,6 +13,7 @@ use std::sync::Arc;
 
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
+use bevy_mass_spring::render::grid_triangles;
 
 const SCENE: &str = "scenes/flag.ron";
 const COLUMNS: usize = 24;
@@ -90,22 +91,6 @@ fn setup(
     commands.spawn(MassSpringScene(assets.load(SCENE)));
 }
 
-/// The cloth's triangles, from the names the scene's `Cloth` builder gives (`flag/i_j`).
-fn cloth_triangles(grid: &[Option<Entity>]) -> Vec<[Entity; 3]> {
-    let at = |i: usize, j: usize| grid[j * COLUMNS + i];
-    let mut triangles = Vec::new();
-    for j in 0..ROWS - 1 {
-        for i in 0..COLUMNS - 1 {
-            let quad = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
-            if let [Some(a), Some(b), Some(c), Some(d)] = quad {
-                triangles.push([a, d, c]);
-                triangles.push([a, c, b]);
-            }
-        }
-    }
-    triangles
-}
-
 #[derive(Component)]
 struct Cloth;
 
@@ -135,7 +120,8 @@ fn build_surface(
             grid[j * COLUMNS + i] = Some(entity);
         }
     }
-    let triangles = cloth_triangles(&grid);
+    // The cloth's triangles over the names the scene's `Cloth` builder gives (`flag/i_j`).
+    let triangles = grid_triangles(COLUMNS, ROWS, |i, j| grid[j * COLUMNS + i]);
     if triangles.is_empty() {
         return;
     }

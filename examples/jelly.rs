@@ -11,6 +11,7 @@
 
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
+use bevy_mass_spring::render::box_skin;
 
 const SCENE: &str = "scenes/jelly.ron";
 const N: usize = 6;
@@ -76,42 +77,6 @@ fn lattice_index(name: &str) -> Option<[usize; 3]> {
     ijk.iter().all(|&c| c < N).then_some(ijk)
 }
 
-/// The six outer faces of the lattice as outward-facing triangles.
-fn skin(grid: &[Option<Entity>]) -> Vec<[Entity; 3]> {
-    let at = |c: [usize; 3]| grid[(c[0] * N + c[1]) * N + c[2]];
-    let mut triangles = Vec::new();
-    // For each axis and side, the face's two in-plane axes (u, v) with u × v outward.
-    for axis in 0..3 {
-        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-        for (side, flip) in [(0, true), (N - 1, false)] {
-            for a in 0..N - 1 {
-                for b in 0..N - 1 {
-                    let corner = |du: usize, dv: usize| {
-                        let mut c = [0; 3];
-                        c[axis] = side;
-                        c[u] = a + du;
-                        c[v] = b + dv;
-                        at(c)
-                    };
-                    let [Some(p00), Some(p10), Some(p11), Some(p01)] =
-                        [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)]
-                    else {
-                        continue;
-                    };
-                    if flip {
-                        triangles.push([p00, p11, p10]);
-                        triangles.push([p00, p01, p11]);
-                    } else {
-                        triangles.push([p00, p10, p11]);
-                        triangles.push([p00, p11, p01]);
-                    }
-                }
-            }
-        }
-    }
-    triangles
-}
-
 #[derive(Component)]
 struct Skin;
 
@@ -132,7 +97,7 @@ fn build_skin(
             grid[(i * N + j) * N + k] = Some(entity);
         }
     }
-    let triangles = skin(&grid);
+    let triangles = box_skin([N; 3], |[i, j, k]| grid[(i * N + j) * N + k]);
     if triangles.is_empty() {
         return;
     }

@@ -35,7 +35,7 @@ pub use model_mesh::{
 };
 pub use screenshot::{ScreenshotPlugin, ScreenshotRequest};
 pub use style::{LinkColoring, LinkState, MassColoring, MassSpringStyle, Palette};
-pub use surface::MassSpringSurface;
+pub use surface::{MassSpringSurface, box_skin, grid_triangles};
 pub use viewer::MassSpringViewerPlugin;
 
 /// The renderer's public items.

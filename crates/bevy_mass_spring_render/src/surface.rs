@@ -36,6 +36,54 @@ impl<V: PhysicsVector> MassSpringSurface<V> {
     }
 }
 
+/// Triangles of a `columns × rows` grid of PMats (`at(i, j)`, `i` the column), two per cell,
+/// wound so that the front face points along `across × down` (the cloth's `across` and `down`
+/// edge vectors). Cells with a missing corner are left out.
+pub fn grid_triangles(
+    columns: usize,
+    rows: usize,
+    at: impl Fn(usize, usize) -> Option<Entity>,
+) -> Vec<[Entity; 3]> {
+    let mut triangles = Vec::with_capacity(2 * columns.saturating_sub(1) * rows.saturating_sub(1));
+    for j in 0..rows.saturating_sub(1) {
+        for i in 0..columns.saturating_sub(1) {
+            if let [Some(a), Some(b), Some(c), Some(d)] =
+                [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]
+            {
+                triangles.push([a, b, c]);
+                triangles.push([a, c, d]);
+            }
+        }
+    }
+    triangles
+}
+
+/// The outer faces of an `n[0] × n[1] × n[2]` lattice of PMats (`at([i, j, k])`), as triangles
+/// facing outwards: the skin of a soft box.
+pub fn box_skin(n: [usize; 3], at: impl Fn([usize; 3]) -> Option<Entity>) -> Vec<[Entity; 3]> {
+    let mut triangles = Vec::new();
+    for axis in 0..3 {
+        // The face's in-plane axes (u, v), with u × v along +axis.
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        for (side, outward) in [(0, false), (n[axis].saturating_sub(1), true)] {
+            let face = grid_triangles(n[u], n[v], |a, b| {
+                let mut c = [0; 3];
+                c[axis] = side;
+                c[u] = a;
+                c[v] = b;
+                at(c)
+            });
+            // A grid's triangles face u × v: flip those of the face on the − side.
+            triangles.extend(face.into_iter().map(
+                |[a, b, c]| {
+                    if outward { [a, b, c] } else { [a, c, b] }
+                },
+            ));
+        }
+    }
+    triangles
+}
+
 /// The surface's resolved topology: dense mass of each vertex, triangles over vertices.
 #[derive(Component, Default)]
 pub(crate) struct SurfaceTopology {
@@ -161,5 +209,74 @@ pub(crate) fn update_surfaces<V: PhysicsVector>(
                 values.extend_from_slice(data);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Entities standing for grid points, and back.
+    fn entity(index: usize) -> Entity {
+        Entity::from_raw_u32(index as u32 + 1).unwrap()
+    }
+
+    fn index(e: Entity) -> usize {
+        e.index_u32() as usize - 1
+    }
+
+    #[test]
+    fn grid_triangles_cover_the_cells_facing_across_cross_down() {
+        let (columns, rows) = (4, 3);
+        let t = grid_triangles(columns, rows, |i, j| Some(entity(j * columns + i)));
+        assert_eq!(t.len(), 2 * 3 * 2);
+        // Grid point (i, j) at across·i + down·j with across = +x, down = +y: facing +z.
+        let at = |e: Entity| {
+            let k = index(e);
+            Vec3::new((k % columns) as f32, (k / columns) as f32, 0.0)
+        };
+        for [a, b, c] in &t {
+            let n = (at(*b) - at(*a)).cross(at(*c) - at(*a));
+            assert!(n.z > 0.0 && n.x == 0.0 && n.y == 0.0);
+        }
+        // A missing corner drops its cell's two triangles.
+        let holed = grid_triangles(columns, rows, |i, j| {
+            ((i, j) != (0, 0)).then(|| entity(j * columns + i))
+        });
+        assert_eq!(holed.len(), t.len() - 2);
+    }
+
+    #[test]
+    fn box_skin_is_closed_and_faces_out() {
+        let n = [3, 4, 2];
+        let id = |c: [usize; 3]| (c[0] * n[1] + c[1]) * n[2] + c[2];
+        let t = box_skin(n, |c| Some(entity(id(c))));
+        let cells =
+            2 * ((n[0] - 1) * (n[1] - 1) + (n[1] - 1) * (n[2] - 1) + (n[2] - 1) * (n[0] - 1));
+        assert_eq!(t.len(), 2 * cells);
+        let at = |e: Entity| {
+            let k = index(e);
+            Vec3::new(
+                (k / (n[1] * n[2])) as f32,
+                ((k / n[2]) % n[1]) as f32,
+                (k % n[2]) as f32,
+            )
+        };
+        let centre = Vec3::new(1.0, 1.5, 0.5);
+        let mut edges = std::collections::HashMap::new();
+        for tri in &t {
+            let [a, b, c] = tri.map(at);
+            let normal = (b - a).cross(c - a);
+            assert!(
+                normal.dot((a + b + c) / 3.0 - centre) > 0.0,
+                "{tri:?} faces in"
+            );
+            for k in 0..3 {
+                let (p, q) = (index(tri[k]), index(tri[(k + 1) % 3]));
+                *edges.entry((p.min(q), p.max(q))).or_insert(0) += 1;
+            }
+        }
+        // Closed: every edge is shared by exactly two triangles.
+        assert!(edges.values().all(|&k| k == 2));
     }
 }
