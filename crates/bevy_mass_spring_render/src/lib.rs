@@ -27,13 +27,13 @@ mod viewer;
 
 pub use buffers::{Glyph, fill_lines, vertex_normals};
 pub use controls::{MassSpringControlsPlugin, ResetSimulation, Tuning, scale_links};
-pub use drag::{DragHandle, MassSpringDragPlugin};
+pub use drag::{DragHandle, DragSettings, MassSpringDragPlugin};
 pub use gizmos::MassSpringGizmosPlugin;
 pub use hud::{HudExtra, LinkFamily, MassSpringHudPlugin, main_link_family};
 pub use model_mesh::{
     DrawnPositions, LinksMesh, MassSpringDraw, MassSpringRenderPlugin, MassesMesh,
 };
-pub use screenshot::{ScreenshotPlugin, ScreenshotRequest};
+pub use screenshot::{ImageStats, ScreenshotPlugin, ScreenshotRequest, image_stats};
 pub use style::{LinkColoring, LinkState, MassColoring, MassSpringStyle, Palette};
 pub use surface::{MassSpringSurface, box_skin, grid_triangles};
 pub use viewer::MassSpringViewerPlugin;
@@ -41,7 +41,7 @@ pub use viewer::MassSpringViewerPlugin;
 /// The renderer's public items.
 pub mod prelude {
     pub use crate::{
-        DragHandle, HudExtra, LinkColoring, MassColoring, MassSpringControlsPlugin,
+        DragHandle, DragSettings, HudExtra, LinkColoring, MassColoring, MassSpringControlsPlugin,
         MassSpringDragPlugin, MassSpringGizmosPlugin, MassSpringHudPlugin, MassSpringRenderPlugin,
         MassSpringStyle, MassSpringSurface, MassSpringViewerPlugin, ResetSimulation,
         ScreenshotPlugin, ScreenshotRequest,
