@@ -8,7 +8,11 @@
 //! The renderer's crates are optimised in dev builds (see `Cargo.toml`), so this runs in the dev
 //! profile, which reuses the examples' build instead of a release build of Bevy's renderer:
 //!
-//! `cargo bench --profile dev --bench render [-- SIDE ...]`
+//! `cargo bench --profile dev --bench render [-- SIDE ... [--compute-threads N]]`
+//!
+//! Links are filled in chunks on Bevy's compute task pool when it has more than one thread;
+//! on 2 cores Bevy gives that pool one thread (the other serves I/O and async tasks), so
+//! `--compute-threads 2` shows what more cores buy.
 
 use std::time::Instant;
 
@@ -100,8 +104,18 @@ fn time(mut f: impl FnMut()) -> f64 {
 }
 
 fn main() {
-    let sides: Vec<usize> = std::env::args()
-        .skip(1)
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(k) = args.iter().position(|a| a == "--compute-threads") {
+        let threads = args.get(k + 1).and_then(|n| n.parse().ok()).unwrap_or(1);
+        bevy::tasks::ComputeTaskPool::get_or_init(|| {
+            bevy::tasks::TaskPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+        });
+    }
+    let sides: Vec<usize> = args
+        .iter()
+        .take_while(|a| *a != "--compute-threads")
         .filter_map(|a| a.parse().ok())
         .collect();
     let sides = if sides.is_empty() {

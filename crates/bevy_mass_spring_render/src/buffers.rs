@@ -181,6 +181,11 @@ pub fn fill_lines(
     out: &mut Vec<[f32; 3]>,
 ) {
     out.resize(2 * ends.len(), [0.0; 3]);
+    fill_lines_into(ends, out);
+}
+
+/// [`fill_lines`] into a slice of exactly two vertices per link (a chunk of a larger buffer).
+pub fn fill_lines_into(ends: impl Iterator<Item = (Vec3, Vec3, bool)>, out: &mut [[f32; 3]]) {
     for (pair, (a, b, visible)) in out.chunks_exact_mut(2).zip(ends) {
         if visible && a.is_finite() && b.is_finite() {
             pair[0] = a.to_array();

@@ -25,7 +25,7 @@ mod style;
 mod surface;
 mod viewer;
 
-pub use buffers::{Glyph, fill_lines, vertex_normals};
+pub use buffers::{Glyph, fill_lines, fill_lines_into, vertex_normals};
 pub use controls::{MassSpringControlsPlugin, ResetSimulation, Tuning, scale_links};
 pub use drag::{DragHandle, DragSettings, MassSpringDragPlugin};
 pub use gizmos::MassSpringGizmosPlugin;

@@ -16,7 +16,7 @@ use bevy::prelude::*;
 use bevy_mass_spring_physics::{MassSpringClock, MassSpringSolver, PhysicsVector};
 use mass_spring_core::{Activity, Vector};
 
-use crate::buffers::{Glyph, fill_lines};
+use crate::buffers::{Glyph, fill_lines_into};
 use crate::style::{LinkState, MassSpringStyle, Palette};
 use crate::surface::update_surfaces;
 
@@ -287,6 +287,24 @@ fn write_colors(mesh: &mut Mesh, data: &[[f32; 4]]) {
     }
 }
 
+/// Links per task when a buffer is filled in parallel.
+const LINKS_PER_TASK: usize = 32 * 1024;
+
+/// Runs `fill(first_link, chunk)` over a two-vertices-per-link buffer: in one go for small
+/// models, in chunks on Bevy's compute task pool for large ones (the result is the same).
+fn in_chunks<T: Send>(mut out: &mut [T], fill: impl Fn(usize, &mut [T]) + Send + Sync) {
+    let pool = bevy::tasks::ComputeTaskPool::try_get();
+    match pool {
+        Some(pool) if out.len() > 2 * LINKS_PER_TASK && pool.thread_num() > 1 => {
+            use bevy::tasks::ParallelSliceMut;
+            out.par_chunk_map_mut(pool, 2 * LINKS_PER_TASK, |k, chunk| {
+                fill(k * LINKS_PER_TASK, chunk)
+            });
+        }
+        _ => fill(0, out),
+    }
+}
+
 fn show_if(visibility: Option<Mut<Visibility>>, show: bool) {
     if let Some(mut visibility) = visibility {
         visibility.set_if_neq(if show {
@@ -390,35 +408,40 @@ fn update_model_meshes<V: PhysicsVector>(
             write_colors(&mut mesh, &[[0.0; 4]; 2]);
             continue;
         }
-        let visible = |l: usize| style.show_inactive_links || links.active[l];
-        if let Some(out) = vec3_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION) {
-            fill_lines(
-                (0..links.len()).map(|l| {
-                    let [a, c] = links.ends[l];
-                    (positions[a as usize], positions[c as usize], visible(l))
-                }),
-                out,
-            );
-        }
-        if let Some(out) = color_attribute(&mut mesh) {
-            out.resize(2 * links.len(), [0.0; 4]);
-            let laws = links.ends.iter().zip(&links.law).zip(&links.active);
-            let activity = links.activity.iter();
-            for (pair, (((&[a, c], law), &active), &activity)) in
-                out.chunks_exact_mut(2).zip(laws.zip(activity))
-            {
+        let show_inactive = style.show_inactive_links;
+        // Two vertices per link; big models fill in chunks on Bevy's compute pool.
+        let fill_positions = |first: usize, out: &mut [[f32; 3]]| {
+            let ends = (first..first + out.len() / 2).map(|l| {
+                let [a, c] = links.ends[l];
+                let visible = show_inactive || links.active[l];
+                (positions[a as usize], positions[c as usize], visible)
+            });
+            fill_lines_into(ends, out);
+        };
+        let fill_colors = |first: usize, out: &mut [[f32; 4]]| {
+            for (k, pair) in out.chunks_exact_mut(2).enumerate() {
+                let l = first + k;
+                let [a, c] = links.ends[l];
                 let d = positions[a as usize].distance(positions[c as usize]);
-                let state = match (active, activity) {
+                let state = match (links.active[l], links.activity[l]) {
                     (_, Activity::Broken) => LinkState::Broken,
                     (true, _) => LinkState::Active,
                     (false, _) => LinkState::Off,
                 };
                 let color = palette
-                    .link_color(state, d, law.rest_length())
+                    .link_color(state, d, links.law[l].rest_length())
                     .to_f32_array();
                 pair[0] = color;
                 pair[1] = color;
             }
+        };
+        if let Some(out) = vec3_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION) {
+            out.resize(2 * links.len(), [0.0; 3]);
+            in_chunks(out, fill_positions);
+        }
+        if let Some(out) = color_attribute(&mut mesh) {
+            out.resize(2 * links.len(), [0.0; 4]);
+            in_chunks(out, fill_colors);
         }
     }
 }
