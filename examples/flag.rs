@@ -7,7 +7,7 @@
 //! (HUD): `Space` pause, `S` step, `R` reset, `K`/`D`/`F` (+`Shift`) tuning, `I` integrator;
 //! drag the cloth with the mouse.
 //!
-//! `cargo run --example flag [-- --screenshot flag.png --frames 240]`
+//! `cargo run --example flag [-- --screenshot flag.png --frames 256]`
 
 use std::sync::Arc;
 

@@ -7,7 +7,7 @@
 //! Keys: `B` throw the ball again, `R` reset (links mended), and the viewer's keys (HUD); drag a
 //! mass with the mouse to tear the plate by hand.
 //!
-//! `cargo run --example fracture [-- --screenshot fracture.png --frames 200]`
+//! `cargo run --example fracture [-- --screenshot fracture.png --frames 40]`
 
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;

@@ -7,7 +7,7 @@
 //! Keys: `Space` pause, `S` step, `R` reset (pour again), `I` integrator, `F`/`Shift+F` `Fe`;
 //! drag a grain with the mouse. The HUD shows the cost of a step.
 //!
-//! `cargo run --example particles [-- --screenshot particles.png --frames 240]`
+//! `cargo run --example particles [-- --screenshot particles.png --frames 256]`
 
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
