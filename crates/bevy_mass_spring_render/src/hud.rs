@@ -7,7 +7,7 @@ use core::marker::PhantomData;
 use bevy::platform::collections::HashMap;
 use bevy::prelude::*;
 use bevy_mass_spring_physics::{
-    MassSpringClock, MassSpringSolver, PhysicsVector, SimulationDiverged,
+    Contacts, MassSpringClock, MassSpringSolver, PhysicsVector, SimulationDiverged,
 };
 use mass_spring_core::units::reference_mass;
 use mass_spring_core::{Model, Vector};
@@ -151,6 +151,7 @@ fn update_hud<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     tuning: Res<Tuning>,
     extra: Res<HudExtra>,
+    contacts: Option<Res<Contacts>>,
     mut state: ResMut<HudState>,
     mut text: Query<(&mut Text, &ChildOf), With<HudText>>,
     mut alert: Query<&mut Text, (With<HudAlert>, Without<HudText>)>,
@@ -182,7 +183,7 @@ fn update_hud<V: PhysicsVector>(
     let fixed = (0..model.masses.len())
         .filter(|&i| model.masses.is_fixed(i))
         .count();
-    let family = state.family.map_or("no links".to_string(), |f| {
+    let mut family = state.family.map_or("no links".to_string(), |f| {
         format!(
             "Ka {} Za {} ({} of {} links)",
             f.ka,
@@ -191,6 +192,22 @@ fn update_hud<V: PhysicsVector>(
             model.links.len()
         )
     });
+    if let Some(contacts) = contacts {
+        // Contacts are links too, made on the fly (the predictor does not see them): their
+        // Ka, Za against the lightest mobile mass, the stiffest case.
+        let lightest = (0..model.masses.len())
+            .map(|i| model.masses.mass[i])
+            .filter(|m| m.is_finite())
+            .fold(f32::INFINITY, f32::min);
+        if lightest.is_finite() {
+            let h = clock.h();
+            family.push_str(&format!(
+                "  |  contacts Ka {} Za {} (lightest mass)",
+                round3(h * h * contacts.stiffness / lightest),
+                round3(h * contacts.damping / lightest)
+            ));
+        }
+    }
     let tuned = if tuning.stiffness_scale != 1.0 || tuning.damping_scale != 1.0 {
         format!(
             "  [tuned: k x{:.3}, z x{:.3}]",

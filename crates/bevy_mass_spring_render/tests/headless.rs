@@ -339,3 +339,23 @@ fn a_surface_mesh_follows_its_pmats() {
         .unwrap();
     assert_eq!(positions[2], [2.0, 3.0, 0.0]);
 }
+
+#[test]
+fn the_hud_shows_the_contacts_in_algorithmic_units() {
+    let mut app = app(FIXED);
+    app.add_plugins(MassSpringHudPlugin::<Vec2>::default())
+        .insert_resource(Contacts::new(1000.0, 0.3));
+    for x in [0.0, 0.05] {
+        app.world_mut()
+            .spawn(PMat::particle(0.01, Vec2::new(x, 0.0)).with_radius(0.02));
+    }
+    for _ in 0..3 {
+        app.update();
+    }
+    // Ka = h² k / m = 1e-6 · 1000 / 0.01, Za = h z / m = 1e-3 · 0.3 / 0.01.
+    let text = hud_text(&mut app);
+    assert!(
+        text.contains("no links  |  contacts Ka 0.1 Za 0.03"),
+        "{text}"
+    );
+}
