@@ -1,17 +1,22 @@
 //! Where an integration method fails: the same model — a chain of 8 masses between two fixed
 //! points, plucked in the middle, `k` chosen so that its highest mode has `Ka = h² λ ≈ 4.35` at
-//! `Fe` = 60 Hz — under LeapFrog (top, its limit is `Ka < 4`) and under RK4 (bottom, limit
-//! `Ka < 8`). The stability predictor calls LeapFrog unstable before the first step and says what
-//! to change; the run confirms it: the top chain diverges within a few steps, the divergence
-//! watch names the cause (too stiff, not too viscous) and freezes that world only
-//! (`DivergencePolicy::Freeze`), while RK4 runs on. The two chains are two worlds of one App
-//! (1D and 2D), so that each has its own integrator.
+//! `Fe` = 60 Hz — side by side, as two worlds of one App (1D on top, 2D below), so that each has
+//! its own integrator and sample rate:
+//!
+//! - by default, under LeapFrog (top, limit `Ka < 4`) and under RK4 (bottom, limit `Ka < 8`);
+//! - with `--two-fe`, both under LeapFrog, the bottom one at twice the rate (2 substeps per step:
+//!   `Ka` divided by 4).
+//!
+//! The stability predictor calls the top chain unstable before the first step and says what to
+//! change; the run confirms it: the top chain diverges within a few steps, the divergence watch
+//! names the cause (too stiff, not too viscous) and freezes that world only
+//! (`DivergencePolicy::Freeze`), while the bottom one runs on.
 //!
 //! Keys: `I` / `U` next integrator (top / bottom), `F` / `Shift+F` raise / lower `Fe` (the
 //! stiffness is physical, so `Ka` follows `1/Fe²`), `K` / `Shift+K` stiffness, `R` reset (thaws a
 //! frozen chain), `Space` pause, `S` step.
 //!
-//! `cargo run --example stability [-- --screenshot stability.png --frames 90]`
+//! `cargo run --example stability [-- --two-fe] [--screenshot stability.png --frames 90]`
 
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
@@ -25,6 +30,18 @@ const KA: f32 = 1.12;
 const BOTTOM_Y: f32 = -0.55;
 
 fn main() -> AppExit {
+    let two_fe = std::env::args().any(|a| a == "--two-fe");
+    let (bottom, title) = if two_fe {
+        (
+            MassSpringPlugin2d::default().substeps(2),
+            "stability: LeapFrog at 60 Hz (top) and 120 Hz (bottom)",
+        )
+    } else {
+        (
+            MassSpringPlugin2d::default().integrator(Integrator::Rk4),
+            "stability: LeapFrog (top) and RK4 (bottom) at 60 Hz",
+        )
+    };
     App::new()
         .add_plugins((
             DefaultPlugins.set(WindowPlugin {
@@ -38,7 +55,7 @@ fn main() -> AppExit {
             MassSpringPlugin1d::default()
                 .sample_rate(FE)
                 .integrator(Integrator::LeapFrog),
-            MassSpringPlugin2d::default().integrator(Integrator::Rk4),
+            bottom,
             // The top world gets the full viewer (HUD, keys); the bottom one is drawn too.
             MassSpringViewerPlugin::<f32>::default(),
             MassSpringRenderPlugin::<Vec2>::default(),
@@ -52,9 +69,9 @@ fn main() -> AppExit {
             interpolate: false,
             ..default()
         })
-        .insert_resource(HudExtra(
-            "stability: one model, two integrators (top LeapFrog, bottom RK4)  |  I/U integrator top/bottom  F/Shift+F Fe".into(),
-        ))
+        .insert_resource(HudExtra(format!(
+            "{title}  |  I/U integrator top/bottom  F/Shift+F Fe"
+        )))
         .init_resource::<Diagnoses>()
         .add_systems(Startup, setup)
         .add_systems(Update, (keys, diagnose, labels).chain())
@@ -161,9 +178,14 @@ fn diagnose(
     }
 }
 
-fn verdict(integrator: Integrator, report: Option<&StabilityReport>) -> String {
+fn verdict(integrator: Integrator, h: f32, report: Option<&StabilityReport>) -> String {
+    let name = if h > 0.0 {
+        format!("{} at {:.0} Hz", integrator.name(), 1.0 / h)
+    } else {
+        integrator.name().to_string()
+    };
     let Some(r) = report else {
-        return integrator.name().to_string();
+        return name;
     };
     let bound = if r.by_gershgorin { " (bound)" } else { "" };
     let verdict = if r.stable {
@@ -175,7 +197,7 @@ fn verdict(integrator: Integrator, report: Option<&StabilityReport>) -> String {
         // The UI's default font has no '×'.
         format!("predictor: UNSTABLE: {}", r.advice.replace('×', "x"))
     };
-    format!("{}: {verdict}", integrator.name())
+    format!("{name}: {verdict}")
 }
 
 fn labels(
@@ -185,12 +207,12 @@ fn labels(
     mut labels: Query<(&Label, &mut Text, &mut TextColor)>,
 ) {
     for (label, mut text, mut color) in &mut labels {
-        let (integrator, report) = if label.0 == 0 {
-            (top.integrator(), top.stability())
+        let (integrator, h, report) = if label.0 == 0 {
+            (top.integrator(), top.h(), top.stability())
         } else {
-            (bottom.integrator(), bottom.stability())
+            (bottom.integrator(), bottom.h(), bottom.stability())
         };
-        let mut line = verdict(integrator, report);
+        let mut line = verdict(integrator, h, report);
         if let Some(d) = &diagnoses.0[label.0] {
             line = format!("{line}\n{d}");
         }

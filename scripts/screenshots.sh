@@ -48,6 +48,7 @@ shot particles   256 particles
 shot fracture     40 fracture
 shot jelly        28 jelly
 shot stability    90 stability
+shot stability_fe 90 stability --two-fe
 shot integration 120 integration
 
 python3 scripts/check_png.py "$out"/*.png || failed=1

@@ -129,3 +129,106 @@ fn a_one_pass_world_beside_a_four_pass_world_is_still_watched() {
         "{e} vs {expected}"
     );
 }
+
+/// A damped chain under gravity, physical parameters, stepped `steps` times by `run_steps`.
+fn chain_positions(plugin: MassSpringPlugin<Vec2>, steps: u32) -> (Vec<Vec2>, f32) {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, plugin))
+        .insert_resource(Gravity(Vec2::new(0.0, -9.81)));
+    let mut previous = spawn(&mut app, PMat::fixed(Vec2::ZERO));
+    let mut masses = Vec::new();
+    for i in 1..=6 {
+        let m = spawn(
+            &mut app,
+            PMat::particle(0.1, Vec2::new(0.1 * i as f32, 0.0)),
+        );
+        spawn(
+            &mut app,
+            Link::spring_damper(previous, m)
+                .stiffness(400.0)
+                .damping(0.05),
+        );
+        masses.push(m);
+        previous = m;
+    }
+    bevy_mass_spring::run_steps(app.world_mut(), steps);
+    let h = app.world().resource::<MassSpringSolver<Vec2>>().h();
+    let positions = masses
+        .iter()
+        .map(|&m| app.world().get::<PMat<Vec2>>(m).unwrap().position)
+        .collect();
+    (positions, h)
+}
+
+#[test]
+fn substeps_make_a_world_run_at_a_multiple_of_the_sample_rate() {
+    // 2 substeps at 1000 Hz for 500 clock steps = 1000 steps at 2000 Hz, to the bit.
+    let (sub, h_sub) = chain_positions(
+        MassSpringPlugin2d::default()
+            .sample_rate(1000.0)
+            .substeps(2),
+        500,
+    );
+    let (full, h_full) = chain_positions(MassSpringPlugin2d::default().sample_rate(2000.0), 1000);
+    assert_eq!(h_sub, h_full);
+    assert_eq!(h_sub, 0.0005);
+    assert_eq!(sub, full);
+    // And not the same as 500 steps at 1000 Hz.
+    let (coarse, _) = chain_positions(MassSpringPlugin2d::default().sample_rate(1000.0), 500);
+    assert_ne!(sub, coarse);
+}
+
+#[test]
+fn substeps_beside_a_base_rate_world() {
+    // The same oscillator, k past LeapFrog's limit at 1000 Hz (Ka = 6) but within it at 2000 Hz
+    // (Ka = 1.5): the base-rate world diverges and freezes, the 2-substep world runs on.
+    let mut app = headless_app::<f32>(1000.0, 1);
+    app.add_plugins(MassSpringPlugin2d::default().substeps(2))
+        .insert_resource(DivergencePolicy::Freeze);
+    collect_messages::<SimulationDiverged>(&mut app);
+    let a1 = spawn(&mut app, PMat::fixed(0.0f32));
+    let b1 = spawn(&mut app, PMat::particle(1.0, 1.1f32));
+    spawn(
+        &mut app,
+        Link::spring(a1, b1).stiffness(6e6).rest_length(1.0),
+    );
+    let a2 = spawn(&mut app, PMat::fixed(Vec2::ZERO));
+    let b2 = spawn(&mut app, PMat::particle(1.0, Vec2::new(1.1, 0.0)));
+    spawn(
+        &mut app,
+        Link::spring(a2, b2).stiffness(6e6).rest_length(1.0),
+    );
+    // The solver's state after every substep's integration.
+    #[derive(Resource, Default)]
+    struct Substeps(Vec<f64>);
+    app.init_resource::<Substeps>().add_systems(
+        MassSpringSchedule,
+        (move |solver: Res<MassSpringSolver<Vec2>>, mut out: ResMut<Substeps>| {
+            if let Some(s) = solver.state(b2) {
+                out.0.push(f64::from(s.position.x));
+            }
+        })
+        .after(MassSpringSystems::Integrate),
+    );
+    run_until(&mut app, 300);
+    let diverged = collected::<SimulationDiverged>(&app);
+    assert_eq!(diverged.len(), 1, "{diverged:?}");
+    assert_eq!(diverged[0].masses, vec![b1]);
+    let two = app.world().resource::<MassSpringSolver<Vec2>>();
+    assert!(!two.is_frozen());
+    // Its predictor works at its own h: Gershgorin's bound 2 Ka = 3 for Ka = 1.5, stable.
+    let report = two.stability().unwrap();
+    assert!(
+        report.stable && (report.highest_mode_ka - 3.0).abs() < 1e-3,
+        "{report:?}"
+    );
+    // LeapFrog's exact period at Ka = 1.5: 2π/acos(1 − Ka/2) substeps, two per clock step.
+    let xs = &app.world().resource::<Substeps>().0;
+    assert!(xs.len() >= 600, "{}", xs.len());
+    let expected = core::f64::consts::TAU / (1.0 - 1.5f64 / 2.0).acos();
+    let period = measured_period(xs, 1.0);
+    assert!(
+        ((period - expected) / expected).abs() < 1e-3,
+        "{period} vs {expected}"
+    );
+}

@@ -44,6 +44,7 @@ pub struct MassSpringPlugin<V: PhysicsVector> {
     mode: StepMode,
     max_steps_per_frame: Option<u32>,
     integrator: Integrator,
+    substeps: u32,
     _dimension: PhantomData<fn() -> V>,
 }
 
@@ -64,6 +65,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             mode: StepMode::RealTime,
             max_steps_per_frame: None,
             integrator: Integrator::LeapFrog,
+            substeps: 1,
             _dimension: PhantomData,
         }
     }
@@ -89,6 +91,14 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
     /// instead of following its clock.
     pub fn headless(mut self, steps_per_run: u32) -> Self {
         self.mode = StepMode::Headless { steps_per_run };
+        self
+    }
+
+    /// Steps this world `substeps` times per clock step, at `h / substeps`: a world at an integer
+    /// multiple of the App's sample rate, beside others at the base rate (change it later with
+    /// [`MassSpringSolver::set_substeps`]).
+    pub fn substeps(mut self, substeps: u32) -> Self {
+        self.substeps = substeps.max(1);
         self
     }
 
@@ -166,6 +176,7 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
         }
         let mut solver = MassSpringSolver::<V>::new(self.threads);
         solver.set_integrator(self.integrator);
+        solver.set_substeps(self.substeps);
         app.insert_resource(solver)
             .register_type::<PMat<V>>()
             .register_type::<MassIndex>()

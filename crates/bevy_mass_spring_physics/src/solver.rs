@@ -66,6 +66,8 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     pub(crate) model: Model<V::Dense>,
     pub(crate) par: Parallelism,
     integrator: Integrator,
+    /// Steps of this world per clock step (its `Fe` is the clock's times this).
+    substeps: u32,
     h: f32,
     /// PMat entity of each mass.
     mass_entities: Vec<Entity>,
@@ -100,6 +102,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             model: Model::new(),
             par,
             integrator: Integrator::default(),
+            substeps: 1,
             h: 0.0,
             mass_entities: Vec::new(),
             inert: Vec::new(),
@@ -137,6 +140,29 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     pub fn set_integrator(&mut self, integrator: Integrator) {
         self.integrator = integrator;
         self.recheck = true;
+    }
+
+    /// Steps this world makes per step of the clock: its sample rate is
+    /// `MassSpringClock::sample_rate × substeps` and its step `h = 1 / (Fe × substeps)`.
+    pub fn substeps(&self) -> u32 {
+        self.substeps
+    }
+
+    /// Makes this world step `substeps` times (at least once) per clock step: two worlds of one
+    /// App at two sample rates (an integer ratio apart).
+    pub fn set_substeps(&mut self, substeps: u32) {
+        self.substeps = substeps.max(1);
+        self.recheck = true;
+    }
+
+    /// This world's step `h`, in seconds (the clock's divided by the substeps).
+    pub fn h(&self) -> f32 {
+        self.h
+    }
+
+    /// Passes of the schedule this world takes part in, per clock step.
+    fn world_passes(&self) -> u32 {
+        self.integrator.passes() * self.substeps
     }
 
     /// The stability predictor's verdict on the model as last built (it runs whenever the
@@ -484,14 +510,14 @@ pub(crate) fn sync_in<V: PhysicsVector>(
 ) {
     let solver = &mut *solver;
     if clock.pass() > 0 {
-        // A later pass of a multi-pass scheme: only the forces start afresh.
-        if clock.pass() < solver.integrator.passes() {
+        // A later pass of a multi-pass scheme, or a later substep: only the forces start afresh.
+        if clock.pass() < solver.world_passes() {
             solver.model.clear_forces(&solver.par);
         }
         return;
     }
-    clock.request_passes(solver.integrator.passes());
-    let h = clock.h();
+    clock.request_passes(solver.world_passes());
+    let h = clock.h() / solver.substeps as f32;
     let mut relaw = solver.h != h;
     solver.h = h;
     // A spawn or a despawn changes a count; a spawn also shows as a change of an unknown entity.
@@ -606,7 +632,7 @@ pub(crate) fn in_pass<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     clock: Res<MassSpringClock>,
 ) -> bool {
-    clock.pass() < solver.integrator.passes() && !solver.frozen
+    clock.pass() < solver.world_passes() && !solver.frozen
 }
 
 /// Run condition: the last pass of the step.
@@ -630,12 +656,13 @@ pub(crate) fn integrate<V: PhysicsVector>(
     mut diverged: MessageWriter<SimulationDiverged>,
 ) {
     let solver = &mut *solver;
-    let finite =
-        solver
-            .integrator
-            .integrate_pass(&mut solver.model, clock.pass(), solver.h, &solver.par);
-    // This world's last pass (another world's integrator may make more).
-    if clock.pass() + 1 < solver.integrator.passes() {
+    // The pass within this world's current (sub)step.
+    let pass = clock.pass() % solver.integrator.passes();
+    let finite = solver
+        .integrator
+        .integrate_pass(&mut solver.model, pass, solver.h, &solver.par);
+    // The watch looks at the end of each of this world's (sub)steps, whatever other worlds do.
+    if pass + 1 < solver.integrator.passes() {
         return;
     }
     let cause = if !finite {

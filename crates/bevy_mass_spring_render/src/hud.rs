@@ -176,9 +176,12 @@ fn update_hud<V: PhysicsVector>(
         0.95 * state.frame_seconds + 0.05 * dt
     };
     let model = solver.model();
+    // This world's own rate: the clock's times its substeps.
+    let substeps = solver.substeps();
+    let h = clock.h() / substeps as f32;
     if state.revision != Some(solver.revision()) {
         state.revision = Some(solver.revision());
-        state.family = main_link_family(model, clock.h());
+        state.family = main_link_family(model, h);
     }
     let fixed = (0..model.masses.len())
         .filter(|&i| model.masses.is_fixed(i))
@@ -200,7 +203,6 @@ fn update_hud<V: PhysicsVector>(
             .filter(|m| m.is_finite())
             .fold(f32::INFINITY, f32::min);
         if lightest.is_finite() {
-            let h = clock.h();
             family.push_str(&format!(
                 "  |  contacts Ka {} Za {} (lightest mass)",
                 round3(h * h * contacts.stiffness / lightest),
@@ -258,8 +260,8 @@ fn update_hud<V: PhysicsVector>(
          energy {:.5} J (kinetic + links)\n\
          Space pause  S step  R reset  K/D/F (+Shift) stiffness/damping/Fe  I integrator  H hide  drag: mouse",
         solver.integrator().name(),
-        clock.sample_rate,
-        1e3 * clock.h(),
+        clock.sample_rate * substeps as f32,
+        1e3 * h,
         model.masses.len(),
         model.links.len(),
         ms_step,
