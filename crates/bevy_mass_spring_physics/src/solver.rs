@@ -269,6 +269,16 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.revision
     }
 
+    /// Back to the state from before the runaway began, or, if the tables changed shape since,
+    /// to the components at the next step.
+    fn restore_good_state(&mut self) {
+        if self.watch.good.len() == self.model.masses.len() {
+            self.model.masses.state.clone_from(&self.watch.good);
+        } else {
+            self.rebuild = true;
+        }
+    }
+
     /// Rebuilds the dense tables from the components at the next step.
     pub fn request_rebuild(&mut self) {
         self.rebuild = true;
@@ -559,20 +569,16 @@ pub(crate) fn sync_in<V: PhysicsVector>(
             edited
         };
         for (entity, index) in todo {
-            if links
-                .get(entity)
-                .is_ok_and(|(_, link, _)| is_foreign(link, |e| pmats.contains(e), entities))
-            {
+            let link = links.get(entity).ok().map(|(_, link, _)| link);
+            if link.is_some_and(|link| is_foreign(link, |e| pmats.contains(e), entities)) {
                 continue;
             }
             let l = index.0 as usize;
-            let resolved = links.get(entity).ok().and_then(|(_, link, _)| {
-                let end = |e: Entity| {
-                    let (_, _, index, _) = pmats.get(e).ok()?;
-                    solver.mass_of(e, *index)
-                };
-                solver.resolve(link, end).ok()
-            });
+            let end = |e: Entity| {
+                let (_, _, index, _) = pmats.get(e).ok()?;
+                solver.mass_of(e, *index)
+            };
+            let resolved = link.and_then(|link| solver.resolve(link, end).ok());
             let table = &mut solver.model.links;
             match resolved {
                 Some(r) if table.ends.get(l) == Some(&r.ends) => {
@@ -704,19 +710,11 @@ pub(crate) fn integrate<V: PhysicsVector>(
         }
         DivergencePolicy::Reset => {
             clock.pause();
-            if solver.watch.good.len() == solver.model.masses.len() {
-                solver.model.masses.state.clone_from(&solver.watch.good);
-            } else {
-                solver.rebuild = true;
-            }
+            solver.restore_good_state();
         }
         DivergencePolicy::Continue => {}
         DivergencePolicy::Freeze => {
-            if solver.watch.good.len() == solver.model.masses.len() {
-                solver.model.masses.state.clone_from(&solver.watch.good);
-            } else {
-                solver.rebuild = true;
-            }
+            solver.restore_good_state();
             solver.frozen = true;
         }
     }

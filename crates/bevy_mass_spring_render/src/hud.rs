@@ -92,6 +92,9 @@ struct HudAlert;
 #[derive(Resource, Default)]
 struct HudState {
     family: Option<LinkFamily>,
+    /// Fixed points, and the lightest mobile mass (for the contacts' `Ka`, `Za`).
+    fixed: usize,
+    lightest: f32,
     revision: Option<u64>,
     diverged: Option<String>,
     frame_seconds: f32,
@@ -181,11 +184,20 @@ fn update_hud<V: PhysicsVector>(
     let h = clock.h() / substeps as f32;
     if state.revision != Some(solver.revision()) {
         state.revision = Some(solver.revision());
+        // Counted again only when the model changes, not every frame.
         state.family = main_link_family(model, h);
+        state.fixed = (0..model.masses.len())
+            .filter(|&i| model.masses.is_fixed(i))
+            .count();
+        state.lightest = model
+            .masses
+            .mass
+            .iter()
+            .copied()
+            .filter(|m| m.is_finite())
+            .fold(f32::INFINITY, f32::min);
     }
-    let fixed = (0..model.masses.len())
-        .filter(|&i| model.masses.is_fixed(i))
-        .count();
+    let (fixed, lightest) = (state.fixed, state.lightest);
     let mut family = state.family.map_or("no links".to_string(), |f| {
         format!(
             "Ka {} Za {} ({} of {} links)",
@@ -198,10 +210,6 @@ fn update_hud<V: PhysicsVector>(
     if let Some(contacts) = contacts {
         // Contacts are links too, made on the fly (the predictor does not see them): their
         // Ka, Za against the lightest mobile mass, the stiffest case.
-        let lightest = (0..model.masses.len())
-            .map(|i| model.masses.mass[i])
-            .filter(|m| m.is_finite())
-            .fold(f32::INFINITY, f32::min);
         if lightest.is_finite() {
             family.push_str(&format!(
                 "  |  contacts Ka {} Za {} (lightest mass)",

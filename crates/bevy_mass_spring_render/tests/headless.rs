@@ -62,6 +62,14 @@ fn press(app: &mut App, key: KeyCode, shift: bool) {
     input.clear();
 }
 
+/// A mesh's vertex positions.
+fn positions_of(mesh: &Mesh) -> &[[f32; 3]] {
+    mesh.attribute(Mesh::ATTRIBUTE_POSITION)
+        .unwrap()
+        .as_float3()
+        .unwrap()
+}
+
 fn masses_mesh(app: &mut App) -> Mesh {
     let world = app.world_mut();
     let handle = world
@@ -91,11 +99,7 @@ fn the_masses_mesh_holds_a_glyph_at_each_solver_position() {
     let state = *app.world().get::<PMat<Vec2>>(bob).unwrap();
     let mesh = masses_mesh(&mut app);
     let glyph = Glyph::disc(12);
-    let positions = mesh
-        .attribute(Mesh::ATTRIBUTE_POSITION)
-        .unwrap()
-        .as_float3()
-        .unwrap();
+    let positions = positions_of(&mesh);
     assert_eq!(positions.len(), 2 * glyph.len());
     // Bob is mass 1: its glyph's centre is its position, its rim at its radius.
     let centre = Vec3::from_array(positions[glyph.len()]);
@@ -306,11 +310,7 @@ fn a_surface_mesh_follows_its_pmats() {
         app.update();
     }
     let mesh = mesh_of(&mut app);
-    let positions = mesh
-        .attribute(Mesh::ATTRIBUTE_POSITION)
-        .unwrap()
-        .as_float3()
-        .unwrap();
+    let positions = positions_of(&mesh);
     assert_eq!(
         positions,
         &[
@@ -332,11 +332,7 @@ fn a_surface_mesh_follows_its_pmats() {
     app.update();
     app.update();
     let mesh = mesh_of(&mut app);
-    let positions = mesh
-        .attribute(Mesh::ATTRIBUTE_POSITION)
-        .unwrap()
-        .as_float3()
-        .unwrap();
+    let positions = positions_of(&mesh);
     assert_eq!(positions[2], [2.0, 3.0, 0.0]);
 }
 
