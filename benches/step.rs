@@ -158,7 +158,7 @@ fn plugin(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
             .sample_rate(1.0 / H)
             .threads(threads),
     ))
-    .insert_resource(Gravity(Vec3::NEG_Y * 9.81));
+    .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     let world = app.world_mut();
     let ids: Vec<Entity> = c
         .positions

@@ -29,7 +29,7 @@ fn main() -> AppExit {
             // (2) drawing, mouse, keys and HUD (optional: the physics does not need it).
             MassSpringViewerPlugin::<Vec3>::default(),
         ))
-        .insert_resource(Gravity(Vec3::NEG_Y * 9.81))
+        .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81))
         .insert_resource(HudExtra(
             "integration: a lantern (your entity, with a PMat) on a 4-link rope, beside a crate the physics ignores  |  arrows push".into(),
         ))

@@ -1,6 +1,6 @@
 //! A 2D particle system: 2000 grains poured from a spout into a box, where they splash, pile up
 //! and settle. No `Link` entity at all: every pair of grains closer than the sum of their radii
-//! interacts through a spring-damper (the `Contacts` macro-link, the seed's fully connected
+//! interacts through a spring-damper (the `Contacts` macro-link, the course notes' fully connected
 //! conditional links, found in O(n) by a cell-sorted grid), and the box is a `Ground` of three
 //! planes. Grains are coloured by speed.
 //!
@@ -45,7 +45,7 @@ fn main() -> AppExit {
             "particles: {GRAINS} grains, contacts k = 1000 N/m, z = 0.3 N s/m (no Link entities), box of 3 planes"
         )))
         // Macro-links: singleton resources.
-        .insert_resource(Gravity(Vec2::new(0.0, -9.81)))
+        .insert_resource(Gravity::new(Vec2::new(0.0, -9.81)))
         .insert_resource(Contacts::new(1000.0, 0.3))
         .insert_resource(
             Ground::floor(0.0, 2000.0, 0.5)

@@ -1,4 +1,4 @@
-//! The seed's rope ("corde"): two fixed points, seven particles and eight spring-dampers, loaded
+//! The course notes' rope ("corde"): two fixed points, seven particles and eight spring-dampers, loaded
 //! from `assets/scenes/rope.ron` (2D, under gravity), `rope_1d.ron` (on a line: longitudinal
 //! waves) or `rope_3d.ron`. Edit the file while the example runs: the rope is rebuilt from it.
 //! The rope is plucked at the start and swings until damping settles it; links are coloured by
@@ -179,7 +179,7 @@ fn keys<V: RopeWorld>(
         if gravity.is_some() {
             commands.remove_resource::<Gravity<V>>();
         } else {
-            commands.insert_resource(Gravity(g));
+            commands.insert_resource(Gravity::new(g));
         }
     }
     if input.just_pressed(KeyCode::KeyL) {

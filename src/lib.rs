@@ -11,7 +11,7 @@
 //!
 //! App::new()
 //!     .add_plugins((MinimalPlugins, MassSpringPlugin3d::default().sample_rate(1000.0)))
-//!     .insert_resource(Gravity(Vec3::NEG_Y * 9.81)) // a macro-link: present = active
+//!     .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81)) // a macro-link: present = active
 //!     .add_systems(Startup, |mut commands: Commands| {
 //!         let top = commands.spawn(PMat::fixed(Vec3::ZERO)).id();
 //!         let bob = commands.spawn(PMat::particle(1.0, Vec3::new(0.0, -1.0, 0.0))).id();
@@ -20,16 +20,8 @@
 //!     .run();
 //! ```
 
-pub use bevy_mass_spring_physics::{
-    Condition, Contacts, Drag, ExternalForce, ForceFn, Gravity, Ground, Gust, Integrator, Link,
-    LinkBroken, LinkIndex, MacroLinkGroups, MassIndex, MassSpringClock, MassSpringPlugin,
-    MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule,
-    MassSpringSolver, MassSpringSystems, ModelError, ModelErrorKind, OnBreak, PMat, Param,
-    PhysicsVector, Plane, Response, Rupture, SimulationBehind, SimulationDiverged, StepMode,
-    StepSimulation, Wind, WindField, WindSurface, clock, errors, gravity, link, macro_links, pmat,
-    run_steps, schedule, solver,
-};
-pub use mass_spring_core;
+// Whole crates, not hand-kept lists: nothing the physics exports can go missing here.
+pub use bevy_mass_spring_physics::*;
 
 /// Scene files as assets: `MassSpringScene(asset_server.load("scenes/x.ron"))`.
 #[cfg(feature = "scene")]

@@ -20,11 +20,7 @@
 use bevy::asset::io::Reader;
 use bevy::asset::{AssetLoader, LoadContext};
 use bevy::prelude::*;
-use bevy_mass_spring_physics::{
-    Condition, Contacts, Drag, Gravity, Ground, Link, MassSpringClock, MassSpringSolver, PMat,
-    Param, PhysicsVector, Rupture,
-};
-use mass_spring_core::Vector;
+use bevy_mass_spring_physics::{MassSpringClock, MassSpringSolver, PhysicsVector};
 use mass_spring_scene::{SceneError, SceneFile};
 
 /// A scene file, parsed (validation against a world happens when it is spawned).
@@ -107,14 +103,6 @@ impl<V: PhysicsVector> Plugin for MassSpringScenePlugin<V> {
     }
 }
 
-fn coords<V: Vector>(c: &mass_spring_scene::Coords) -> V {
-    let mut v = [0.0_f32; 3];
-    for (d, x) in c.0.iter().take(3).enumerate() {
-        v[d] = *x;
-    }
-    V::from_vec3(v.into())
-}
-
 /// Spawns (or respawns) the model of every scene that loaded or changed.
 #[allow(clippy::too_many_arguments)]
 fn spawn_scenes<V: PhysicsVector>(
@@ -144,8 +132,8 @@ fn spawn_scenes<V: PhysicsVector>(
             continue; // another dimension's world
         }
         // Validate first: a bad edit keeps the running model.
-        let built = match scene.file.build::<V>(&scene.path) {
-            Ok(built) => built,
+        let settings = match scene.file.validate::<V>(&scene.path) {
+            Ok(settings) => settings,
             Err(e) => {
                 error!("mass-spring: {e}");
                 errors.write(SceneLoadError(e));
@@ -161,82 +149,12 @@ fn spawn_scenes<V: PhysicsVector>(
                     commands.entity(*child).despawn();
                 }
             }
-            // Builders become plain masses and links, named as the file can refer to them.
-            let file = &scene.file.expanded();
-            let ids: Vec<Entity> = file
-                .masses
-                .iter()
-                .map(|m| {
-                    let position = coords::<V>(&m.position);
-                    let mut pmat = if m.fixed {
-                        PMat::fixed(position)
-                    } else {
-                        PMat::particle(m.mass.unwrap_or(1.0), position)
-                    };
-                    if let (false, Some(v)) = (m.fixed, &m.velocity) {
-                        pmat.velocity = coords::<V>(v);
-                    }
-                    pmat.radius = m.radius.unwrap_or(0.0);
-                    commands
-                        .spawn((
-                            pmat,
-                            Name::new(m.name.clone()),
-                            SpawnedByScene,
-                            ChildOf(root),
-                        ))
-                        .id()
-                })
-                .collect();
-            let index = |name: &str| file.masses.iter().position(|m| m.name == name);
-            for l in &file.links {
-                // Validated: both ends exist.
-                let (Some(a), Some(b)) = (index(&l.a), index(&l.b)) else {
-                    continue;
-                };
-                let mut link = Link::spring(ids[a], ids[b]);
-                link.stiffness = l
-                    .stiffness
-                    .map(Param::Physical)
-                    .or(l.ka.map(Param::Algorithmic));
-                link.damping = l
-                    .damping
-                    .map(Param::Physical)
-                    .or(l.za.map(Param::Algorithmic));
-                link.rest_length = l.rest_length;
-                link.condition = match (l.active_below, l.active_above) {
-                    (Some(d), _) => Condition::Below(d),
-                    (_, Some(d)) => Condition::Above(d),
-                    _ => Condition::Always,
-                };
-                if l.break_distance.is_some() || l.break_force.is_some() {
-                    link.rupture = Some(Rupture {
-                        break_distance: l.break_distance,
-                        break_force: l.break_force,
-                        ..default()
-                    });
-                }
-                commands.spawn((link, SpawnedByScene, ChildOf(root)));
+            // Validated above: this cannot fail.
+            let marks = (SpawnedByScene, ChildOf(root));
+            if let Err(e) = scene.file.spawn::<V>(&mut commands, &scene.path, marks) {
+                errors.write(SceneLoadError(e));
             }
         }
-        clock.sample_rate = built.sample_rate;
-        solver.set_integrator(built.integrator);
-        match built.gravity {
-            Some(g) => commands.insert_resource(Gravity(g)),
-            None => commands.remove_resource::<Gravity<V>>(),
-        }
-        match built.drag {
-            Some(c) => commands.insert_resource(Drag::new(c)),
-            None => commands.remove_resource::<Drag>(),
-        }
-        match built.contacts {
-            Some(c) => commands.insert_resource(Contacts::new(c.stiffness, c.damping)),
-            None => commands.remove_resource::<Contacts>(),
-        }
-        match built.ground {
-            Some(g) => {
-                commands.insert_resource(Ground::<V>::floor(g.height, g.stiffness, g.damping))
-            }
-            None => commands.remove_resource::<Ground<V>>(),
-        }
+        settings.apply(&mut commands, &mut clock, &mut solver);
     }
 }

@@ -116,20 +116,26 @@ impl MassSpringClock {
         self.last_in_run
     }
 
-    /// The force pass within the current step (`0` for one-pass schemes; RK4 makes four).
+    /// The force pass within the current clock step, counted over the substeps (`0` for
+    /// LeapFrog without substeps; RK4 makes four per substep).
     pub fn pass(&self) -> u32 {
         self.pass
     }
 
-    /// True during the last force pass of the step (topology and write-back run then only).
-    pub fn is_last_pass(&self) -> bool {
-        self.pass + 1 >= self.passes
+    /// Passes of [`MassSpringSubstepSchedule`](crate::MassSpringSubstepSchedule) in the
+    /// current clock step: the most any world asked for.
+    pub fn passes(&self) -> u32 {
+        self.passes
     }
 
     /// Asks for at least `passes` force passes in the current step (each world's sync-in asks
-    /// for its integrator's).
+    /// for its integrator's passes times its substeps).
     pub(crate) fn request_passes(&mut self, passes: u32) {
         self.passes = self.passes.max(passes);
+    }
+
+    pub(crate) fn set_pass(&mut self, pass: u32) {
+        self.pass = pass;
     }
 
     /// Pauses the simulation.
@@ -190,12 +196,6 @@ impl MassSpringClock {
         self.last_in_run = last_in_run;
         self.pass = 0;
         self.passes = 1;
-    }
-
-    /// Moves to the next pass; false when the step is complete.
-    pub(crate) fn next_pass(&mut self) -> bool {
-        self.pass += 1;
-        self.pass < self.passes
     }
 
     pub(crate) fn end_step(&mut self) {

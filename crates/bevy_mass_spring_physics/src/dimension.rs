@@ -10,7 +10,7 @@ pub trait PhysicsVector:
     Vector + Reflect + FromReflect + TypePath + Typed + GetTypeRegistration
 {
     /// What the solver's tables store: the same type, except `Vec3A` for `Vec3` (16-byte
-    /// aligned, SIMD: the 3D step runs ≈ 25 % faster, see `benches/step.rs`).
+    /// aligned, so glam's SIMD applies; `benches/step.rs` measures the difference).
     type Dense: Vector;
     /// To the tables' type.
     fn to_dense(self) -> Self::Dense;

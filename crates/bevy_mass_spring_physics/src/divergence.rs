@@ -1,6 +1,6 @@
 //! Divergence diagnosis at run time: a non-finite state, or kinetic energy growing geometrically
 //! step after step (an unstable mode), stops the world cleanly, and a [`SimulationDiverged`]
-//! message says when and why in the seed's terms:
+//! message says when and why in the course notes' terms:
 //!
 //! - *too viscous* — "explodes at once, no oscillation: damping too high" (try `z = 0`, then raise
 //!   it);
@@ -35,7 +35,7 @@ pub enum DivergencePolicy {
 pub struct SimulationDiverged {
     /// The step at which it was detected.
     pub step: u64,
-    /// The cause, in the seed's terms.
+    /// The cause, in the course notes' terms.
     pub cause: DivergenceCause,
     /// The fastest-growing masses (at most five), fastest first.
     pub masses: Vec<Entity>,

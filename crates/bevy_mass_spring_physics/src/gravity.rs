@@ -1,22 +1,58 @@
-//! `Gravity`, the first macro-link: a resource whose presence makes every mobile PMat feel `m g`.
+//! `Gravity`, the first macro-link: a resource whose presence makes every mobile PMat of its
+//! groups feel its weight `m g`.
 
 use bevy::prelude::*;
 use mass_spring_core::macro_links::apply_gravity;
+use mass_spring_core::model::ALL_GROUPS;
 
 use crate::dimension::PhysicsVector;
 use crate::solver::MassSpringSolver;
 
-/// Uniform gravity `g` (m/s²) acting on every mobile PMat, as a macro-link. Insert the resource to
-/// switch it on, remove it to switch it off: while absent, its system does not run and an
-/// isolated particle feels nothing.
+#[cfg(doc)]
+use crate::pmat::MacroLinkGroups;
+
+/// Uniform gravity as a macro-link: the force `m g` on each mobile PMat whose
+/// [`MacroLinkGroups`] meet `groups` (all of them by default). Insert the resource to switch it
+/// on, remove it to switch it off: while absent, its system does not run and an isolated
+/// particle feels nothing.
+///
+/// ```
+/// # use bevy::prelude::*;
+/// # use bevy_mass_spring_physics::prelude::*;
+/// let everywhere = Gravity::new(Vec3::NEG_Y * 9.81);
+/// // Only on the PMats of group 1 (MacroLinkGroups(0b1)): the others float.
+/// let some = Gravity::new(Vec3::NEG_Y * 9.81).with_groups(0b1);
+/// ```
 #[derive(Resource, Reflect, Clone, Copy, Debug, PartialEq)]
 #[reflect(Resource, Debug)]
-pub struct Gravity<V: PhysicsVector>(pub V);
+pub struct Gravity<V: PhysicsVector> {
+    /// `g`, m/s².
+    pub acceleration: V,
+    /// Groups it acts on.
+    pub groups: u32,
+}
+
+impl<V: PhysicsVector> Gravity<V> {
+    /// Gravity `g` on every mobile PMat.
+    pub fn new(acceleration: V) -> Self {
+        Gravity {
+            acceleration,
+            groups: ALL_GROUPS,
+        }
+    }
+
+    /// The same gravity on the PMats of `groups` only.
+    pub fn with_groups(mut self, groups: u32) -> Self {
+        self.groups = groups;
+        self
+    }
+}
 
 pub(crate) fn apply_gravity_system<V: PhysicsVector>(
     gravity: Res<Gravity<V>>,
     mut solver: ResMut<MassSpringSolver<V>>,
 ) {
     let solver = &mut *solver;
-    apply_gravity(&mut solver.model.masses, gravity.0.to_dense(), &solver.par);
+    let g = gravity.acceleration.to_dense();
+    apply_gravity(&mut solver.model.masses, g, gravity.groups, &solver.par);
 }

@@ -16,7 +16,7 @@
 //!
 //! App::new()
 //!     .add_plugins((MinimalPlugins, MassSpringPlugin::<Vec3>::default().sample_rate(1000.0)))
-//!     .insert_resource(Gravity(Vec3::NEG_Y * 9.81))
+//!     .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81))
 //!     .add_systems(Startup, |mut commands: Commands| {
 //!         let top = commands.spawn(PMat::fixed(Vec3::ZERO)).id();
 //!         let bob = commands.spawn(PMat::particle(1.0, Vec3::new(0.0, -1.0, 0.0))).id();
@@ -50,7 +50,10 @@ pub use mass_spring_core;
 pub use mass_spring_core::Integrator;
 pub use plugin::{MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d};
 pub use pmat::{MacroLinkGroups, MassIndex, PMat};
-pub use schedule::{MassSpringSchedule, MassSpringSystems, StepSimulation, run_steps};
+pub use schedule::{
+    MassSpringSchedule, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
+    StepSimulation, compile, run_steps,
+};
 pub use solver::MassSpringSolver;
 
 /// Everything a game needs to build and run a model.
@@ -59,10 +62,10 @@ pub mod prelude {
         Condition, Contacts, DivergenceCause, DivergencePolicy, Drag, ExternalForce, ForceFn,
         Gravity, Ground, Gust, Integrator, Link, LinkBroken, LinkIndex, MacroLinkGroups, MassIndex,
         MassSpringClock, MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d,
-        MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver, MassSpringSystems, ModelError,
-        ModelErrorKind, OnBreak, PMat, Param, PhysicsVector, Plane, Response, Rupture,
-        SimulationBehind, SimulationDiverged, StabilityWarning, StepMode, StepSimulation, Wind,
-        WindField, WindSurface,
+        MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver, MassSpringSubstepSchedule,
+        MassSpringSubstepSystems, MassSpringSystems, ModelError, ModelErrorKind, OnBreak, PMat,
+        Param, PhysicsVector, Plane, Response, Rupture, SimulationBehind, SimulationDiverged,
+        StabilityWarning, StepMode, StepSimulation, Wind, WindField, WindSurface,
     };
     pub use mass_spring_core::{BreakCause, StabilityReport, Vector};
 }

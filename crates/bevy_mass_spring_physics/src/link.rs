@@ -82,7 +82,7 @@ pub enum Response {
     },
 }
 
-/// When a link acts (the seed's conditional links).
+/// When a link acts (the course notes' conditional links).
 #[derive(Reflect, Clone, Copy, Debug, Default, PartialEq)]
 pub enum Condition {
     /// Always.

@@ -167,7 +167,7 @@ pub struct WindSurface {
 }
 
 /// Inter-particle contacts: every pair of PMats with a radius interacts through a spring-damper
-/// of rest length `r_i + r_j` while `d < r_i + r_j` (the seed's fully connected conditional
+/// of rest length `r_i + r_j` while `d < r_i + r_j` (the course notes' fully connected conditional
 /// links), found in `O(n)` with a spatial hash.
 #[derive(Resource, Reflect, Clone, Copy, Debug, PartialEq)]
 #[reflect(Resource, Debug)]
@@ -194,7 +194,7 @@ impl Contacts {
     }
 }
 
-/// A constant external force (N) on this PMat: the seed's one-ended "external force" link.
+/// A constant external force (N) on this PMat: the course notes' one-ended "external force" link.
 /// Write it from your own system to drive it by a function or a device.
 #[derive(Component, Reflect, Clone, Copy, Debug, Default, PartialEq)]
 #[reflect(Component, Debug)]

@@ -20,11 +20,12 @@ use crate::macro_links::{
 };
 use crate::pmat::{MacroLinkGroups, MassIndex, PMat};
 use crate::schedule::{
-    MassSpringSchedule, MassSpringSystems, StepSimulation, run_simulation, start_frame,
+    MassSpringSchedule, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
+    StepSimulation, run_simulation, run_substeps, start_frame,
 };
 use crate::solver::{
-    MassSpringSolver, break_links, distribute_link_forces, in_pass, integrate, last_pass, sync_in,
-    writeback,
+    MassSpringSolver, break_links, clear_forces, distribute_link_forces, in_pass, integrate,
+    substep_ends, sync_in, writeback,
 };
 
 /// The mass-spring physics of one dimension `V` (`f32`, `Vec2` or `Vec3`).
@@ -77,10 +78,9 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
     }
 
     /// Worker threads for the link and mass stages (default 1: sequential; 0: one per core).
-    /// On this project's 2-core reference machine the split pays only for the dense stages of
-    /// models past ≈ 100k links (×1.25), and rayon's idle workers then slow the sequential
-    /// sync-in and write-back: measure with `benches/step.rs` before raising it.
-    /// Results are the same bits for any count; tables under
+    /// Threads pay only on large models: measure yours with `benches/step.rs`
+    /// (`docs/benchmarks.md`) before raising it. Results are the same bits for any count; tables
+    /// under
     /// [`MIN_PARALLEL_LEN`](mass_spring_core::parallel::MIN_PARALLEL_LEN) run on one thread.
     pub fn threads(mut self, threads: usize) -> Self {
         self.threads = threads;
@@ -138,22 +138,33 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
             if let Some(cap) = self.max_steps_per_frame {
                 clock.max_steps_per_frame = cap;
             }
-            let mut schedule = Schedule::new(MassSpringSchedule);
+            let mut step = Schedule::new(MassSpringSchedule);
             // The stages run one after the other; parallelism lives inside them (rayon).
-            schedule.set_executor(SingleThreadedExecutor::new());
-            schedule.configure_sets(
+            step.set_executor(SingleThreadedExecutor::new());
+            step.configure_sets(
                 (
                     MassSpringSystems::SyncIn,
-                    MassSpringSystems::MacroLinks,
-                    MassSpringSystems::Links,
-                    MassSpringSystems::Integrate,
-                    MassSpringSystems::Topology,
+                    MassSpringSystems::Substeps,
                     MassSpringSystems::Writeback,
                 )
                     .chain(),
             );
+            step.add_systems(run_substeps.in_set(MassSpringSystems::Substeps));
+            let mut pass = Schedule::new(MassSpringSubstepSchedule);
+            pass.set_executor(SingleThreadedExecutor::new());
+            pass.configure_sets(
+                (
+                    MassSpringSubstepSystems::ClearForces,
+                    MassSpringSubstepSystems::MacroLinks,
+                    MassSpringSubstepSystems::Links,
+                    MassSpringSubstepSystems::Integrate,
+                    MassSpringSubstepSystems::Topology,
+                )
+                    .chain(),
+            );
             app.insert_resource(clock)
-                .add_schedule(schedule)
+                .add_schedule(step)
+                .add_schedule(pass)
                 .add_message::<ModelError>()
                 .add_message::<SimulationBehind>()
                 .add_message::<SimulationDiverged>()
@@ -187,6 +198,15 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
                 MassSpringSchedule,
                 (
                     sync_in::<V>.in_set(MassSpringSystems::SyncIn),
+                    writeback::<V>.in_set(MassSpringSystems::Writeback),
+                ),
+            )
+            .add_systems(
+                MassSpringSubstepSchedule,
+                (
+                    clear_forces::<V>
+                        .in_set(MassSpringSubstepSystems::ClearForces)
+                        .run_if(in_pass::<V>),
                     // Chained: forces add up in the same order every step.
                     (
                         apply_gravity_system::<V>.run_if(resource_exists::<Gravity<V>>),
@@ -197,20 +217,17 @@ impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
                         apply_external_forces::<V>,
                     )
                         .chain()
-                        .in_set(MassSpringSystems::MacroLinks)
+                        .in_set(MassSpringSubstepSystems::MacroLinks)
                         .run_if(in_pass::<V>),
                     distribute_link_forces::<V>
-                        .in_set(MassSpringSystems::Links)
+                        .in_set(MassSpringSubstepSystems::Links)
                         .run_if(in_pass::<V>),
                     integrate::<V>
-                        .in_set(MassSpringSystems::Integrate)
+                        .in_set(MassSpringSubstepSystems::Integrate)
                         .run_if(in_pass::<V>),
                     break_links::<V>
-                        .in_set(MassSpringSystems::Topology)
-                        .run_if(last_pass),
-                    writeback::<V>
-                        .in_set(MassSpringSystems::Writeback)
-                        .run_if(last_pass),
+                        .in_set(MassSpringSubstepSystems::Topology)
+                        .run_if(substep_ends::<V>),
                 ),
             );
     }

@@ -4,7 +4,7 @@ use bevy::prelude::*;
 
 use crate::dimension::PhysicsVector;
 
-/// A material point (the seed's PMat): a mobile particle of mass `m`, or its degenerate form, the
+/// A material point (the course notes' PMat): a mobile particle of mass `m`, or its degenerate form, the
 /// fixed point (infinite mass), which no force moves.
 ///
 /// The component is the truth between steps: read `position` and `velocity` from it, or write

@@ -4,48 +4,80 @@ use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
 use crate::clock::{MassSpringClock, SimulationBehind};
+use crate::dimension::PhysicsVector;
 
-/// The schedule that runs one physics step. The driver ([`StepSimulation`]) runs it as many
-/// times as the clock owes; add systems to it to act inside a step:
+/// The schedule of one clock step (`h = 1/Fe`). The driver ([`StepSimulation`]) runs it as many
+/// times as the clock owes; its stages are [`MassSpringSystems`]: the components reach the
+/// solver, [`MassSpringSubstepSchedule`] runs every force pass of every substep, the state goes
+/// back to the components. Add systems to it to act once per step:
 ///
 /// ```
 /// # use bevy::prelude::*;
 /// # use bevy_mass_spring_physics::prelude::*;
 /// fn probe() {}
-/// App::new().add_systems(MassSpringSchedule, probe.after(MassSpringSystems::Integrate));
+/// App::new().add_systems(MassSpringSchedule, probe.after(MassSpringSystems::Substeps));
 /// ```
 #[derive(ScheduleLabel, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct MassSpringSchedule;
 
-/// The stages of one physics step, run in this order inside [`MassSpringSchedule`]:
-/// 1. `SyncIn` — component edits and topology changes reach the solver; forces are cleared;
-/// 2. `MacroLinks` — gravity and the other macro-links add their forces;
-/// 3. `Links` — every link computes its force and every mass gathers the forces of its links;
-/// 4. `Integrate` — every PMat updates its state;
-/// 5. `Topology` — rupture and conditional activity are decided;
-/// 6. `Writeback` — state goes back to `PMat` components, and to `Transform` on the last step of
+/// The schedule of one force pass: run by [`MassSpringSystems::Substeps`] once per pass of each
+/// substep of a clock step — once for LeapFrog, twice for velocity Verlet, four times for RK4,
+/// times the world's substeps. Its stages are [`MassSpringSubstepSystems`]; put your own
+/// systems between them to see or add to the forces of each pass:
+///
+/// ```
+/// # use bevy::prelude::*;
+/// # use bevy_mass_spring_physics::prelude::*;
+/// fn probe() {}
+/// App::new().add_systems(
+///     MassSpringSubstepSchedule,
+///     probe.after(MassSpringSubstepSystems::Links).before(MassSpringSubstepSystems::Integrate),
+/// );
+/// ```
+///
+/// Several worlds (one per dimension) share it: each takes part in as many passes as its
+/// integrator and substeps need ([`MassSpringSolver::passes`](crate::MassSpringSolver::passes)),
+/// and the schedule runs the most any world needs.
+#[derive(ScheduleLabel, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct MassSpringSubstepSchedule;
+
+/// The stages of one clock step, run in this order inside [`MassSpringSchedule`]:
+/// 1. `SyncIn` — component edits and topology changes reach the solver;
+/// 2. `Substeps` — [`MassSpringSubstepSchedule`] runs each force pass of each substep;
+/// 3. `Writeback` — state goes back to `PMat` components, and to `Transform` on the last step of
 ///    a run.
-///
-/// Stage 4 waits for all of stage 3: that barrier is the only ordering the seed's explicit
-/// schemes need. Put your own systems between stages with `.after(…)` / `.before(…)`.
-///
-/// Schemes that evaluate forces more than once per step (RK4: 4, velocity Verlet: 2) run the
-/// schedule once per pass ([`MassSpringClock::pass`]): stages 2–4 run every pass, `SyncIn` takes
-/// edits on the first pass only, and `Topology` and `Writeback` run on the last.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MassSpringSystems {
     /// Component edits and topology changes reach the solver.
     SyncIn,
+    /// The force passes and integration of every substep.
+    Substeps,
+    /// State goes back to components.
+    Writeback,
+}
+
+/// The stages of one force pass, run in this order inside [`MassSpringSubstepSchedule`]:
+/// 1. `ClearForces` — every mass's force accumulator starts at zero;
+/// 2. `MacroLinks` — gravity and the other macro-links add their forces;
+/// 3. `Links` — every link decides whether it acts (conditional links), computes its force, and
+///    every mass gathers the forces of its links;
+/// 4. `Integrate` — every PMat updates its state;
+/// 5. `Topology` — at the end of each substep, rupture links past their threshold break.
+///
+/// Stage 4 waits for all of stage 3: that barrier is the only ordering explicit schemes need
+/// (`docs/theory.md`).
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum MassSpringSubstepSystems {
+    /// Force accumulators are cleared.
+    ClearForces,
     /// Macro-links (resources such as [`Gravity`](crate::Gravity)) add their forces.
     MacroLinks,
     /// Links compute and distribute their forces.
     Links,
     /// Masses integrate.
     Integrate,
-    /// Rupture and conditional activity are decided.
+    /// Rupture links break.
     Topology,
-    /// State goes back to components.
-    Writeback,
 }
 
 /// The system set, in the host schedule (`FixedUpdate` by default), of the driver that runs
@@ -68,8 +100,8 @@ pub fn run_simulation(world: &mut World) {
     run_steps(world, steps);
 }
 
-/// Runs exactly `steps` physics steps now, whatever the clock says (headless use: tests,
-/// offline runs). Stops early if a step diverges (the clock is then paused).
+/// Runs exactly `steps` clock steps now, whatever the clock says (headless use: tests, the
+/// `mass-spring` command). Stops early if a step diverges (the clock is then paused).
 pub fn run_steps(world: &mut World, steps: u32) {
     let start = bevy::platform::time::Instant::now();
     let mut done = 0;
@@ -80,13 +112,7 @@ pub fn run_steps(world: &mut World, steps: u32) {
             clock.begin_step(k + 1 == steps);
             clock.paused
         };
-        // One pass per force evaluation the integrators need (RK4: four).
-        loop {
-            world.run_schedule(MassSpringSchedule);
-            if !world.resource_mut::<MassSpringClock>().next_pass() {
-                break;
-            }
-        }
+        world.run_schedule(MassSpringSchedule);
         let mut clock = world.resource_mut::<MassSpringClock>();
         clock.end_step();
         if clock.paused && !was_paused {
@@ -97,6 +123,27 @@ pub fn run_steps(world: &mut World, steps: u32) {
     world
         .resource_mut::<MassSpringClock>()
         .record_run(done, seconds);
+}
+
+/// Compiles the components of the world of dimension `V` into its tables now, without stepping
+/// (what `SyncIn` does at the start of every step): its solver then reads the model as it will
+/// run — [`MassSpringSolver::stability`](crate::MassSpringSolver::stability), its energy, its
+/// states — and bad entities are reported ([`ModelError`](crate::ModelError)).
+pub fn compile<V: PhysicsVector>(world: &mut World) {
+    use bevy::ecs::system::RunSystemOnce;
+    if let Err(e) = world.run_system_once(crate::solver::sync_in::<V>) {
+        error!("mass-spring: cannot compile the model: {e}");
+    }
+}
+
+/// `Substeps`: runs [`MassSpringSubstepSchedule`] once per pass the worlds asked for at
+/// `SyncIn` (the largest number of passes any world needs this step).
+pub(crate) fn run_substeps(world: &mut World) {
+    let passes = world.resource::<MassSpringClock>().passes();
+    for pass in 0..passes {
+        world.resource_mut::<MassSpringClock>().set_pass(pass);
+        world.run_schedule(MassSpringSubstepSchedule);
+    }
 }
 
 /// Resets the per-frame step budget and logs when the simulation falls behind or catches up.

@@ -160,8 +160,9 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.h
     }
 
-    /// Passes of the schedule this world takes part in, per clock step.
-    fn world_passes(&self) -> u32 {
+    /// Force passes this world takes part in per clock step: its integrator's passes times its
+    /// substeps (runs of [`MassSpringSubstepSchedule`](crate::MassSpringSubstepSchedule)).
+    pub fn passes(&self) -> u32 {
         self.integrator.passes() * self.substeps
     }
 
@@ -498,8 +499,8 @@ fn valid_radius(radius: f32) -> bool {
     radius.is_finite() && radius >= 0.0
 }
 
-/// `SyncIn`: brings component edits and topology changes into the dense tables, then clears the
-/// force accumulators.
+/// `SyncIn`: brings component edits and topology changes into the dense tables, re-runs the
+/// stability predictor when the model changed, and asks for this world's force passes.
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub(crate) fn sync_in<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
@@ -519,14 +520,7 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     mut warnings: MessageWriter<StabilityWarning>,
 ) {
     let solver = &mut *solver;
-    if clock.pass() > 0 {
-        // A later pass of a multi-pass scheme, or a later substep: only the forces start afresh.
-        if clock.pass() < solver.world_passes() {
-            solver.model.clear_forces(&solver.par);
-        }
-        return;
-    }
-    clock.request_passes(solver.world_passes());
+    clock.request_passes(solver.passes());
     let h = clock.h() / solver.substeps as f32;
     let mut relaw = solver.h != h;
     solver.h = h;
@@ -630,20 +624,36 @@ pub(crate) fn sync_in<V: PhysicsVector>(
         solver.stability = Some(report);
         solver.revision += 1;
     }
+}
+
+/// `ClearForces`: every mass's force accumulator starts the pass at zero.
+pub(crate) fn clear_forces<V: PhysicsVector>(mut solver: ResMut<MassSpringSolver<V>>) {
+    let solver = &mut *solver;
     solver.model.clear_forces(&solver.par);
 }
 
-/// Run condition: this world takes part in the current pass (its integrator needs it).
+/// True when this world takes part in the current pass (its integrator and substeps need it,
+/// and no divergence froze it).
+fn takes_part<V: PhysicsVector>(solver: &MassSpringSolver<V>, clock: &MassSpringClock) -> bool {
+    clock.pass() < solver.passes() && !solver.frozen
+}
+
+/// Run condition: this world takes part in the current pass.
 pub(crate) fn in_pass<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     clock: Res<MassSpringClock>,
 ) -> bool {
-    clock.pass() < solver.world_passes() && !solver.frozen
+    takes_part(&solver, &clock)
 }
 
-/// Run condition: the last pass of the step.
-pub(crate) fn last_pass(clock: Res<MassSpringClock>) -> bool {
-    clock.is_last_pass()
+/// Run condition: the last pass of one of this world's substeps (its state is then a whole
+/// step further: ruptures are decided).
+pub(crate) fn substep_ends<V: PhysicsVector>(
+    solver: Res<MassSpringSolver<V>>,
+    clock: Res<MassSpringClock>,
+) -> bool {
+    let passes = solver.integrator.passes();
+    takes_part(&solver, &clock) && clock.pass() % passes + 1 == passes
 }
 
 /// `Links`: every link computes its force, every mass gathers those of its links.

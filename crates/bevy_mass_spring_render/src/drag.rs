@@ -1,4 +1,4 @@
-//! Mouse interaction, as the seed suggests: pressing the left button on a mass spawns a fixed
+//! Mouse interaction, as the course notes suggest: pressing the left button on a mass spawns a fixed
 //! PMat under the cursor and a spring-damper from it to the mass (an interactive external-force
 //! link); the fixed point follows the cursor in the plane through the mass facing the camera,
 //! and both go when the button is released. A fixed point is moved directly instead.

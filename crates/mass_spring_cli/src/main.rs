@@ -1,11 +1,13 @@
 //! # mass-spring
 //!
 //! Runs, checks and records scene files (`docs/scene-format.md`) headless, as fast as the machine
-//! goes, without Bevy.
+//! goes — through the plugin, in a Bevy `App` of its own, so that every number it prints is what
+//! a game running the same file gets.
 //!
 //! ```text
 //! mass-spring run SCENE [--steps N | --seconds T] [--sample-rate HZ] [--integrator NAME]
-//!                       [--threads N] [--record-every K] [--out FILE.csv] [--summary]
+//!                       [--substeps N] [--threads N] [--record-every K] [--out FILE.csv]
+//!                       [--summary]
 //! mass-spring check SCENE [--json]
 //! ```
 //!
@@ -17,72 +19,72 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use glam::{Vec2, Vec3A};
-use mass_spring_core::divergence::{DivergenceWatch, classify};
-use mass_spring_core::macro_links::ContactGrid;
-use mass_spring_core::{Integrator, Parallelism, Vector};
-use mass_spring_scene::{Scene, SceneFile};
+use bevy_mass_spring_physics::{LinkBroken, ModelError, PhysicsVector, SimulationDiverged};
+use clap::{Args, Parser, Subcommand};
+use glam::{Vec2, Vec3};
+use mass_spring_core::StabilityReport;
+use mass_spring_scene::{HeadlessScene, SceneFile};
 use serde_json::json;
 
-const USAGE: &str = "usage:
-  mass-spring run SCENE [--steps N | --seconds T] [--sample-rate HZ] [--integrator NAME]
-                        [--threads N] [--record-every K] [--out FILE.csv] [--summary]
-  mass-spring check SCENE [--json]";
+/// Runs and checks mass-spring scene files headless, through the bevy_mass_spring plugin.
+#[derive(Parser)]
+#[command(name = "mass-spring", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
 
-/// Options of `run`.
-struct Run {
+#[derive(Subcommand)]
+enum Command {
+    /// Simulates a scene; writes its states as CSV and a JSON summary.
+    Run(RunArgs),
+    /// Predicts whether a scene is stable under its integrator and sample rate (exit 1 if not).
+    Check(CheckArgs),
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// The scene file (RON, see docs/scene-format.md).
     scene: PathBuf,
+    /// Clock steps to run [default: one second of simulated time].
+    #[arg(long, value_name = "N", conflicts_with = "seconds")]
     steps: Option<u64>,
+    /// Simulated seconds to run (rounded to whole clock steps).
+    #[arg(long, value_name = "T")]
     seconds: Option<f64>,
+    /// The sample rate Fe in Hz, instead of the scene's.
+    #[arg(long, value_name = "HZ")]
     sample_rate: Option<f32>,
+    /// The integrator, instead of the scene's: leapfrog, symplectic-euler, explicit-euler,
+    /// velocity-verlet, rk4, implicit-euler.
+    #[arg(long, value_name = "NAME")]
     integrator: Option<String>,
+    /// Steps of h/N per clock step, instead of the scene's (rows and events count clock steps).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    substeps: Option<u32>,
+    /// Worker threads of the solver (the results are the same bits for any count).
+    #[arg(long, value_name = "N", default_value_t = 1)]
     threads: usize,
+    /// Writes a CSV row per mass every K clock steps (and at step 0).
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     record_every: u64,
+    /// The CSV file (step,time,name,x,y,z,vx,vy,vz); written whole or not at all.
+    #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Prints a JSON summary on stdout: steps, masses, links, step_seconds, links_broken,
+    /// diverged, divergence, energy_start, energy_end.
+    #[arg(long)]
     summary: bool,
 }
 
-fn value<T: std::str::FromStr>(
-    args: &mut impl Iterator<Item = String>,
-    flag: &str,
-) -> Result<T, String> {
-    let v = args.next().ok_or_else(|| format!("{flag} needs a value"))?;
-    v.parse().map_err(|_| format!("{flag}: '{v}' is not valid"))
-}
-
-fn parse_run(mut args: impl Iterator<Item = String>) -> Result<Run, String> {
-    let scene = args.next().ok_or("run: which scene file?")?;
-    let mut run = Run {
-        scene: scene.into(),
-        steps: None,
-        seconds: None,
-        sample_rate: None,
-        integrator: None,
-        threads: 1,
-        record_every: 1,
-        out: None,
-        summary: false,
-    };
-    while let Some(flag) = args.next() {
-        match flag.as_str() {
-            "--steps" => run.steps = Some(value(&mut args, "--steps")?),
-            "--seconds" => run.seconds = Some(value(&mut args, "--seconds")?),
-            "--sample-rate" => run.sample_rate = Some(value(&mut args, "--sample-rate")?),
-            "--integrator" => run.integrator = Some(value(&mut args, "--integrator")?),
-            "--threads" => run.threads = value(&mut args, "--threads")?,
-            "--record-every" => run.record_every = value(&mut args, "--record-every")?,
-            "--out" => run.out = Some(value::<String>(&mut args, "--out")?.into()),
-            "--summary" => run.summary = true,
-            other => return Err(format!("run: unknown option '{other}'\n{USAGE}")),
-        }
-    }
-    if run.steps.is_some() && run.seconds.is_some() {
-        return Err("run: give --steps or --seconds, not both".into());
-    }
-    if run.record_every == 0 {
-        return Err("--record-every: must be at least 1".into());
-    }
-    Ok(run)
+#[derive(Args)]
+struct CheckArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// Prints the verdict as JSON: stable, highest_mode_ka, highest_mode_za, limit, margin,
+    /// advice.
+    #[arg(long)]
+    json: bool,
 }
 
 fn load(path: &Path) -> Result<SceneFile, String> {
@@ -91,14 +93,45 @@ fn load(path: &Path) -> Result<SceneFile, String> {
     mass_spring_scene::parse(&text, &name).map_err(|e| e.to_string())
 }
 
-/// Writes the CSV rows of every mass at `step`.
-fn record<V: Vector>(
+/// The scene spawned headless.
+fn start<V: PhysicsVector>(
+    file: &SceneFile,
+    name: &str,
+    threads: usize,
+) -> Result<HeadlessScene<V>, String> {
+    HeadlessScene::<V>::new(file, name, threads).map_err(|e| e.to_string())
+}
+
+/// The first model error as one message naming the file and the entity's name, if any.
+fn refused<V: PhysicsVector>(scene: &mut HeadlessScene<V>, name: &str) -> Result<(), String> {
+    match scene.drain::<ModelError>().first() {
+        None => Ok(()),
+        Some(error) => {
+            let spawned = scene.spawned();
+            let what = spawned
+                .masses
+                .iter()
+                .position(|&e| e == error.entity)
+                .map(|i| format!("mass \"{}\"", spawned.names[i]))
+                .or_else(|| {
+                    let l = spawned.links.iter().position(|&e| e == error.entity)?;
+                    Some(format!("link #{l}"))
+                })
+                .unwrap_or_else(|| format!("{}", error.entity));
+            Err(format!("{name}: {what}: {error}"))
+        }
+    }
+}
+
+/// Writes the CSV rows of every mass at clock step `step`.
+fn record<V: PhysicsVector>(
     out: &mut impl std::io::Write,
-    scene: &Scene<V>,
+    scene: &HeadlessScene<V>,
     step: u64,
 ) -> std::io::Result<()> {
-    let t = step as f64 / f64::from(scene.sample_rate);
-    for (s, name) in scene.model.masses.state.iter().zip(&scene.names) {
+    let t = step as f64 / f64::from(scene.clock().sample_rate);
+    for (s, name) in scene.states().zip(&scene.spawned().names) {
+        let Some(s) = s else { continue };
         let (x, v) = (s.position.to_vec3(), s.velocity.to_vec3());
         writeln!(
             out,
@@ -109,12 +142,11 @@ fn record<V: Vector>(
     Ok(())
 }
 
-fn run_scene<V: Vector>(run: &Run, file: &SceneFile, name: &str) -> Result<(), String> {
-    let mut scene = file.build::<V>(name).map_err(|e| e.to_string())?;
+fn run_scene<V: PhysicsVector>(run: &RunArgs, file: &SceneFile, name: &str) -> Result<(), String> {
+    let mut scene = start::<V>(file, name, run.threads)?;
     let steps = run.steps.unwrap_or_else(|| {
-        (run.seconds.unwrap_or(1.0) * f64::from(scene.sample_rate)).round() as u64
+        (run.seconds.unwrap_or(1.0) * f64::from(file.sample_rate)).round() as u64
     });
-    let par = Parallelism::with_threads(run.threads).map_err(|e| format!("--threads: {e}"))?;
     // Written next to the target and renamed at the end: no partial output on failure.
     let partial = run.out.as_ref().map(|p| p.with_extension("csv.partial"));
     let mut csv = match &partial {
@@ -122,43 +154,41 @@ fn run_scene<V: Vector>(run: &Run, file: &SceneFile, name: &str) -> Result<(), S
             let f = std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?;
             let mut w = std::io::BufWriter::new(f);
             writeln!(w, "step,time,name,x,y,z,vx,vy,vz").map_err(|e| e.to_string())?;
-            record(&mut w, &scene, 0).map_err(|e| e.to_string())?;
             Some(w)
         }
         None => None,
     };
     let bar = indicatif::ProgressBar::new(steps);
     let energy_start = scene.energy();
-    let mut grid = ContactGrid::new();
-    let mut broken = Vec::new();
-    let mut watch = DivergenceWatch::default();
+    let mut broken = 0;
     let mut divergence = None;
     let mut stepping = 0.0_f64;
     let mut done = 0;
-    for n in 1..=steps {
+    // In chunks that end where a row is due (or every 1024 steps, for the progress bar).
+    let chunk = if csv.is_some() {
+        run.record_every
+    } else {
+        1024
+    };
+    refused(&mut scene, name)?;
+    if let Some(w) = csv.as_mut() {
+        record(w, &scene, 0).map_err(|e| e.to_string())?;
+    }
+    while done < steps && divergence.is_none() {
+        let n = chunk.min(steps - done) as u32;
         let t = Instant::now();
-        let outcome = scene.step(&mut grid, &par, &mut broken);
+        let ran = scene.run(n);
         stepping += t.elapsed().as_secs_f64();
-        done = n;
-        let runaway = watch.observe(scene.model.kinetic_energy(), &scene.model.masses.state);
-        if !outcome.finite || runaway {
-            let cause = if outcome.finite {
-                let fastest = fastest(&scene, 5);
-                classify(&scene.model, &fastest, 1.0 / scene.sample_rate)
-            } else {
-                mass_spring_core::divergence::DivergenceCause::NonFinite
-            };
-            divergence = Some((n - 1, cause));
-            break;
-        }
+        done += ran;
+        broken += scene.drain::<LinkBroken>().len();
+        divergence = scene.drain::<SimulationDiverged>().into_iter().next();
         if let Some(w) = csv.as_mut()
-            && n % run.record_every == 0
+            && divergence.is_none()
+            && done % run.record_every == 0
         {
-            record(w, &scene, n).map_err(|e| e.to_string())?;
+            record(w, &scene, done).map_err(|e| e.to_string())?;
         }
-        if n % 1024 == 0 {
-            bar.set_position(n);
-        }
+        bar.set_position(done);
     }
     bar.finish_and_clear();
     if let (Some(mut w), Some(p), Some(out)) = (csv, &partial, &run.out) {
@@ -168,14 +198,15 @@ fn run_scene<V: Vector>(run: &Run, file: &SceneFile, name: &str) -> Result<(), S
     }
     if run.summary {
         let finite = |e: f64| if e.is_finite() { json!(e) } else { json!(null) };
+        let model = scene.solver().model();
         let summary = json!({
             "steps": done,
-            "masses": scene.model.masses.len(),
-            "links": scene.model.links.len(),
+            "masses": model.masses.len(),
+            "links": model.links.len(),
             "step_seconds": stepping,
-            "links_broken": broken.len(),
+            "links_broken": broken,
             "diverged": divergence.is_some(),
-            "divergence": divergence.map(|(step, cause)| json!({"step": step, "cause": cause.name()})),
+            "divergence": divergence.map(|d| json!({"step": d.step, "cause": d.cause.name()})),
             "energy_start": finite(energy_start),
             "energy_end": finite(scene.energy()),
         });
@@ -184,29 +215,27 @@ fn run_scene<V: Vector>(run: &Run, file: &SceneFile, name: &str) -> Result<(), S
     Ok(())
 }
 
-fn fastest<V: Vector>(scene: &Scene<V>, n: usize) -> Vec<usize> {
-    let m = &scene.model.masses;
-    let mut order: Vec<(f32, usize)> = (0..m.len())
-        .filter(|&i| m.inv_mass[i] > 0.0)
-        .map(|i| (m.state[i].velocity.length_squared(), i))
-        .collect();
-    order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    order.into_iter().take(n).map(|(_, i)| i).collect()
-}
-
-fn cmd_run(run: Run) -> Result<(), String> {
-    let name = run.scene.display().to_string();
-    let mut file = load(&run.scene)?;
+/// The scene file with the command line's overrides.
+fn overridden(mut file: SceneFile, run: &RunArgs) -> SceneFile {
     if let Some(fe) = run.sample_rate {
         file.sample_rate = fe;
     }
     if let Some(i) = &run.integrator {
         file.integrator = i.clone();
     }
+    if let Some(n) = run.substeps {
+        file.substeps = n;
+    }
+    file
+}
+
+fn cmd_run(run: RunArgs) -> Result<(), String> {
+    let name = run.scene.display().to_string();
+    let file = overridden(load(&run.scene)?, &run);
     let result = match file.dimension {
         1 => run_scene::<f32>(&run, &file, &name),
         2 => run_scene::<Vec2>(&run, &file, &name),
-        3 => run_scene::<Vec3A>(&run, &file, &name),
+        3 => run_scene::<Vec3>(&run, &file, &name),
         d => Err(format!("{name}: dimension {d} (must be 1, 2 or 3)")),
     };
     if result.is_err()
@@ -217,35 +246,27 @@ fn cmd_run(run: Run) -> Result<(), String> {
     result
 }
 
-fn check<V: Vector>(
-    file: &SceneFile,
-    name: &str,
-) -> Result<mass_spring_core::StabilityReport, String> {
-    let scene = file.build::<V>(name).map_err(|e| e.to_string())?;
-    let integrator: Integrator = scene.integrator;
-    Ok(mass_spring_core::stability::predict(
-        &scene.model,
-        1.0 / scene.sample_rate,
-        integrator,
-    ))
+/// The plugin's stability verdict on the scene as its solver compiled it.
+fn check<V: PhysicsVector>(file: &SceneFile, name: &str) -> Result<StabilityReport, String> {
+    let mut scene = start::<V>(file, name, 1)?;
+    refused(&mut scene, name)?;
+    scene
+        .solver()
+        .stability()
+        .cloned()
+        .ok_or_else(|| format!("{name}: the solver gave no verdict"))
 }
 
-fn cmd_check(mut args: impl Iterator<Item = String>) -> Result<bool, String> {
-    let path: PathBuf = args.next().ok_or("check: which scene file?")?.into();
-    let json_out = match args.next().as_deref() {
-        None => false,
-        Some("--json") => true,
-        Some(other) => return Err(format!("check: unknown option '{other}'\n{USAGE}")),
-    };
-    let name = path.display().to_string();
-    let file = load(&path)?;
+fn cmd_check(args: CheckArgs) -> Result<bool, String> {
+    let name = args.scene.display().to_string();
+    let file = load(&args.scene)?;
     let report = match file.dimension {
         1 => check::<f32>(&file, &name),
         2 => check::<Vec2>(&file, &name),
-        3 => check::<Vec3A>(&file, &name),
+        3 => check::<Vec3>(&file, &name),
         d => Err(format!("{name}: dimension {d} (must be 1, 2 or 3)")),
     }?;
-    if json_out {
+    if args.json {
         println!(
             "{}",
             json!({
@@ -264,23 +285,17 @@ fn cmd_check(mut args: impl Iterator<Item = String>) -> Result<bool, String> {
 }
 
 fn main() -> ExitCode {
-    let mut args = std::env::args().skip(1);
-    let result = match args.next().as_deref() {
-        Some("run") => parse_run(args)
-            .and_then(cmd_run)
-            .map(|()| ExitCode::SUCCESS),
-        Some("check") => cmd_check(args).map(|stable| {
+    // Usage errors: clap's message (with a suggestion for a misspelt flag), exit 2.
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(run) => cmd_run(run).map(|()| ExitCode::SUCCESS),
+        Command::Check(args) => cmd_check(args).map(|stable| {
             if stable {
                 ExitCode::SUCCESS
             } else {
                 ExitCode::from(1)
             }
         }),
-        Some("--help" | "-h") => {
-            println!("{USAGE}");
-            Ok(ExitCode::SUCCESS)
-        }
-        _ => Err(USAGE.to_string()),
     };
     result.unwrap_or_else(|message| {
         eprintln!("mass-spring: {message}");

@@ -208,5 +208,140 @@ fn bad_input_exits_2_with_one_message_and_no_output_file() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--steps: 'ten' is not valid"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("invalid value 'ten' for '--steps"), "{err}");
+    // A misspelt flag: exit 2 and a suggestion.
+    let o = bin()
+        .args(["run", rope().to_str().unwrap(), "--step", "10"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("'--step'") && err.contains("--steps"), "{err}");
+}
+
+#[test]
+fn help_lists_every_option_with_its_default() {
+    let o = bin().args(["run", "--help"]).output().unwrap();
+    assert!(o.status.success());
+    let help = String::from_utf8_lossy(&o.stdout);
+    for flag in [
+        "--steps",
+        "--seconds",
+        "--sample-rate",
+        "--integrator",
+        "--substeps",
+        "--threads",
+        "--record-every",
+        "--out",
+        "--summary",
+    ] {
+        assert!(help.contains(flag), "{flag} missing from:\n{help}");
+    }
+    assert!(help.contains("[default: 1]"), "{help}");
+}
+
+/// A scene that uses every macro-link a file can name, ruptures and substeps: a 2D rope of
+/// grains dropped on the ground, the middle link breakable.
+const EVERYTHING: &str = r#"(dimension: 2, sample_rate: 500.0, substeps: 2, integrator: "velocity-verlet",
+    masses: [
+        (name: "a", position: (-0.3, 0.5), radius: 0.05),
+        (name: "b", position: (-0.1, 0.52), radius: 0.05, velocity: (0.0, 1.0)),
+        (name: "c", mass: 2.0, position: (0.1, 0.5), radius: 0.05),
+        (name: "d", position: (0.3, 0.55), radius: 0.05),
+        (name: "loose", position: (0.12, 0.9), radius: 0.06),
+    ],
+    links: [
+        (a: "a", b: "b", stiffness: 400.0, damping: 0.2),
+        (a: "b", b: "c", ka: 0.05, za: 0.002, break_distance: 0.203),
+        (a: "c", b: "d", stiffness: 400.0, active_above: 0.19),
+    ],
+    gravity: (0.0, -9.81),
+    drag: 0.01,
+    contacts: (stiffness: 2000.0, damping: 0.5),
+    ground: (height: 0.0, stiffness: 5000.0, damping: 2.0),
+)"#;
+
+/// The last CSV row of each mass, as bits.
+fn last_rows(csv: &str) -> std::collections::BTreeMap<String, [u32; 4]> {
+    let mut out = std::collections::BTreeMap::new();
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let bits = |i: usize| f[i].parse::<f32>().unwrap().to_bits();
+        out.insert(f[2].to_string(), [bits(3), bits(4), bits(6), bits(7)]);
+    }
+    out
+}
+
+#[test]
+fn the_command_runs_what_a_game_runs_to_the_bit() {
+    use bevy::asset::AssetPlugin;
+    use bevy::prelude::*;
+    use bevy_mass_spring_assets::{MassSpringScene, MassSpringScenePlugin};
+    use bevy_mass_spring_physics::prelude::*;
+
+    let dir = std::env::temp_dir().join(format!("mass-spring-cli-game-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("everything.ron");
+    std::fs::write(&scene, EVERYTHING).unwrap();
+    let steps = 600;
+
+    // The command.
+    let out = tmp("everything.csv");
+    let o = bin()
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--steps",
+            &steps.to_string(),
+            "--summary",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["links_broken"], 1, "{summary}");
+    let cli = last_rows(&std::fs::read_to_string(&out).unwrap());
+
+    // A game: the file through the AssetServer, the plugin in FixedUpdate, paused while it
+    // loads.
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin {
+            file_path: dir.to_string_lossy().into(),
+            ..default()
+        },
+        MassSpringPlugin2d::default(),
+        MassSpringScenePlugin::<Vec2>::default(),
+    ));
+    app.world_mut().resource_mut::<MassSpringClock>().pause();
+    let handle = app.world().resource::<AssetServer>().load("everything.ron");
+    app.world_mut().spawn(MassSpringScene(handle));
+    for _ in 0..500 {
+        app.update();
+        let mut q = app.world_mut().query::<&PMat<Vec2>>();
+        if q.iter(app.world()).count() == 5 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    app.update(); // the configured resources land
+    bevy_mass_spring_physics::run_steps(app.world_mut(), steps);
+    assert_eq!(
+        app.world().resource::<MassSpringClock>().steps(),
+        u64::from(steps)
+    );
+    let mut q = app.world_mut().query::<(&Name, &PMat<Vec2>)>();
+    let game: std::collections::BTreeMap<String, [u32; 4]> = q
+        .iter(app.world())
+        .map(|(n, p)| {
+            let bits = [p.position.x, p.position.y, p.velocity.x, p.velocity.y].map(f32::to_bits);
+            (n.to_string(), bits)
+        })
+        .collect();
+    assert_eq!(cli.len(), 5);
+    assert_eq!(cli, game);
 }

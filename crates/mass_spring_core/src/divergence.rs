@@ -1,5 +1,5 @@
 //! Divergence diagnosis: a non-finite state, or kinetic energy growing geometrically step
-//! after step (an unstable mode), is a divergence, whose cause is told in the seed's terms:
+//! after step (an unstable mode), is a divergence, whose cause is told in the course notes' terms:
 //!
 //! - *too viscous* — "explodes at once, no oscillation: damping too high";
 //! - *too stiff* — "diverges while oscillating: stiffness too high or `Fe` too low";
@@ -33,7 +33,7 @@ impl DivergenceCause {
         }
     }
 
-    /// The seed's advice.
+    /// The course notes' advice.
     pub fn advice(self) -> &'static str {
         match self {
             DivergenceCause::TooViscous => {

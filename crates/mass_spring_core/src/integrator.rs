@@ -2,7 +2,7 @@
 //!
 //! A step is one or more *passes*; each pass evaluates every force (macro-links, then links) at
 //! the state the previous pass left, then calls [`Integrator::integrate_pass`]. One-pass schemes
-//! keep the seed's execution modularity (links, then masses, each in any order); RK4 and
+//! keep the course notes' execution modularity (links, then masses, each in any order); RK4 and
 //! velocity Verlet need more passes; implicit Euler solves a system over the whole model.
 //!
 //! | scheme | order | force passes | stability, undamped (`Ka = h² k/m`) | modular |
@@ -22,11 +22,11 @@ use crate::vector::Vector;
 /// A time-integration scheme.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Integrator {
-    /// Second-order explicit LeapFrog with staggered velocities (the seed's scheme):
+    /// Second-order explicit LeapFrog with staggered velocities (the course notes' scheme):
     /// `v(n+½) = v(n−½) + h F(n)/m`, then `x(n+1) = x(n) + h v(n+½)`.
     ///
     /// The stored velocity is the half step behind the position, i.e. the backward difference
-    /// `(x(n) − x(n−1))/h` the seed's damper uses. For a mass on a spring-damper to a fixed point
+    /// `(x(n) − x(n−1))/h` the course notes' damper uses. For a mass on a spring-damper to a fixed point
     /// this gives `x(n+1) = (2 − Ka − Za) x(n) − (1 − Za) x(n−1)`: stable iff `Ka > 0`, `Za ≥ 0`,
     /// `Ka + 2 Za < 4`; undamped, `cos(ω_d h) = 1 − Ka/2`. A mass whose velocity was just set
     /// (spawned or edited) starts with the half step `v(h/2) = v0 + (h/2) a0`, which makes the

@@ -15,7 +15,7 @@
 //! and `z` is the kinetic damper's viscosity. A spring is `z = 0`, a damper has no elastic part,
 //! a spring-damper has both in parallel.
 //!
-//! The seed writes the spring-damper as `F = -k (d - l0) M1M2/d - z (V2 - V1)` applied `+F` to
+//! The course notes write the spring-damper as `F = -k (d - l0) M1M2/d - z (V2 - V1)` applied `+F` to
 //! `M1`: that is the force on `M2`. The signs here are the physical ones (a stretched spring is
 //! attractive); the tests check them.
 //!
@@ -158,12 +158,21 @@ impl Elastic {
     pub fn stiffness(&self) -> f32 {
         match *self {
             Elastic::Hooke { stiffness, .. } | Elastic::Piecewise { stiffness, .. } => stiffness,
+            // `T ∝ |d − l0|^p`: linear for p = 1; flat at the rest length for p > 1.
             Elastic::Power {
                 stiffness,
-                exponent: 1.0,
+                exponent,
                 ..
-            } => stiffness,
-            _ => 0.0,
+            } => {
+                if exponent == 1.0 {
+                    stiffness
+                } else {
+                    0.0
+                }
+            }
+            // No elastic part, or a law with no rest length (an attractor's stiffness depends
+            // on where the ends are, not on a rest state).
+            Elastic::None | Elastic::Attractor { .. } => 0.0,
         }
     }
 

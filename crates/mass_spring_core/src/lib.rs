@@ -2,7 +2,7 @@
 //!
 //! The dense mass-interaction solver behind `bevy_mass_spring`, with no Bevy dependency.
 //!
-//! A model is the seed's two tables: masses ([`MassTable`]: mobile particles and fixed points)
+//! A model is the course notes' two tables: masses ([`MassTable`]: mobile particles and fixed points)
 //! and links ([`LinkTable`]: two mass indices and a [`LinkLaw`]). One step is
 //! clear forces → macro-links ([`macro_links`]) → link forces and their per-mass gather →
 //! integration ([`Integrator`]). Every stage is a loop over one table with independent

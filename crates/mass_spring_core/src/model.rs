@@ -1,4 +1,4 @@
-//! The model: the seed's two tables, one of masses and one of links, stored densely.
+//! The model: the course notes' two tables, one of masses and one of links, stored densely.
 //!
 //! Masses are stored as structure-of-arrays (state, force, mass); links as their two end indices
 //! and a law. A mass knows nothing of its links; the incidence table (which links touch which
@@ -66,7 +66,7 @@ impl<V: Vector> MassTable<V> {
 /// Every macro-link group: the default of masses and macro-links alike.
 pub const ALL_GROUPS: u32 = u32::MAX;
 
-/// When a link acts: the seed's conditional links are any law with such a test.
+/// When a link acts: the course notes' conditional links are any law with such a test.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Activity {
     /// Always (an ordinary link).

@@ -86,7 +86,7 @@ impl<V: Vector> Model<V> {
         for pass in 0..integrator.passes() {
             self.clear_forces(par);
             if let Some(g) = gravity {
-                apply_gravity(&mut self.masses, g, par);
+                apply_gravity(&mut self.masses, g, crate::model::ALL_GROUPS, par);
             }
             self.distribute_link_forces(par);
             finite &= integrator.integrate_pass(self, pass, h, par);
@@ -103,7 +103,7 @@ mod tests {
     use crate::parallel::Parallelism;
     use glam::Vec3;
 
-    /// A 1D mass on a spring to a fixed point follows the seed's recurrence
+    /// A 1D mass on a spring to a fixed point follows the course notes' recurrence
     /// `x(n+1) = (2 - Ka - Za) x(n) - (1 - Za) x(n-1)` (displacements from rest).
     #[test]
     fn leapfrog_follows_the_seed_recurrence() {

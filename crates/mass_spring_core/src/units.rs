@@ -1,7 +1,7 @@
 //! Physical and algorithmic parameters.
 //!
 //! With `h = 1/Fe` the algorithmic stiffness and damping of a link are `Ka = h² k / m` and
-//! `Za = h z / m`; hence `k = Ka m / h²` and `z = Za m / h`. (The seed prints `k = Ka*m*h^2`: that
+//! `Za = h z / m`; hence `k = Ka m / h²` and `z = Za m / h`. (The course notes print `k = Ka*m*h^2`: that
 //! inversion is a typo, and the tests hold this one.) Keeping `Ka`, `Za` constant while changing
 //! `Fe` keeps a model's discrete behaviour, which is why links may be given in either unit.
 

@@ -18,6 +18,10 @@ pub struct SceneFile {
     /// `"implicit-euler"`.
     #[serde(default = "leapfrog")]
     pub integrator: String,
+    /// Steps of `h / substeps` per clock step (default 1): the scene runs at
+    /// `sample_rate × substeps` while its clock, its CSV rows and its events count clock steps.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub substeps: u32,
     /// The PMats.
     #[serde(default)]
     pub masses: Vec<MassEntry>,
@@ -27,12 +31,21 @@ pub struct SceneFile {
     /// Shapes expanded into more masses and links (after those above).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub builders: Vec<Builder>,
-    /// Uniform gravity, a vector.
+    /// Uniform gravity, a vector: the force `m g` on every mobile mass of `gravity_groups`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gravity: Option<Coords>,
-    /// Viscous drag `-c v` on every mobile mass.
+    /// The groups gravity acts on (a bit mask; default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity_groups: Option<u32>,
+    /// Viscous drag `-c v` on every mobile mass of `drag_groups`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drag: Option<f32>,
+    /// The groups drag acts on (default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drag_groups: Option<u32>,
+    /// Wind on the masses.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<WindEntry>,
     /// Contacts between every mass with a radius.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contacts: Option<ContactsEntry>,
@@ -43,6 +56,14 @@ pub struct SceneFile {
 
 fn leapfrog() -> String {
     "leapfrog".into()
+}
+
+fn one() -> u32 {
+    1
+}
+
+fn is_one(n: &u32) -> bool {
+    *n == 1
 }
 
 /// One PMat.
@@ -65,6 +86,9 @@ pub struct MassEntry {
     /// Radius for contacts and the ground (default 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radius: Option<f32>,
+    /// The macro-link groups it belongs to (a bit mask; default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<u32>,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -91,6 +115,23 @@ pub struct LinkEntry {
     /// `Za = h z / m`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub za: Option<f32>,
+    /// Instead of `stiffness`/`ka`: the frequency (Hz) at which the mobile end alone on this
+    /// spring rings under LeapFrog, exactly at any `Fe` (`Ka = 4 sin²(π f / Fe)`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency: Option<f32>,
+    /// Instead of `damping`/`za`: the damping ratio `ζ = z / (2 sqrt(k m))` (1: critical).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_ratio: Option<f32>,
+    /// A power-law spring `T = k |d − l0|^p sign(d − l0)` of this exponent `p > 0`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub power: Option<f32>,
+    /// A piecewise-linear spring: `stiffness_beyond` past a stretch or compression of `knee`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub piecewise: Option<PiecewiseEntry>,
+    /// An attractor (`strength > 0`) or repulsor (`< 0`) `T = a / d²` beyond `limit_distance`,
+    /// instead of a spring.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attractor: Option<AttractorEntry>,
     /// `l0` (default: the initial distance).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rest_length: Option<f32>,
@@ -100,12 +141,76 @@ pub struct LinkEntry {
     /// Acts only while the ends are farther apart than this.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub active_above: Option<f32>,
+    /// Acts only while stretched past its rest length (a rope segment: it pulls, never pushes).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub tension_only: bool,
     /// Breaks for good past this length.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub break_distance: Option<f32>,
     /// Breaks for good past this force.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub break_force: Option<f32>,
+    /// A broken link is despawned (instead of kept, marked broken).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub despawn_on_break: bool,
+}
+
+/// A piecewise-linear spring's second segment.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PiecewiseEntry {
+    /// Stretch or compression where the stiffness changes.
+    pub knee: f32,
+    /// Stiffness past the knee, N/m (0: the force saturates).
+    pub stiffness_beyond: f32,
+}
+
+/// An attractor or repulsor law.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttractorEntry {
+    /// `a`, N·m²: attracts when positive, repels when negative.
+    pub strength: f32,
+    /// Within this distance, no force.
+    #[serde(default)]
+    pub limit_distance: f32,
+}
+
+/// Wind on the masses: `F = c (w − v)`, `w` the wind velocity.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindEntry {
+    /// `w`, m/s, a vector.
+    pub velocity: Coords,
+    /// `c`, N·s/m.
+    pub coefficient: f32,
+    /// Gusts: the speed is scaled by `1 + amplitude sin(2π t / period)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gust: Option<GustEntry>,
+    /// The groups it acts on (default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<u32>,
+}
+
+/// Periodic gusts of wind.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GustEntry {
+    /// Relative amplitude.
+    pub amplitude: f32,
+    /// Period, s.
+    pub period: f32,
+}
+
+/// One more plane of the ground: `normal · x = offset`, free space on the normal's side.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneEntry {
+    /// The normal, a vector (normalised when used).
+    pub normal: Coords,
+    /// `normal · x` on the plane.
+    #[serde(default)]
+    pub offset: f32,
 }
 
 /// Inter-particle contacts.
@@ -117,10 +222,13 @@ pub struct ContactsEntry {
     /// `z`, N·s/m.
     #[serde(default)]
     pub damping: f32,
+    /// The groups it acts on (default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<u32>,
 }
 
 /// The ground plane.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GroundEntry {
     /// Height of the plane.
@@ -131,4 +239,17 @@ pub struct GroundEntry {
     /// `z`, N·s/m.
     #[serde(default)]
     pub damping: f32,
+    /// Coulomb friction coefficient `μ` (default 0: frictionless).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub friction: f32,
+    /// More planes (walls, slopes) with the same law, beside `y = height`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub planes: Vec<PlaneEntry>,
+    /// The groups it acts on (default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<u32>,
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
 }

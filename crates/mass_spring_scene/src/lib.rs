@@ -1,9 +1,11 @@
 //! # mass_spring_scene
 //!
 //! Mass-spring models as RON files (`docs/scene-format.md`): [`SceneFile`] is the file as
-//! written, [`SceneFile::build`] validates it and builds a [`Scene`] for the core solver in the
-//! file's dimension. Errors name the file and the line and column (syntax), or the mass or link
-//! (values): see [`SceneError`].
+//! written, [`SceneFile::validate`] checks it for one dimension, [`SceneFile::spawn`] makes its
+//! PMat and Link entities in a Bevy world and [`WorldSettings::apply`] its macro-link resources
+//! — the one conversion games and the command share — and [`HeadlessScene`] runs it through the
+//! plugin in an `App` of its own. Errors name the file and the line and column (syntax), or the
+//! mass or link (values): see [`SceneError`].
 //!
 //! ```
 //! let text = r#"(
@@ -17,21 +19,29 @@
 //!     gravity: (0.0, -9.81),
 //! )"#;
 //! let file = mass_spring_scene::parse(text, "rope.ron").unwrap();
-//! let scene = file.build::<glam::Vec2>("rope.ron").unwrap();
-//! assert_eq!(scene.model.masses.len(), 2);
+//! let mut scene = mass_spring_scene::HeadlessScene::<glam::Vec2>::new(&file, "rope.ron", 1).unwrap();
+//! scene.run(1000); // one second at 1 kHz, through the plugin
+//! assert_eq!(scene.solver().model().masses.len(), 2);
 //! ```
 
-mod build;
 mod builders;
 mod coords;
 mod error;
 mod format;
+mod headless;
+mod spawn;
+mod validate;
 
-pub use build::{Ground, Scene, StepOutcome};
 pub use builders::{Builder, LawEntry, Pin};
 pub use coords::Coords;
 pub use error::SceneError;
-pub use format::{ContactsEntry, GroundEntry, LinkEntry, MassEntry, SceneFile};
+pub use format::{
+    AttractorEntry, ContactsEntry, GroundEntry, GustEntry, LinkEntry, MassEntry, PiecewiseEntry,
+    PlaneEntry, SceneFile, WindEntry,
+};
+pub use headless::HeadlessScene;
+pub use spawn::SpawnedScene;
+pub use validate::WorldSettings;
 
 /// RON as scene files use it: optional fields are written bare (`mass: 1.0`, not `Some(1.0)`).
 fn options() -> ron::Options {

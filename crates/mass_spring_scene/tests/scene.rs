@@ -1,7 +1,8 @@
 //! The scene format: the issue's minimal form, every dimension, a round trip, and every error.
 
-use glam::{Vec2, Vec3};
-use mass_spring_scene::{SceneFile, parse, to_ron};
+use bevy::prelude::*;
+use bevy_mass_spring_physics::prelude::*;
+use mass_spring_scene::{HeadlessScene, LinkEntry, MassEntry, SceneFile, parse, to_ron};
 
 const MINIMAL: &str = r#"(
     dimension: 2,                 // 1, 2 or 3: every vector in the file has that many numbers
@@ -23,67 +24,254 @@ const MINIMAL: &str = r#"(
     ground: (height: 0.0, stiffness: 10000.0, damping: 1.0), // the plane y = height
 )"#;
 
+/// The file spawned headless, through the plugin, its tables compiled.
+fn compiled<V: PhysicsVector>(text: &str, name: &str) -> HeadlessScene<V> {
+    let file = parse(text, name).unwrap();
+    let mut scene = HeadlessScene::<V>::new(&file, name, 1).unwrap();
+    assert!(
+        scene.drain::<ModelError>().is_empty(),
+        "the solver took every entity"
+    );
+    scene
+}
+
 #[test]
-fn the_minimal_form_builds() {
-    let scene = parse(MINIMAL, "minimal.ron")
-        .unwrap()
-        .build::<Vec2>("minimal.ron")
-        .unwrap();
-    assert_eq!(scene.names, ["left", "bob"]);
-    assert_eq!(scene.model.masses.len(), 2);
-    assert!(scene.model.masses.is_fixed(0));
-    assert_eq!(scene.model.masses.state[1].velocity, Vec2::new(0.0, 0.5));
-    assert_eq!(scene.model.masses.radius[1], 0.05);
-    let laws = &scene.model.links.law;
+fn the_minimal_form_spawns_and_compiles() {
+    let scene = compiled::<Vec2>(MINIMAL, "minimal.ron");
+    let spawned = scene.spawned();
+    assert_eq!(spawned.names, ["left", "bob"]);
+    let pmat = |i: usize| *scene.world().get::<PMat<Vec2>>(spawned.masses[i]).unwrap();
+    assert!(pmat(0).is_fixed());
+    assert_eq!(pmat(1).radius, 0.05);
+    let model = scene.solver().model();
+    assert_eq!(model.masses.len(), 2);
+    let laws = &model.links.law;
     assert_eq!((laws[0].stiffness(), laws[0].damping()), (400.0, 0.2));
     // ka = 0.1 with m = 1 (the mobile end), h = 1e-3: k = 1e5; za = 0.001: z = 1.
     assert!((laws[1].stiffness() - 1e5).abs() < 1.0);
     assert!((laws[1].damping() - 1.0).abs() < 1e-5);
     assert_eq!(laws[0].rest_length(), Some(1.0), "the initial distance");
-    assert_eq!(scene.gravity, Some(Vec2::new(0.0, -9.81)));
-    assert_eq!(scene.drag, Some(0.01));
-    assert_eq!(scene.contacts.unwrap().stiffness, 10000.0);
-    assert_eq!(scene.ground.unwrap().damping, 1.0);
+    let world = scene.world();
+    assert_eq!(
+        world.resource::<Gravity<Vec2>>().acceleration,
+        Vec2::new(0.0, -9.81)
+    );
+    assert_eq!(world.resource::<Drag>().coefficient, 0.01);
+    assert_eq!(world.resource::<Contacts>().stiffness, 10000.0);
+    assert_eq!(world.resource::<Ground<Vec2>>().damping, 1.0);
+    assert_eq!(world.resource::<MassSpringClock>().sample_rate, 1000.0);
 }
 
 #[test]
 fn one_and_three_dimensions_and_trailing_commas() {
     let one = r#"(dimension: 1, sample_rate: 100.0, masses: [(name: "a", position: (2.5,),),],)"#;
-    let s = parse(one, "one.ron")
-        .unwrap()
-        .build::<f32>("one.ron")
-        .unwrap();
-    assert_eq!(s.model.masses.state[0].position, 2.5);
+    let s = compiled::<f32>(one, "one.ron");
+    let mut s = s;
+    s.run(10);
+    let pmat = s.world().get::<PMat<f32>>(s.spawned().masses[0]).unwrap();
+    assert_eq!(
+        (pmat.position, pmat.velocity),
+        (2.5, 0.0),
+        "no force, no motion"
+    );
     let three = r#"(dimension: 3, sample_rate: 100.0, integrator: "rk4",
         masses: [(name: "a", position: (1, 2, 3)), (name: "b", fixed: true, position: (0.0, 0.0, 0.0))],
         links: [(a: "a", b: "b", ka: 0.2, rest_length: 1.0, break_force: 5.0)])"#;
-    let s = parse(three, "three.ron")
-        .unwrap()
-        .build::<Vec3>("three.ron")
-        .unwrap();
-    assert_eq!(s.model.masses.state[0].position, Vec3::new(1.0, 2.0, 3.0));
-    assert_eq!(s.integrator.name(), "rk4");
-    assert_eq!(s.model.links.ruptures.len(), 1);
+    let s = compiled::<Vec3>(three, "three.ron");
+    let b = s.world().get::<PMat<Vec3>>(s.spawned().masses[1]).unwrap();
+    assert_eq!(b.position, Vec3::ZERO);
+    assert_eq!(s.solver().integrator().name(), "rk4");
+    assert_eq!(s.solver().model().links.ruptures.len(), 1);
 }
 
 #[test]
-fn round_trip_gives_the_same_model() {
+fn substeps_run_the_file_at_a_multiple_of_its_rate() {
+    let at = |fe: f32, substeps: u32| {
+        format!(
+            r#"(dimension: 1, sample_rate: {fe:?}, substeps: {substeps},
+            masses: [(name: "wall", fixed: true, position: (0.0)), (name: "bob", position: (1.2))],
+            links: [(a: "wall", b: "bob", ka: 0.3, za: 0.01, rest_length: 1.0)])"#
+        )
+    };
+    let run = |text: String, steps: u32| {
+        let file = parse(&text, "sub.ron").unwrap();
+        let mut s = HeadlessScene::<f32>::new(&file, "sub.ron", 1).unwrap();
+        s.run(steps);
+        (
+            s.solver().h(),
+            s.states()
+                .map(|st| st.unwrap().position.to_bits())
+                .collect::<Vec<_>>(),
+        )
+    };
+    // h = (1/Fe)/4 and 1/(4 Fe) are the same f32 (a power-of-two ratio; with 3 they differ in
+    // the last bit of h, and the runs by that rounding).
+    let (h4, four) = run(at(1000.0, 4), 100);
+    let (h, fine) = run(at(4000.0, 1), 400);
+    assert_eq!(h4, h);
+    // ka is held at the world's own rate: the same discrete model, to the bit.
+    assert_eq!(four, fine);
+}
+
+#[test]
+fn round_trip_gives_the_same_components() {
     let file = parse(MINIMAL, "minimal.ron").unwrap();
     let text = to_ron(&file);
     let again: SceneFile = parse(&text, "again.ron").unwrap();
     assert_eq!(again, file, "{text}");
+}
+
+/// Every law, parameter unit, condition and rupture a `Link` can hold, and the masses' groups:
+/// components → scene file (RON text) → components gives them back unchanged.
+#[test]
+fn components_round_trip_through_a_scene_file_for_every_variant() {
+    use bevy_mass_spring_physics::{Condition, Link, OnBreak, Param, Response, Rupture};
     let (a, b) = (
-        file.build::<Vec2>("a").unwrap(),
-        again.build::<Vec2>("b").unwrap(),
+        Entity::from_raw_u32(1).unwrap(),
+        Entity::from_raw_u32(2).unwrap(),
     );
-    assert_eq!(a.model.masses.state, b.model.masses.state);
-    assert_eq!(a.model.links.law, b.model.links.law);
+    let base = Link::spring(a, b);
+    let links = [
+        base.stiffness(400.0),
+        base.ka(0.1).za(0.01),
+        Link::damper(a, b).damping(0.5),
+        base.frequency(12.0).damping_ratio(0.3),
+        base.stiffness(10.0).power(1.5).rest_length(0.4),
+        base.stiffness(10.0).piecewise(0.1, 50.0),
+        Link::attractor(a, b, -2.0, 0.05).damping(0.1),
+        base.stiffness(10.0).active_below(0.3),
+        base.stiffness(10.0).active_above(0.3),
+        base.stiffness(10.0).tension_only(),
+        base.stiffness(10.0).break_distance(1.5),
+        base.stiffness(10.0).break_force(20.0).despawn_on_break(),
+        Link {
+            rupture: Some(Rupture {
+                break_distance: Some(2.0),
+                break_force: Some(3.0),
+                on_break: OnBreak::Deactivate,
+            }),
+            ..base.za(0.2)
+        },
+    ];
+    // Each variant really is a different component.
+    let kinds: std::collections::HashSet<String> = links
+        .iter()
+        .map(|l| {
+            format!(
+                "{:?}{:?}{:?}",
+                l.response,
+                l.condition,
+                l.rupture.map(|r| r.on_break)
+            )
+        })
+        .collect();
+    assert!(kinds.len() >= 9, "{kinds:?}");
+    assert!(
+        links
+            .iter()
+            .any(|l| matches!(l.stiffness, Some(Param::Frequency(_))))
+    );
+    assert!(
+        links
+            .iter()
+            .any(|l| matches!(l.response, Response::Attractor { .. }))
+    );
+    assert!(links.iter().any(|l| l.condition == Condition::TensionOnly));
+
+    let pmats = [
+        (PMat::fixed(Vec2::ZERO), None),
+        (
+            PMat::particle(2.0, Vec2::new(1.0, 0.5))
+                .with_velocity(Vec2::Y)
+                .with_radius(0.1),
+            Some(MacroLinkGroups(0b101)),
+        ),
+    ];
+    let file = SceneFile {
+        dimension: 2,
+        sample_rate: 1000.0,
+        integrator: "leapfrog".into(),
+        substeps: 1,
+        masses: pmats
+            .iter()
+            .zip(["a", "b"])
+            .map(|((p, g), name)| MassEntry::from_pmat(name, p, *g))
+            .collect(),
+        links: links
+            .iter()
+            .map(|l| LinkEntry::from_link(l, "a", "b"))
+            .collect(),
+        ..parse("(dimension: 2, sample_rate: 1000.0)", "empty.ron").unwrap()
+    };
+    let text = to_ron(&file);
+    let again = parse(&text, "again.ron").unwrap();
+    assert_eq!(again, file, "{text}");
+    for ((p, g), entry) in pmats.iter().zip(&again.masses) {
+        assert_eq!(entry.pmat::<Vec2>(), *p);
+        assert_eq!(entry.groups, g.map(|g| g.0));
+    }
+    for (link, entry) in links.iter().zip(&again.links) {
+        assert_eq!(entry.link(a, b), *link, "{entry:?}");
+    }
+    // And the file validates, spawns, and the plugin takes every link.
+    let mut scene = HeadlessScene::<Vec2>::new(&again, "again.ron", 1).unwrap();
+    scene.run(1);
+    assert!(scene.drain::<ModelError>().is_empty());
+    assert_eq!(scene.solver().model().links.len(), links.len());
+}
+
+#[test]
+fn wind_friction_planes_and_groups_reach_the_world() {
+    let text = r#"(dimension: 2, sample_rate: 1000.0,
+        masses: [(name: "a", position: (0.0, 1.0), groups: 2)],
+        gravity: (0.0, -9.81), gravity_groups: 1,
+        drag: 0.2, drag_groups: 3,
+        wind: (velocity: (3.0, 0.0), coefficient: 0.5, gust: (amplitude: 0.2, period: 2.0), groups: 2),
+        contacts: (stiffness: 100.0, groups: 4),
+        ground: (height: -1.0, stiffness: 1e4, damping: 10.0, friction: 0.4,
+                 planes: [(normal: (1.0, 0.0), offset: -2.0)], groups: 6),
+    )"#;
+    let mut s = compiled::<Vec2>(text, "world.ron");
+    s.run(1);
+    let w = s.world();
+    let g = w.resource::<Gravity<Vec2>>();
+    assert_eq!((g.acceleration, g.groups), (Vec2::new(0.0, -9.81), 1));
+    assert_eq!(
+        *w.resource::<Drag>(),
+        Drag {
+            coefficient: 0.2,
+            groups: 3
+        }
+    );
+    let wind = w.resource::<Wind<Vec2>>();
+    assert_eq!(
+        (wind.velocity, wind.coefficient, wind.groups),
+        (Vec2::new(3.0, 0.0), 0.5, 2)
+    );
+    assert_eq!(wind.gust.unwrap().period, 2.0);
+    assert_eq!(w.resource::<Contacts>().groups, 4);
+    let ground = w.resource::<Ground<Vec2>>();
+    assert_eq!(
+        (ground.friction, ground.groups, ground.planes.len()),
+        (0.4, 6, 2)
+    );
+    assert_eq!(ground.planes[1].normal, Vec2::X);
+    let a = s.spawned().masses[0];
+    assert_eq!(w.get::<MacroLinkGroups>(a), Some(&MacroLinkGroups(2)));
+    // Group 2 feels the wind and not gravity: after one LeapFrog step (half-step start),
+    // v = (h/2) c (w − 0) / m along x only.
+    let v = w.get::<PMat<Vec2>>(a).unwrap().velocity;
+    assert_eq!(v.y, 0.0);
+    assert!(v.x > 0.0);
 }
 
 fn error(text: &str) -> String {
     let e = match parse(text, "bad.ron") {
         Err(e) => e,
-        Ok(f) => f.build::<Vec2>("bad.ron").unwrap_err(),
+        Ok(f) => match f.validate::<Vec2>("bad.ron") {
+            Err(e) => e,
+            Ok(_) => panic!("{text} validated"),
+        },
     };
     e.to_string()
 }
@@ -192,55 +380,48 @@ fn builders_expand_to_named_masses_and_links() {
         ],
     )"#;
     let file = parse(text, "shapes.ron").unwrap();
-    let s = file.build::<Vec2>("shapes.ron").unwrap();
-    let count = |prefix: &str| s.names.iter().filter(|n| n.starts_with(prefix)).count();
+    let s = compiled::<Vec2>(text, "shapes.ron");
+    let names = &s.spawned().names;
+    let count = |prefix: &str| names.iter().filter(|n| n.starts_with(prefix)).count();
     assert_eq!(count("rope/"), 9);
     assert_eq!(count("flag/"), 12);
     assert_eq!(count("jelly/"), 9);
     assert_eq!(count("sand/"), 25);
-    let idx = |n: &str| s.names.iter().position(|x| x == n).unwrap();
-    assert!(s.model.masses.is_fixed(idx("rope/0")) && s.model.masses.is_fixed(idx("rope/8")));
-    assert!(s.model.masses.is_fixed(idx("flag/0_2")) && !s.model.masses.is_fixed(idx("flag/1_0")));
-    assert_eq!(
-        s.model.masses.state[idx("rope/4")].position,
-        Vec2::new(0.0, 0.0)
-    );
-    assert_eq!(s.model.masses.radius[idx("sand/24")], 0.1);
+    let entity = |n: &str| s.spawned().masses[names.iter().position(|x| x == n).unwrap()];
+    let pmat = |n: &str| *s.world().get::<PMat<Vec2>>(entity(n)).unwrap();
+    assert!(pmat("rope/0").is_fixed() && pmat("rope/8").is_fixed());
+    assert!(pmat("flag/0_2").is_fixed() && !pmat("flag/1_0").is_fixed());
+    assert_eq!(pmat("rope/4").position, Vec2::new(0.0, 0.0));
+    assert_eq!(pmat("sand/24").radius, 0.1);
     // 1 file link + rope 8 + cloth (17 structural + 12 shear + 10 bend) + lattice (12 + 8).
-    assert_eq!(s.model.links.len(), 1 + 8 + 39 + 20);
+    assert_eq!(s.spawned().links.len(), 1 + 8 + 39 + 20);
+    assert_eq!(s.solver().model().links.len(), 1 + 8 + 39 + 20);
     // The file's own link reaches into the rope by name.
-    let [a, b] = s.model.links.ends[0];
-    assert_eq!(
-        (s.names[a as usize].as_str(), s.names[b as usize].as_str()),
-        ("rope/4", "weight")
-    );
+    let first = s.world().get::<Link>(s.spawned().links[0]).unwrap();
+    assert_eq!((first.a, first.b), (entity("rope/4"), entity("weight")));
 
     let again = parse(&to_ron(&file), "again.ron").unwrap();
     assert_eq!(again, file, "builders round-trip");
 
     let cube = r#"(dimension: 3, sample_rate: 1000.0,
         builders: [Lattice(name: "c", origin: (0, 0, 0), counts: [2, 2, 2], spacing: 1.0, span: 1, law: (stiffness: 1.0))])"#;
-    let s = parse(cube, "cube.ron")
-        .unwrap()
-        .build::<Vec3>("cube.ron")
-        .unwrap();
+    let s = compiled::<Vec3>(cube, "cube.ron");
     assert_eq!(
-        (s.model.masses.len(), s.model.links.len()),
+        (s.spawned().masses.len(), s.spawned().links.len()),
         (8, 28),
         "every pair of a 2×2×2 cube"
     );
 }
 
-/// Whether a scene is predicted stable, and stays finite over 1000 steps.
-fn runs<V: mass_spring_core::Vector>(file: &SceneFile, name: &str) -> (bool, bool) {
-    let par = mass_spring_core::Parallelism::Sequential;
-    let mut grid = mass_spring_core::macro_links::ContactGrid::new();
-    let mut broken = Vec::new();
-    let mut s = file.build::<V>(name).unwrap();
-    let stable =
-        mass_spring_core::stability::predict(&s.model, 1.0 / s.sample_rate, s.integrator).stable;
-    (
-        (0..1000).all(|_| s.step(&mut grid, &par, &mut broken).finite),
-        stable,
-    )
+/// Whether a scene, run through the plugin, is predicted stable and stays finite (no divergence)
+/// over 1000 steps.
+fn runs<V: bevy_mass_spring_physics::PhysicsVector>(file: &SceneFile, name: &str) -> (bool, bool) {
+    let mut s = mass_spring_scene::HeadlessScene::<V>::new(file, name, 1).unwrap();
+    let ran = s.run(1000);
+    let diverged = s.drain::<bevy_mass_spring_physics::SimulationDiverged>();
+    let stable = s.solver().stability().unwrap().stable;
+    let finite = s
+        .states()
+        .all(|st| st.is_some_and(|st| st.position.is_finite()));
+    (ran == 1000 && diverged.is_empty() && finite, stable)
 }

@@ -1,4 +1,4 @@
-//! Inter-particle contacts: the seed's fully connected conditional link — every pair of masses
+//! Inter-particle contacts: the course notes' fully connected conditional link — every pair of masses
 //! with a radius interacts through a spring-damper of rest length `r_i + r_j` while
 //! `d < r_i + r_j` — made `O(n)` by a uniform grid stored as a spatial hash.
 //!
@@ -16,7 +16,7 @@ use crate::vector::Vector;
 pub struct ContactLaw {
     /// `k`, N/m.
     pub stiffness: f32,
-    /// `z`, N·s/m, on the full relative velocity (as the seed's spring-damper).
+    /// `z`, N·s/m, on the full relative velocity (as the course notes' spring-damper).
     pub damping: f32,
 }
 

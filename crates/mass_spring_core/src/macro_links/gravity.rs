@@ -1,16 +1,17 @@
-//! Uniform gravity: adds `m g` to every mobile mass.
+//! Uniform gravity: adds the weight `m g` to every mobile mass of the macro-link's groups.
 
+use crate::macro_links::feels;
 use crate::model::MassTable;
 use crate::parallel::Parallelism;
 use crate::vector::Vector;
 
-/// Adds the weight `m g` of every mobile mass to its force (fixed points are skipped).
-pub fn apply_gravity<V: Vector>(masses: &mut MassTable<V>, g: V, par: &Parallelism) {
-    let mass = &masses.mass;
+/// Adds the weight `m g` of every mobile mass in `mask`'s groups to its force (fixed points are
+/// skipped).
+pub fn apply_gravity<V: Vector>(masses: &mut MassTable<V>, g: V, mask: u32, par: &Parallelism) {
+    let (mass, inv_mass, groups) = (&masses.mass, &masses.inv_mass, &masses.groups);
     par.for_each(&mut masses.force, |i, f| {
-        let m = mass[i];
-        if m.is_finite() {
-            *f += g * m;
+        if feels(inv_mass[i], groups[i], mask) {
+            *f += g * mass[i];
         }
     });
 }

@@ -1,4 +1,4 @@
-//! Macro-links: one link acting on many masses at once (the seed's recommended way to apply
+//! Macro-links: one link acting on many masses at once (the course notes' recommended way to apply
 //! gravity, rather than wiring it into the integrator: an isolated particle feels nothing unless a
 //! macro-link acts on it). Each is a function over the mass table; every one but gravity takes a
 //! group mask, and acts on the mobile masses whose groups intersect it.

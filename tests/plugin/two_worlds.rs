@@ -1,11 +1,9 @@
 //! Two worlds in one App (1D and 2D): each solver simulates only its own links, and with
 //! `DivergencePolicy::Freeze` a diverging world stops while the other runs on, unchanged.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 /// An oscillator in each world: 1D at `ka_1d`, 2D at `ka_2d` (along x), undamped, displaced 0.1.
 fn two_oscillators(ka_1d: f32, ka_2d: f32) -> (App, [Entity; 2], [Entity; 2]) {
@@ -134,7 +132,7 @@ fn a_one_pass_world_beside_a_four_pass_world_is_still_watched() {
 fn chain_positions(plugin: MassSpringPlugin<Vec2>, steps: u32) -> (Vec<Vec2>, f32) {
     let mut app = App::new();
     app.add_plugins((MinimalPlugins, plugin))
-        .insert_resource(Gravity(Vec2::new(0.0, -9.81)));
+        .insert_resource(Gravity::new(Vec2::new(0.0, -9.81)));
     let mut previous = spawn(&mut app, PMat::fixed(Vec2::ZERO));
     let mut masses = Vec::new();
     for i in 1..=6 {
@@ -202,13 +200,13 @@ fn substeps_beside_a_base_rate_world() {
     #[derive(Resource, Default)]
     struct Substeps(Vec<f64>);
     app.init_resource::<Substeps>().add_systems(
-        MassSpringSchedule,
+        MassSpringSubstepSchedule,
         (move |solver: Res<MassSpringSolver<Vec2>>, mut out: ResMut<Substeps>| {
             if let Some(s) = solver.state(b2) {
                 out.0.push(f64::from(s.position.x));
             }
         })
-        .after(MassSpringSystems::Integrate),
+        .after(MassSpringSubstepSystems::Integrate),
     );
     run_until(&mut app, 300);
     let diverged = collected::<SimulationDiverged>(&app);

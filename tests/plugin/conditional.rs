@@ -1,11 +1,9 @@
-//! Conditional links (the seed's "liaisons conditionnelles"): a law with an activity test.
+//! Conditional links (the course notes' "liaisons conditionnelles"): a law with an activity test.
 //! The test switches the link on and off at its threshold, both ways, and activity is visible.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 /// (link active at this step, distance between the ends when the force was computed)
 #[derive(Resource, Default)]
@@ -31,10 +29,10 @@ fn run(
 ) -> Vec<(bool, f32)> {
     let mut app = headless_app::<f32>(1000.0, 1);
     app.init_resource::<Activity>().add_systems(
-        MassSpringSchedule,
+        MassSpringSubstepSchedule,
         record
-            .after(MassSpringSystems::Links)
-            .before(MassSpringSystems::Integrate),
+            .after(MassSpringSubstepSystems::Links)
+            .before(MassSpringSubstepSystems::Integrate),
     );
     let wall = spawn(&mut app, PMat::fixed(0.0_f32));
     let ball = spawn(&mut app, PMat::particle(1.0, start).with_velocity(velocity));
@@ -51,7 +49,7 @@ fn transitions(log: &[(bool, f32)]) -> (usize, usize) {
 
 #[test]
 fn contact_link_acts_only_below_its_threshold() {
-    // A ball flies at a wall; the contact (a stiff spring-damper, the seed's "butée") acts only
+    // A ball flies at a wall; the contact (a stiff spring-damper, the course notes' "butée") acts only
     // while closer than 1: it switches on at impact and off when the ball leaves.
     let log = run(
         |w, b| {

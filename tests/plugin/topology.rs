@@ -1,11 +1,9 @@
 //! Spawning or despawning takes effect at the next step; despawning a PMat removes its links;
 //! component edits teleport or drive a mass; bad input is reported, never a panic or a NaN.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 fn errors(app: &App) -> Vec<ModelError> {
     collected::<ModelError>(app)
@@ -39,7 +37,7 @@ fn despawning_a_pmat_removes_its_links() {
     let ab = spawn(&mut app, Link::spring_damper(a, b));
     let bc = spawn(&mut app, Link::spring_damper(b, c));
     let ac = spawn(&mut app, Link::spring(a, c));
-    app.insert_resource(Gravity(Vec3::NEG_Y * 9.81));
+    app.insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     run_until(&mut app, 50);
     assert_eq!(
         app.world()
@@ -106,7 +104,7 @@ fn writing_a_component_teleports_a_mass() {
 fn bad_input_is_reported_and_the_rest_simulates() {
     let mut app = headless_app::<Vec3>(1000.0, 1);
     collect_messages::<ModelError>(&mut app);
-    app.insert_resource(Gravity(Vec3::NEG_Y * 9.81));
+    app.insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     let anchor = spawn(&mut app, PMat::fixed(Vec3::ZERO));
     let negative = spawn(&mut app, PMat::particle(-1.0, Vec3::X));
     let nan = spawn(&mut app, PMat::particle(1.0, Vec3::new(f32::NAN, 0.0, 0.0)));

@@ -1,11 +1,9 @@
 //! Divergence diagnosis: a model tuned past the limit is stopped within 50 steps with the cause
-//! in the seed's terms, and no NaN ever reaches a component or a `Transform`.
+//! in the course notes' terms, and no NaN ever reaches a component or a `Transform`.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 /// A mass on a spring-damper to a fixed point, displaced by 0.1 from rest.
 fn oscillator(ka: f32, za: f32, policy: DivergencePolicy) -> (App, Entity) {
@@ -56,7 +54,7 @@ fn too_stiff_is_diagnosed_within_50_steps() {
 
 #[test]
 fn too_viscous_is_diagnosed_within_50_steps() {
-    // Za = 2.5 > 2: a real root r ≈ -1.5, the seed's "explodes at once".
+    // Za = 2.5 > 2: a real root r ≈ -1.5, the course notes' "explodes at once".
     let (mut app, _) = oscillator(0.01, 2.5, DivergencePolicy::Pause);
     let d = diagnosis(&mut app);
     assert_eq!(d.cause, DivergenceCause::TooViscous);
@@ -116,7 +114,7 @@ fn a_stable_model_near_its_limit_is_not_flagged() {
     // Ka = 3.9, Za = 0: marginal but bounded; a falling, swinging chain has growing but
     // non-geometric energy. Neither is a runaway.
     let (mut app, _) = oscillator(3.9, 0.0, DivergencePolicy::Pause);
-    app.insert_resource(Gravity(Vec3::NEG_Y * 9.81));
+    app.insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     run_until(&mut app, 5000);
     assert!(collected::<SimulationDiverged>(&app).is_empty());
 }

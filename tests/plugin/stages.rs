@@ -1,10 +1,8 @@
 //! Stage order: a user system placed between two sets sees the state of that point of the step.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 #[derive(Resource, Default)]
 struct Seen {
@@ -29,18 +27,25 @@ fn probe(
 
 #[test]
 fn systems_between_sets_see_each_stage() {
+    use MassSpringSubstepSystems::*;
     use MassSpringSystems::*;
     let (fe, k, m, g) = (1000.0_f32, 50.0_f32, 2.0_f32, -9.81_f32);
     let mut app = headless_app::<f32>(fe, 1);
-    app.insert_resource(Gravity(g)).init_resource::<Seen>();
+    app.insert_resource(Gravity::new(g)).init_resource::<Seen>();
+    // Once per step around the substeps, once per pass between the stages of a pass.
     app.add_systems(
         MassSpringSchedule,
         (
-            probe("after SyncIn").after(SyncIn).before(MacroLinks),
+            probe("after SyncIn").after(SyncIn).before(Substeps),
+            probe("after Writeback").after(Writeback),
+        ),
+    )
+    .add_systems(
+        MassSpringSubstepSchedule,
+        (
             probe("after MacroLinks").after(MacroLinks).before(Links),
             probe("after Links").after(Links).before(Integrate),
             probe("after Integrate").after(Integrate).before(Topology),
-            probe("after Writeback").after(Writeback),
         )
             .chain(),
     );
@@ -67,7 +72,7 @@ fn systems_between_sets_see_each_stage() {
         ]
     );
     let x0 = 1.25_f32;
-    // SyncIn: state copied in, forces cleared.
+    // SyncIn: state copied in; no force yet.
     assert_eq!(*first[0], ("after SyncIn", 0.0, x0, x0));
     // MacroLinks: the weight only.
     assert_eq!(first[1].1, m * g);

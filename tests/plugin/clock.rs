@@ -1,14 +1,12 @@
 //! The sample rate is first-class: exactly `Fe` steps per simulated second whatever the frame
 //! rate, a cap on steps per frame that reports falling behind, pause and single-step.
 
-mod common;
-
 use std::time::Duration;
 
+use crate::common::*;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 fn app_in_update(fe: f32, frame: Duration) -> App {
     let mut app = App::new();

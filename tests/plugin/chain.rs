@@ -1,10 +1,8 @@
 //! A fixed–fixed chain of n = 7 masses: its lowest mode oscillates at
 //! `ω_1 = 2 sqrt(k/m) sin(π / (2(n+1)))`, warped by LeapFrog to `ω_d = (2/h) asin(ω_1 h / 2)`.
 
-mod common;
-
+use crate::common::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 #[test]
 fn lowest_mode_of_a_fixed_fixed_chain() {

@@ -1,12 +1,10 @@
 //! Physical (`k`, `z`) or algorithmic (`Ka`, `Za`) parameters: `k = Ka m / h²`, `z = Za m / h`
-//! with `h = 1/Fe` and `m` the mobile end's mass (the seed's `k = Ka*m*h^2` is a typo).
+//! with `h = 1/Fe` and `m` the mobile end's mass (the course notes' `k = Ka*m*h^2` is a typo).
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::mass_spring_core::LinkLaw;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 fn law(app: &App) -> LinkLaw {
     app.world()

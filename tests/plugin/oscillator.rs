@@ -1,11 +1,9 @@
 //! One mass on a spring to a fixed point: the measured period is LeapFrog's exact discrete
 //! period, `cos(ω_d h) = 1 - Ka/2` (frequency warping), not the continuous `2π sqrt(m/k)`.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 /// Displacement 0.2 from rest: at Ka = 3 the discrete amplitude is 0.2 / cos(ω_d h / 2) = 0.4,
 /// short of the anchor (the 1D spring acts on the distance |x_b - x_a|).

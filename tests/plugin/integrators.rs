@@ -1,13 +1,11 @@
 //! Every integrator runs through the ECS stages (multi-pass schemes run the schedule once per
 //! force evaluation) and gives the very bits of the core solver stepping the same model.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_mass_spring::mass_spring_core::{Integrator, LinkLaw, Model, Parallelism};
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 const FE: f32 = 1000.0;
 const K: f32 = 4000.0;
@@ -31,7 +29,7 @@ fn plugin_run(integrator: Integrator, n: u64) -> Vec<(Vec2, Vec2)> {
             .integrator(integrator),
     ))
     .insert_resource(TimeUpdateStrategy::ManualDuration(FRAME))
-    .insert_resource(Gravity(Vec2::new(0.0, -9.81)));
+    .insert_resource(Gravity::new(Vec2::new(0.0, -9.81)));
     let ids: Vec<Entity> = start()
         .iter()
         .enumerate()

@@ -1,11 +1,9 @@
-//! A model need not have links (the seed: a model of PMats alone must simulate), and an empty
+//! A model need not have links (theory.md §1: a model of PMats alone must simulate), and an empty
 //! one must not crash; fixed points never move; a particle with no macro-link feels nothing.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 #[test]
 fn empty_world_simulates_10k_steps() {
@@ -52,7 +50,7 @@ fn pmat_only_world_simulates_10k_steps() {
 #[test]
 fn fixed_points_stay_put_under_gravity_and_links() {
     let mut app = headless_app::<Vec3>(1000.0, 1);
-    app.insert_resource(Gravity(Vec3::NEG_Y * 9.81));
+    app.insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     let left = spawn(&mut app, PMat::fixed(Vec3::new(-1.0, 0.0, 0.0)));
     let right = spawn(&mut app, PMat::fixed(Vec3::new(1.0, 0.0, 0.0)));
     let bob = spawn(&mut app, PMat::particle(1.0, Vec3::ZERO));

@@ -1,11 +1,10 @@
 //! Rupture links: a bar pulled at a known rate breaks at the step where its length (or force)
 //! first passes the threshold, the event fires once, and the rest of the model keeps going.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 const PULL_SPEED: f64 = 1.0; // m/s
 const FE: f32 = 1000.0;
@@ -56,14 +55,12 @@ fn bar_app(link: impl Fn(Entity, Entity) -> Link) -> (App, Entity, Entity) {
         link: bar,
         seen: Vec::new(),
     })
+    .add_systems(MassSpringSchedule, pull.before(MassSpringSystems::SyncIn))
     .add_systems(
-        MassSpringSchedule,
-        (
-            pull.before(MassSpringSystems::SyncIn),
-            watch
-                .after(MassSpringSystems::Links)
-                .before(MassSpringSystems::Integrate),
-        ),
+        MassSpringSubstepSchedule,
+        watch
+            .after(MassSpringSubstepSystems::Links)
+            .before(MassSpringSubstepSystems::Integrate),
     );
     (app, bar, ball)
 }
@@ -132,7 +129,7 @@ fn a_pulled_chain_breaks_at_its_most_stressed_link() {
     // A hanging chain of rupture links: the top link carries the most weight and goes first.
     let mut app = headless_app::<Vec2>(1000.0, 1);
     collect_messages::<LinkBroken>(&mut app);
-    app.insert_resource(Gravity(Vec2::new(0.0, -9.81)));
+    app.insert_resource(Gravity::new(Vec2::new(0.0, -9.81)));
     let mut chain = vec![spawn(&mut app, PMat::fixed(Vec2::ZERO))];
     let mut links = Vec::new();
     for i in 1..=6 {
@@ -158,4 +155,64 @@ fn a_pulled_chain_breaks_at_its_most_stressed_link() {
         broken.iter().all(|b| b.link != links[5]),
         "the bottom one holds"
     );
+}
+
+/// A 1D chain flung apart, its links breaking one after the other (each at its own length),
+/// run at `Fe × substeps` for `steps` clock steps: the positions and, per broken link, the
+/// clock step it broke at.
+fn flung_chain(plugin: MassSpringPlugin1d, steps: u64) -> (Vec<u32>, Vec<(Entity, u64)>) {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, plugin.headless(1)))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(FRAME));
+    collect_messages::<LinkBroken>(&mut app);
+    let masses: Vec<Entity> = (0..8)
+        .map(|i| {
+            let x = i as f32;
+            spawn(&mut app, PMat::particle(1.0, x).with_velocity(x))
+        })
+        .collect();
+    let links: Vec<Entity> = masses
+        .windows(2)
+        .enumerate()
+        .map(|(i, m)| {
+            let link = Link::spring_damper(m[0], m[1])
+                .stiffness(30.0)
+                .damping(0.05)
+                .break_distance(1.05 + 0.013 * i as f32);
+            spawn(&mut app, link)
+        })
+        .collect();
+    run_until(&mut app, steps);
+    let positions = masses
+        .iter()
+        .map(|&m| app.world().get::<PMat<f32>>(m).unwrap().position.to_bits())
+        .collect();
+    let broken = collected::<LinkBroken>(&app)
+        .iter()
+        .map(|b| (b.link, b.step))
+        .collect();
+    assert!(
+        links
+            .iter()
+            .all(|l| app.world().get::<Link>(*l).unwrap().broken)
+    );
+    (positions, broken)
+}
+
+#[test]
+fn ruptures_are_decided_every_substep() {
+    // 4 substeps at 1000 Hz = 4000 Hz, to the bit, ruptures included: a link that passes its
+    // length in the second substep of a clock step breaks then, not at the clock step's end.
+    let (sub, broken_sub) = flung_chain(
+        MassSpringPlugin1d::default()
+            .sample_rate(1000.0)
+            .substeps(4),
+        400,
+    );
+    let (full, broken_full) = flung_chain(MassSpringPlugin1d::default().sample_rate(4000.0), 1600);
+    assert_eq!(sub, full);
+    assert_eq!(broken_sub.len(), 7);
+    // The same links break, in the same order, and in the same clock step (4 fine steps each).
+    let in_clock_steps: Vec<(Entity, u64)> = broken_full.iter().map(|&(l, s)| (l, s / 4)).collect();
+    assert_eq!(broken_sub, in_clock_steps);
 }

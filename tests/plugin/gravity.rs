@@ -1,11 +1,9 @@
 //! Gravity is a macro-link (a resource): free fall follows LeapFrog's exact discrete solution,
 //! and a damped rope between two fixed points settles with no net force on any particle.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 /// Heights of a ball dropped from rest under gravity, after each step.
 fn free_fall(integrator: Integrator, fe: f32) -> Vec<f64> {
@@ -18,7 +16,7 @@ fn free_fall(integrator: Integrator, fe: f32) -> Vec<f64> {
             .integrator(integrator),
     ))
     .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(FRAME))
-    .insert_resource(Gravity(Vec2::new(0.0, -9.81)));
+    .insert_resource(Gravity::new(Vec2::new(0.0, -9.81)));
     let ball = spawn(&mut app, PMat::particle(0.5, Vec2::ZERO));
     trace::<Vec2>(&mut app, ball);
     run_until(&mut app, 200);
@@ -56,6 +54,40 @@ fn free_fall_is_exact_with_leapfrog_and_offset_by_o_h_with_symplectic_euler() {
 }
 
 #[test]
+fn gravity_acts_on_its_groups_only() {
+    // The course notes' "gravity on M1…M2": group 1 falls (exactly, under LeapFrog), group 2
+    // and a mass in both groups' complement float.
+    let (fe, g) = (100.0_f32, 9.81_f64);
+    let mut app = headless_app::<Vec2>(fe, 1);
+    app.insert_resource(Gravity::new(Vec2::new(0.0, -9.81)).with_groups(0b01));
+    let falls = spawn(
+        &mut app,
+        (PMat::particle(2.0, Vec2::ZERO), MacroLinkGroups(0b01)),
+    );
+    let floats = spawn(
+        &mut app,
+        (PMat::particle(2.0, Vec2::X), MacroLinkGroups(0b10)),
+    );
+    let both = spawn(
+        &mut app,
+        (PMat::particle(1.0, Vec2::Y), MacroLinkGroups(0b11)),
+    );
+    run_until(&mut app, 100);
+    let y = |e: Entity| f64::from(app.world().get::<PMat<Vec2>>(e).unwrap().position.y);
+    let t = steps(&app) as f64 / f64::from(fe);
+    assert!((y(falls) + g * t * t / 2.0).abs() < 1e-4, "{}", y(falls));
+    assert!(
+        (y(both) - 1.0 + g * t * t / 2.0).abs() < 1e-4,
+        "{}",
+        y(both)
+    );
+    assert_eq!(
+        app.world().get::<PMat<Vec2>>(floats).unwrap().position,
+        Vec2::X
+    );
+}
+
+#[test]
 fn no_gravity_resource_no_force() {
     let mut app = headless_app::<Vec3>(1000.0, 1);
     let ball = spawn(&mut app, PMat::particle(1.0, Vec3::ONE));
@@ -65,7 +97,7 @@ fn no_gravity_resource_no_force() {
         Vec3::ONE
     );
     // Switching it on then off again.
-    app.insert_resource(Gravity(Vec3::NEG_Y * 9.81));
+    app.insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     run_until(&mut app, 1000);
     let y = app.world().get::<PMat<Vec3>>(ball).unwrap().position.y;
     assert!(y < 1.0);
@@ -93,16 +125,16 @@ fn read_forces(
 
 #[test]
 fn damped_rope_settles_with_zero_net_force() {
-    // The seed's corde: 2 fixed points, 7 particles, 8 spring-dampers, under gravity.
+    // The course notes' corde: 2 fixed points, 7 particles, 8 spring-dampers, under gravity.
     let g = 9.81;
     let mut app = headless_app::<Vec3>(100.0, 1);
-    app.insert_resource(Gravity(Vec3::NEG_Y * g))
+    app.insert_resource(Gravity::new(Vec3::NEG_Y * g))
         .init_resource::<NetForces>()
         .add_systems(
-            MassSpringSchedule,
+            MassSpringSubstepSchedule,
             read_forces
-                .after(MassSpringSystems::Links)
-                .before(MassSpringSystems::Integrate),
+                .after(MassSpringSubstepSystems::Links)
+                .before(MassSpringSubstepSystems::Integrate),
         );
     let mut chain = vec![spawn(&mut app, PMat::fixed(Vec3::ZERO))];
     for i in 1..=7 {

@@ -1,11 +1,9 @@
 //! Newton's third law by construction: two free masses and a spring-damper keep their total
 //! momentum (to rounding), however they oscillate.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 #[test]
 fn two_free_masses_conserve_momentum() {

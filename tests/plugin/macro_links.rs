@@ -1,17 +1,15 @@
 //! Macro-links as resources — drag, wind, ground, contacts — and one-ended external forces, each
 //! checked against the number the physics predicts.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 #[test]
 fn terminal_velocity_under_gravity_and_drag_is_m_g_over_c() {
     let (m, g, c) = (2.0_f32, 9.81_f32, 4.0_f32);
     let mut app = headless_app::<Vec2>(1000.0, 1);
-    app.insert_resource(Gravity(Vec2::new(0.0, -g)))
+    app.insert_resource(Gravity::new(Vec2::new(0.0, -g)))
         .insert_resource(Drag::new(c));
     let ball = spawn(&mut app, PMat::particle(m, Vec2::ZERO));
     run_until(&mut app, 10_000); // 20 time constants m / c
@@ -79,10 +77,10 @@ fn surface_wind_pushes_along_the_normal_with_the_area() {
     let mut wind = Wind::constant(Vec3::new(0.0, 0.0, 2.0), 0.5);
     wind.surfaces = true;
     app.insert_resource(wind).add_systems(
-        MassSpringSchedule,
+        MassSpringSubstepSchedule,
         sum_forces
-            .after(MassSpringSystems::MacroLinks)
-            .before(MassSpringSystems::Links),
+            .after(MassSpringSubstepSystems::MacroLinks)
+            .before(MassSpringSubstepSystems::Links),
     );
     // A right triangle of area 0.5 facing the wind (normal +z), and one edge-on (normal +x).
     let facing = [Vec3::ZERO, Vec3::X, Vec3::Y].map(|p| spawn(&mut app, PMat::particle(1.0, p)));
@@ -109,7 +107,7 @@ fn surface_wind_pushes_along_the_normal_with_the_area() {
 fn a_dropped_particle_rests_at_the_static_penetration() {
     let (m, g, k, r) = (1.5_f32, 9.81_f32, 1e4_f32, 0.1_f32);
     let mut app = headless_app::<Vec2>(1000.0, 1);
-    app.insert_resource(Gravity(Vec2::new(0.0, -g)))
+    app.insert_resource(Gravity::new(Vec2::new(0.0, -g)))
         .insert_resource(Ground::<Vec2>::floor(0.0, k, 30.0));
     let ball = spawn(
         &mut app,
@@ -135,7 +133,7 @@ fn ground_friction_stops_a_sliding_mass() {
     // Coulomb: a mass sliding at v0 stops after v0² / (2 μ g).
     let (g, mu, v0) = (9.81_f32, 0.5_f32, 2.0_f32);
     let mut app = headless_app::<Vec2>(1000.0, 1);
-    app.insert_resource(Gravity(Vec2::new(0.0, -g)))
+    app.insert_resource(Gravity::new(Vec2::new(0.0, -g)))
         .insert_resource(Ground::<Vec2>::floor(0.0, 1e5, 200.0).with_friction(mu));
     let r = 0.05;
     let rest = r - 1.0 * g / 1e5;

@@ -1,17 +1,15 @@
 //! Parallel and deterministic: the state after 500 steps has the same hash on 1 and 2 threads,
 //! on a model large enough that the stages really split across threads.
 
-mod common;
-
+use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::mass_spring_core::parallel::MIN_PARALLEL_LEN;
 use bevy_mass_spring::prelude::*;
-use common::*;
 
 /// A 130 × 130 cloth pinned along its top edge, under gravity.
 fn cloth(threads: usize) -> App {
     let mut app = headless_app::<Vec3>(1000.0, threads);
-    app.insert_resource(Gravity(Vec3::NEG_Y * 9.81));
+    app.insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     let n = 130;
     let mut ids = Vec::new();
     for j in 0..n {

@@ -1,0 +1,330 @@
+//! A parsed file checked for one dimension: names resolved, every value finite and in range,
+//! every combination meaningful. What it yields is the world's settings — sample rate,
+//! integrator, substeps and the macro-link resources themselves; the masses and links become
+//! components in [`SceneFile::spawn`](crate::SceneFile::spawn), and the plugin turns those into
+//! laws (one conversion, the same as for a game's own components).
+
+use std::collections::HashMap;
+
+use bevy_mass_spring_physics::{
+    Contacts, Drag, Gravity, Ground, Gust, Integrator, PhysicsVector, Plane, Wind,
+};
+
+use crate::coords::Coords;
+use crate::error::SceneError;
+use crate::format::{LinkEntry, MassEntry, SceneFile};
+
+/// What a scene gives the world of its dimension besides its entities.
+#[derive(Clone)]
+pub struct WorldSettings<V: PhysicsVector> {
+    /// `Fe`, clock steps per simulated second.
+    pub sample_rate: f32,
+    /// The integrator.
+    pub integrator: Integrator,
+    /// Steps per clock step (at least 1).
+    pub substeps: u32,
+    /// Gravity, if any.
+    pub gravity: Option<Gravity<V>>,
+    /// Drag, if any.
+    pub drag: Option<Drag>,
+    /// Wind on the masses, if any.
+    pub wind: Option<Wind<V>>,
+    /// Inter-particle contacts, if any.
+    pub contacts: Option<Contacts>,
+    /// Ground planes, if any.
+    pub ground: Option<Ground<V>>,
+}
+
+/// Checks one file, naming it in every error.
+struct Checker<'a> {
+    file: &'a str,
+}
+
+impl Checker<'_> {
+    fn error(&self, message: impl Into<String>) -> SceneError {
+        SceneError::at(self.file, message)
+    }
+
+    fn vector<V: PhysicsVector>(&self, what: &str, c: &Coords) -> Result<V, SceneError> {
+        if c.0.len() != V::DIM {
+            return Err(self.error(format!(
+                "{what}: {} numbers for a {}D scene",
+                c.0.len(),
+                V::DIM
+            )));
+        }
+        if c.0.iter().any(|v| !v.is_finite()) {
+            return Err(self.error(format!("{what}: {:?} is not finite", c.0)));
+        }
+        Ok(crate::spawn::vector(c))
+    }
+
+    fn non_negative(&self, what: &str, v: Option<f32>) -> Result<(), SceneError> {
+        match v {
+            Some(x) if !(x.is_finite() && x >= 0.0) => {
+                Err(self.error(format!("{what} = {x}: must be finite and >= 0")))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn finite(&self, what: &str, v: f32) -> Result<(), SceneError> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.error(format!("{what} = {v}: not finite")))
+        }
+    }
+
+    fn mass<V: PhysicsVector>(&self, k: usize, m: &MassEntry) -> Result<(), SceneError> {
+        let what = format!("mass \"{}\" (#{k})", m.name);
+        self.vector::<V>(&format!("{what} position"), &m.position)?;
+        if let Some(v) = &m.velocity {
+            self.vector::<V>(&format!("{what} velocity"), v)?;
+        }
+        let mass = m.mass.unwrap_or(1.0);
+        if !m.fixed && !(mass.is_finite() && mass > 0.0) {
+            return Err(self.error(format!(
+                "{what}: mass {mass} (must be finite and > 0; use fixed: true for an immobile point)"
+            )));
+        }
+        self.non_negative(&format!("{what} radius"), m.radius)
+    }
+
+    fn link(
+        &self,
+        k: usize,
+        l: &LinkEntry,
+        names: &HashMap<&str, usize>,
+    ) -> Result<(), SceneError> {
+        let what = format!("link #{k} (\"{}\" – \"{}\")", l.a, l.b);
+        for end in [&l.a, &l.b] {
+            if !names.contains_key(end.as_str()) {
+                return Err(self.error(format!("{what}: no mass named \"{end}\"")));
+            }
+        }
+        if l.a == l.b {
+            return Err(self.error(format!("{what}: a link from a mass to itself")));
+        }
+        let count = |v: &[bool]| v.iter().filter(|&&b| b).count();
+        let stiffness = [l.stiffness.is_some(), l.ka.is_some(), l.frequency.is_some()];
+        let damping = [
+            l.damping.is_some(),
+            l.za.is_some(),
+            l.damping_ratio.is_some(),
+        ];
+        if count(&stiffness) > 1 || count(&damping) > 1 {
+            return Err(self.error(format!(
+                "{what}: give one of stiffness, ka, frequency (and one of damping, za, damping_ratio)"
+            )));
+        }
+        let shapes = [
+            l.power.is_some(),
+            l.piecewise.is_some(),
+            l.attractor.is_some(),
+        ];
+        if count(&shapes) > 1 {
+            return Err(self.error(format!(
+                "{what}: power, piecewise and attractor are different laws: give one"
+            )));
+        }
+        let conditions = [
+            l.active_below.is_some(),
+            l.active_above.is_some(),
+            l.tension_only,
+        ];
+        if count(&conditions) > 1 {
+            return Err(self.error(format!(
+                "{what}: active_below, active_above and tension_only together"
+            )));
+        }
+        let elastic = count(&stiffness) > 0 || l.attractor.is_some();
+        if !elastic && count(&damping) == 0 {
+            return Err(self.error(format!(
+                "{what}: neither stiffness (ka, frequency) nor damping (za, damping_ratio)"
+            )));
+        }
+        if l.attractor.is_some() && count(&stiffness) > 0 {
+            return Err(self.error(format!(
+                "{what}: an attractor has a strength, not a stiffness"
+            )));
+        }
+        if l.damping_ratio.is_some() && count(&stiffness) == 0 {
+            return Err(self.error(format!(
+                "{what}: damping_ratio needs a stiffness to be a ratio of"
+            )));
+        }
+        let piecewise = l.piecewise.map(|p| (p.knee, p.stiffness_beyond));
+        for (name, v) in [
+            ("stiffness", l.stiffness),
+            ("damping", l.damping),
+            ("ka", l.ka),
+            ("za", l.za),
+            ("frequency", l.frequency),
+            ("damping_ratio", l.damping_ratio),
+            ("power", l.power),
+            ("piecewise knee", piecewise.map(|p| p.0)),
+            ("piecewise stiffness_beyond", piecewise.map(|p| p.1)),
+            (
+                "attractor limit_distance",
+                l.attractor.map(|a| a.limit_distance),
+            ),
+            ("rest_length", l.rest_length),
+            ("active_below", l.active_below),
+            ("active_above", l.active_above),
+            ("break_distance", l.break_distance),
+            ("break_force", l.break_force),
+        ] {
+            self.non_negative(&format!("{what} {name}"), v)?;
+        }
+        if l.power == Some(0.0) {
+            return Err(self.error(format!("{what}: power = 0 (the exponent must be > 0)")));
+        }
+        if let Some(a) = l.attractor {
+            self.finite(&format!("{what} attractor strength"), a.strength)?;
+        }
+        if l.despawn_on_break && l.break_distance.is_none() && l.break_force.is_none() {
+            return Err(self.error(format!(
+                "{what}: despawn_on_break without break_distance or break_force"
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl SceneFile {
+    /// The same scene with its builders expanded into plain masses and links.
+    pub fn expanded(&self) -> SceneFile {
+        let mut out = self.clone();
+        out.builders.clear();
+        for b in &self.builders {
+            let (masses, links) = b.expand();
+            out.masses.extend(masses);
+            out.links.extend(links);
+        }
+        out
+    }
+
+    /// Validates the file for dimension `V` (whose `DIM` must be `dimension`): every mass and
+    /// link, and the world's settings, which it returns.
+    pub fn validate<V: PhysicsVector>(&self, file: &str) -> Result<WorldSettings<V>, SceneError> {
+        let check = Checker { file };
+        if self.dimension as usize != V::DIM {
+            return Err(check.error(format!("dimension {} (must be 1, 2 or 3)", self.dimension)));
+        }
+        let fe = self.sample_rate;
+        if !(fe.is_finite() && fe > 0.0) {
+            return Err(check.error(format!("sample_rate = {fe}: must be > 0")));
+        }
+        if self.substeps == 0 {
+            return Err(check.error("substeps = 0: must be at least 1"));
+        }
+        let integrator = Integrator::from_name(&self.integrator).ok_or_else(|| {
+            let known: Vec<&str> = Integrator::ALL.iter().map(|i| i.name()).collect();
+            check.error(format!(
+                "unknown integrator \"{}\" (one of {})",
+                self.integrator,
+                known.join(", ")
+            ))
+        })?;
+        let file = self.expanded();
+        let mut names = HashMap::new();
+        for (k, m) in file.masses.iter().enumerate() {
+            if names.insert(m.name.as_str(), k).is_some() {
+                return Err(check.error(format!(
+                    "mass \"{}\" (#{k}): the name is used twice",
+                    m.name
+                )));
+            }
+            check.mass::<V>(k, m)?;
+        }
+        for (k, l) in file.links.iter().enumerate() {
+            check.link(k, l, &names)?;
+        }
+        self.settings(&check, integrator)
+    }
+
+    /// The macro-links and the clock's settings, checked.
+    fn settings<V: PhysicsVector>(
+        &self,
+        check: &Checker,
+        integrator: Integrator,
+    ) -> Result<WorldSettings<V>, SceneError> {
+        let groups = |g: Option<u32>| g.unwrap_or(u32::MAX);
+        let gravity = match &self.gravity {
+            Some(g) => {
+                let g = Gravity::new(check.vector("gravity", g)?);
+                Some(g.with_groups(groups(self.gravity_groups)))
+            }
+            None => None,
+        };
+        check.non_negative("drag", self.drag)?;
+        let drag = self.drag.map(|c| Drag {
+            coefficient: c,
+            groups: groups(self.drag_groups),
+        });
+        let wind = match &self.wind {
+            Some(w) => {
+                check.non_negative("wind coefficient", Some(w.coefficient))?;
+                let mut wind =
+                    Wind::constant(check.vector("wind velocity", &w.velocity)?, w.coefficient);
+                if let Some(g) = w.gust {
+                    check.finite("wind gust amplitude", g.amplitude)?;
+                    check.non_negative("wind gust period", Some(g.period))?;
+                    wind.gust = Some(Gust {
+                        amplitude: g.amplitude,
+                        period: g.period,
+                    });
+                }
+                wind.groups = groups(w.groups);
+                Some(wind)
+            }
+            None => None,
+        };
+        let contacts = match self.contacts {
+            Some(c) => {
+                check.non_negative("contacts stiffness", Some(c.stiffness))?;
+                check.non_negative("contacts damping", Some(c.damping))?;
+                let mut contacts = Contacts::new(c.stiffness, c.damping);
+                contacts.groups = groups(c.groups);
+                Some(contacts)
+            }
+            None => None,
+        };
+        let ground = match &self.ground {
+            Some(g) => {
+                check.finite("ground height", g.height)?;
+                check.non_negative("ground stiffness", Some(g.stiffness))?;
+                check.non_negative("ground damping", Some(g.damping))?;
+                check.non_negative("ground friction", Some(g.friction))?;
+                let mut ground =
+                    Ground::<V>::floor(g.height, g.stiffness, g.damping).with_friction(g.friction);
+                for (k, p) in g.planes.iter().enumerate() {
+                    let what = format!("ground plane #{k}");
+                    let normal: V = check.vector(&format!("{what} normal"), &p.normal)?;
+                    if normal.length() == 0.0 {
+                        return Err(check.error(format!("{what}: the normal is zero")));
+                    }
+                    check.finite(&format!("{what} offset"), p.offset)?;
+                    ground.planes.push(Plane {
+                        normal,
+                        offset: p.offset,
+                    });
+                }
+                ground.groups = groups(g.groups);
+                Some(ground)
+            }
+            None => None,
+        };
+        Ok(WorldSettings {
+            sample_rate: self.sample_rate,
+            integrator,
+            substeps: self.substeps,
+            gravity,
+            drag,
+            wind,
+            contacts,
+            ground,
+        })
+    }
+}

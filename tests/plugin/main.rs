@@ -1,0 +1,22 @@
+//! The plugin tested headless, as a game runs it: an `App` with `MinimalPlugins`, the plugin,
+//! a manual clock, and the numbers the physics predicts. One test binary, one module per topic
+//! (one link of the bevy stack instead of one per file).
+
+mod common;
+
+mod chain;
+mod clock;
+mod conditional;
+mod determinism;
+mod divergence;
+mod empty_and_free;
+mod gravity;
+mod integrators;
+mod macro_links;
+mod momentum;
+mod oscillator;
+mod parameters;
+mod rupture;
+mod stages;
+mod topology;
+mod two_worlds;
