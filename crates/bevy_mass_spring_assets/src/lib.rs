@@ -19,6 +19,7 @@
 
 use bevy::asset::io::Reader;
 use bevy::asset::{AssetLoader, LoadContext};
+use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 use bevy_mass_spring_physics::{MassSpringClock, MassSpringSolver, PhysicsVector};
 use mass_spring_scene::{SceneError, SceneFile};
@@ -103,16 +104,21 @@ impl<V: PhysicsVector> Plugin for MassSpringScenePlugin<V> {
     }
 }
 
+/// The world a scene configures: its clock and the solver of its dimension.
+#[derive(SystemParam)]
+struct SceneWorld<'w, V: PhysicsVector> {
+    clock: ResMut<'w, MassSpringClock>,
+    solver: ResMut<'w, MassSpringSolver<V>>,
+}
+
 /// Spawns (or respawns) the model of every scene that loaded or changed.
-#[allow(clippy::too_many_arguments)]
 fn spawn_scenes<V: PhysicsVector>(
     mut commands: Commands,
     mut events: MessageReader<AssetEvent<SceneAsset>>,
     assets: Res<Assets<SceneAsset>>,
     roots: Query<(Entity, &MassSpringScene, Option<&Children>)>,
     spawned: Query<(), With<SpawnedByScene>>,
-    mut clock: ResMut<MassSpringClock>,
-    mut solver: ResMut<MassSpringSolver<V>>,
+    mut world: SceneWorld<V>,
     mut errors: MessageWriter<SceneLoadError>,
 ) {
     // A reload may report both `Modified` and `LoadedWithDependencies`: spawn once.
@@ -155,6 +161,6 @@ fn spawn_scenes<V: PhysicsVector>(
                 errors.write(SceneLoadError(e));
             }
         }
-        settings.apply(&mut commands, &mut clock, &mut solver);
+        settings.apply(&mut commands, &mut world.clock, &mut world.solver);
     }
 }

@@ -26,6 +26,7 @@
 //! ```
 
 pub mod clock;
+mod compile;
 pub mod dimension;
 pub mod divergence;
 pub mod errors;
@@ -36,6 +37,11 @@ pub mod plugin;
 pub mod pmat;
 pub mod schedule;
 pub mod solver;
+mod stages;
+mod sync;
+mod topology;
+mod watch;
+mod writeback;
 
 pub use clock::{MassSpringClock, SimulationBehind, StepMode};
 pub use dimension::PhysicsVector;

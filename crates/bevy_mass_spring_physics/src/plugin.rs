@@ -23,10 +23,11 @@ use crate::schedule::{
     MassSpringSchedule, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
     StepSimulation, run_simulation, run_substeps, start_frame,
 };
-use crate::solver::{
-    MassSpringSolver, break_links, clear_forces, distribute_link_forces, in_pass, integrate,
-    substep_ends, sync_in, writeback,
-};
+use crate::solver::MassSpringSolver;
+use crate::stages::{clear_forces, distribute_link_forces, in_pass, integrate, substep_ends};
+use crate::sync::sync_in;
+use crate::topology::break_links;
+use crate::writeback::writeback;
 
 /// The mass-spring physics of one dimension `V` (`f32`, `Vec2` or `Vec3`).
 ///
@@ -125,66 +126,78 @@ impl<V: PhysicsVector> Default for MassSpringPlugin<V> {
 
 impl<V: PhysicsVector> Plugin for MassSpringPlugin<V> {
     fn build(&self, app: &mut App) {
-        // The clock and the schedule are shared by every dimension's plugin.
+        // The clock and the schedules are shared by every dimension's plugin.
         if !app.world().contains_resource::<MassSpringClock>() {
-            if !(self.sample_rate.is_finite() && self.sample_rate > 0.0) {
-                error!(
-                    "mass-spring: sample rate {} is not a positive number; the simulation will not step until MassSpringClock::sample_rate is set",
-                    self.sample_rate
-                );
-            }
-            let mut clock = MassSpringClock::new(self.sample_rate);
-            clock.mode = self.mode;
-            if let Some(cap) = self.max_steps_per_frame {
-                clock.max_steps_per_frame = cap;
-            }
-            let mut step = Schedule::new(MassSpringSchedule);
-            // The stages run one after the other; parallelism lives inside them (rayon).
-            step.set_executor(SingleThreadedExecutor::new());
-            step.configure_sets(
-                (
-                    MassSpringSystems::SyncIn,
-                    MassSpringSystems::Substeps,
-                    MassSpringSystems::Writeback,
-                )
-                    .chain(),
-            );
-            step.add_systems(run_substeps.in_set(MassSpringSystems::Substeps));
-            let mut pass = Schedule::new(MassSpringSubstepSchedule);
-            pass.set_executor(SingleThreadedExecutor::new());
-            pass.configure_sets(
-                (
-                    MassSpringSubstepSystems::ClearForces,
-                    MassSpringSubstepSystems::MacroLinks,
-                    MassSpringSubstepSystems::Links,
-                    MassSpringSubstepSystems::Integrate,
-                    MassSpringSubstepSystems::Topology,
-                )
-                    .chain(),
-            );
-            app.insert_resource(clock)
-                .add_schedule(step)
-                .add_schedule(pass)
-                .add_message::<ModelError>()
-                .add_message::<SimulationBehind>()
-                .add_message::<SimulationDiverged>()
-                .add_message::<LinkBroken>()
-                .add_message::<StabilityWarning>()
-                .register_type::<MassSpringClock>()
-                .register_type::<Link>()
-                .register_type::<Param>()
-                .register_type::<LinkIndex>()
-                .register_type::<Response>()
-                .register_type::<Condition>()
-                .register_type::<Rupture>()
-                .register_type::<OnBreak>()
-                .register_type::<MacroLinkGroups>()
-                .register_type::<Drag>()
-                .register_type::<Contacts>()
-                .register_type::<DivergencePolicy>()
-                .add_systems(First, start_frame)
-                .add_systems(self.schedule, run_simulation.in_set(StepSimulation));
+            self.add_clock_and_schedules(app);
         }
+        self.add_world(app);
+    }
+}
+
+impl<V: PhysicsVector> MassSpringPlugin<V> {
+    /// The clock, the two schedules and their stages, the messages, and the driver.
+    fn add_clock_and_schedules(&self, app: &mut App) {
+        if !(self.sample_rate.is_finite() && self.sample_rate > 0.0) {
+            error!(
+                "mass-spring: sample rate {} is not a positive number; the simulation will not step until MassSpringClock::sample_rate is set",
+                self.sample_rate
+            );
+        }
+        let mut clock = MassSpringClock::new(self.sample_rate);
+        clock.mode = self.mode;
+        if let Some(cap) = self.max_steps_per_frame {
+            clock.max_steps_per_frame = cap;
+        }
+        let mut step = Schedule::new(MassSpringSchedule);
+        // The stages run one after the other; parallelism lives inside them (rayon).
+        step.set_executor(SingleThreadedExecutor::new());
+        step.configure_sets(
+            (
+                MassSpringSystems::SyncIn,
+                MassSpringSystems::Substeps,
+                MassSpringSystems::Writeback,
+            )
+                .chain(),
+        );
+        step.add_systems(run_substeps.in_set(MassSpringSystems::Substeps));
+        let mut pass = Schedule::new(MassSpringSubstepSchedule);
+        pass.set_executor(SingleThreadedExecutor::new());
+        pass.configure_sets(
+            (
+                MassSpringSubstepSystems::ClearForces,
+                MassSpringSubstepSystems::MacroLinks,
+                MassSpringSubstepSystems::Links,
+                MassSpringSubstepSystems::Integrate,
+                MassSpringSubstepSystems::Topology,
+            )
+                .chain(),
+        );
+        app.insert_resource(clock)
+            .add_schedule(step)
+            .add_schedule(pass)
+            .add_message::<ModelError>()
+            .add_message::<SimulationBehind>()
+            .add_message::<SimulationDiverged>()
+            .add_message::<LinkBroken>()
+            .add_message::<StabilityWarning>()
+            .register_type::<MassSpringClock>()
+            .register_type::<Link>()
+            .register_type::<Param>()
+            .register_type::<LinkIndex>()
+            .register_type::<Response>()
+            .register_type::<Condition>()
+            .register_type::<Rupture>()
+            .register_type::<OnBreak>()
+            .register_type::<MacroLinkGroups>()
+            .register_type::<Drag>()
+            .register_type::<Contacts>()
+            .register_type::<DivergencePolicy>()
+            .add_systems(First, start_frame)
+            .add_systems(self.schedule, run_simulation.in_set(StepSimulation));
+    }
+
+    /// This dimension's solver and its stage systems.
+    fn add_world(&self, app: &mut App) {
         let mut solver = MassSpringSolver::<V>::new(self.threads);
         solver.set_integrator(self.integrator);
         solver.set_substeps(self.substeps);

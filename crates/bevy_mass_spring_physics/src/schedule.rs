@@ -131,7 +131,7 @@ pub fn run_steps(world: &mut World, steps: u32) {
 /// states — and bad entities are reported ([`ModelError`](crate::ModelError)).
 pub fn compile<V: PhysicsVector>(world: &mut World) {
     use bevy::ecs::system::RunSystemOnce;
-    if let Err(e) = world.run_system_once(crate::solver::sync_in::<V>) {
+    if let Err(e) = world.run_system_once(crate::sync::sync_in::<V>) {
         error!("mass-spring: cannot compile the model: {e}");
     }
 }

@@ -20,6 +20,7 @@ mod drag;
 mod gizmos;
 mod hud;
 mod model_mesh;
+mod render_plugin;
 mod screenshot;
 mod style;
 mod surface;
@@ -30,9 +31,8 @@ pub use controls::{MassSpringControlsPlugin, ResetSimulation, Tuning, scale_link
 pub use drag::{DragHandle, DragSettings, MassSpringDragPlugin};
 pub use gizmos::MassSpringGizmosPlugin;
 pub use hud::{HudExtra, LinkFamily, MassSpringHudPlugin, main_link_family};
-pub use model_mesh::{
-    DrawnPositions, LinksMesh, MassSpringDraw, MassSpringRenderPlugin, MassesMesh,
-};
+pub use model_mesh::{DrawnPositions, LinksMesh, MassesMesh};
+pub use render_plugin::{MassSpringDraw, MassSpringRenderPlugin};
 pub use screenshot::{ImageStats, ScreenshotPlugin, ScreenshotRequest, image_stats};
 pub use style::{LinkColoring, LinkState, MassColoring, MassSpringStyle, Palette};
 pub use surface::{MassSpringSurface, box_skin, grid_triangles};

@@ -5,7 +5,8 @@
 //!
 //! 3D worlds draw with `Mesh3d` (lit glyphs, unlit lines) for a `Camera3d`; 1D and 2D worlds
 //! with `Mesh2d` for a `Camera2d`. [`MassSpringSurface`](crate::MassSpringSurface)s are drawn
-//! too. The systems read the solver and the clock, and write only their own meshes.
+//! too (`surface.rs`). The systems read the solver and the clock, and write only their own
+//! meshes; [`MassSpringRenderPlugin`](crate::MassSpringRenderPlugin) schedules them.
 
 use core::marker::PhantomData;
 
@@ -18,46 +19,6 @@ use mass_spring_core::{Activity, Vector};
 
 use crate::buffers::{Glyph, fill_lines_into};
 use crate::style::{LinkState, MassSpringStyle, Palette};
-use crate::surface::update_surfaces;
-
-/// Draws the masses and links of the world of dimension `V` as two dynamic meshes.
-pub struct MassSpringRenderPlugin<V: PhysicsVector>(PhantomData<fn() -> V>);
-
-impl<V: PhysicsVector> Default for MassSpringRenderPlugin<V> {
-    fn default() -> Self {
-        MassSpringRenderPlugin(PhantomData)
-    }
-}
-
-impl<V: PhysicsVector> Plugin for MassSpringRenderPlugin<V> {
-    fn build(&self, app: &mut App) {
-        app.init_resource::<MassSpringStyle>()
-            .init_resource::<DrawnPositions<V>>()
-            .add_systems(Startup, spawn_model_meshes::<V>)
-            // Right after each fixed-timestep run of the physics, for interpolation.
-            .add_systems(FixedPostUpdate, snapshot::<V>)
-            .configure_sets(
-                PostUpdate,
-                (MassSpringDraw::Positions, MassSpringDraw::Meshes).chain(),
-            )
-            .add_systems(
-                PostUpdate,
-                (
-                    interpolate::<V>.in_set(MassSpringDraw::Positions),
-                    (update_model_meshes::<V>, update_surfaces::<V>).in_set(MassSpringDraw::Meshes),
-                ),
-            );
-    }
-}
-
-/// The renderers' systems in `PostUpdate`, in this order.
-#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum MassSpringDraw {
-    /// [`DrawnPositions`] are computed (interpolated or copied).
-    Positions,
-    /// Meshes are refilled from them.
-    Meshes,
-}
 
 /// Marks the entity holding the masses' mesh of world `V`.
 #[derive(Component)]
@@ -107,7 +68,7 @@ fn copy_positions<V: PhysicsVector>(solver: &MassSpringSolver<V>, out: &mut Vec<
 }
 
 /// After a fixed-timestep run: the last two states, for interpolation.
-fn snapshot<V: PhysicsVector>(
+pub(crate) fn snapshot<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     clock: Res<MassSpringClock>,
     style: Res<MassSpringStyle>,
@@ -132,7 +93,7 @@ fn snapshot<V: PhysicsVector>(
 }
 
 /// The positions to draw this frame.
-fn interpolate<V: PhysicsVector>(
+pub(crate) fn interpolate<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     clock: Res<MassSpringClock>,
     style: Res<MassSpringStyle>,
@@ -173,7 +134,7 @@ fn empty_mesh(topology: PrimitiveTopology) -> Mesh {
         .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, vec![[0.0f32; 4]; 3])
 }
 
-fn spawn_model_meshes<V: PhysicsVector>(
+pub(crate) fn spawn_model_meshes<V: PhysicsVector>(
     mut commands: Commands,
     mut meshes: ResMut<Assets<Mesh>>,
     standard: Option<ResMut<Assets<StandardMaterial>>>,
@@ -249,7 +210,7 @@ fn spawn_model_meshes<V: PhysicsVector>(
 
 /// What the masses' mesh holds, to skip what has not changed.
 #[derive(Default)]
-struct MassMeshState {
+pub(crate) struct MassMeshState {
     glyph_count: usize,
     /// Tables and palette the colours were written for (static unless coloured by speed).
     colors_for: Option<(u64, u64, usize, Palette)>,
@@ -316,7 +277,7 @@ fn show_if(visibility: Option<Mut<Visibility>>, show: bool) {
 }
 
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-fn update_model_meshes<V: PhysicsVector>(
+pub(crate) fn update_model_meshes<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     style: Res<MassSpringStyle>,
     drawn: Res<DrawnPositions<V>>,

@@ -219,16 +219,6 @@ fn finite_state<V: Vector>(s: &mut State<V>) -> bool {
     s.position.is_finite() & s.velocity.is_finite()
 }
 
-/// Scratch tables of the multi-pass and implicit schemes.
-#[derive(Clone, Debug, Default)]
-pub struct Scratch<V> {
-    /// State at the start of the step.
-    pub start: Vec<State<V>>,
-    /// Weighted sum of the RK4 slopes.
-    pub sum: Vec<State<V>>,
-    cg: [Vec<V>; 4],
-}
-
 /// `K p` and `D p` for one link: the force on end `a` caused by the displacement `p_b - p_a`
 /// (stiffness) — the tangent of the elastic law at the current length.
 #[inline]

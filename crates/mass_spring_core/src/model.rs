@@ -5,7 +5,6 @@
 //! mass, in link order) exists only so that forces can be gathered per mass in parallel without
 //! two threads ever writing the same mass.
 
-use crate::integrator::Scratch;
 use crate::law::LinkLaw;
 use crate::vector::Vector;
 
@@ -61,6 +60,17 @@ impl<V: Vector> MassTable<V> {
     pub fn feels(&self, i: usize, mask: u32) -> bool {
         crate::macro_links::feels(self.inv_mass[i], self.groups[i], mask)
     }
+}
+
+/// Scratch tables of the multi-pass and implicit schemes.
+#[derive(Clone, Debug, Default)]
+pub struct Scratch<V> {
+    /// State at the start of the step.
+    pub start: Vec<State<V>>,
+    /// Weighted sum of the RK4 slopes.
+    pub sum: Vec<State<V>>,
+    /// The conjugate-gradient vectors of implicit Euler.
+    pub(crate) cg: [Vec<V>; 4],
 }
 
 /// Every macro-link group: the default of masses and macro-links alike.

@@ -3,6 +3,7 @@
 
 use core::fmt;
 
+use bevy_mass_spring_physics::PhysicsVector;
 use serde::de::{self, SeqAccess, Visitor};
 use serde::ser::SerializeTuple;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -10,6 +11,18 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 /// The coordinates as written.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Coords(pub Vec<f32>);
+
+impl Coords {
+    /// The vector in dimension `V` (its first `V::DIM` numbers; missing ones are 0). A validated
+    /// file has exactly `V::DIM`, all finite.
+    pub fn to_vector<V: PhysicsVector>(&self) -> V {
+        let mut v = [0.0_f32; 3];
+        for (d, x) in self.0.iter().take(3).enumerate() {
+            v[d] = *x;
+        }
+        V::from_vec3(v.into())
+    }
+}
 
 impl Serialize for Coords {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {

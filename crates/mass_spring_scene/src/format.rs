@@ -3,7 +3,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::builders::Builder;
 use crate::coords::Coords;
 
 /// A whole scene file.
@@ -89,6 +88,10 @@ pub struct MassEntry {
     /// The macro-link groups it belongs to (a bit mask; default: all).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub groups: Option<u32>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn is_false(b: &bool) -> bool {
@@ -252,4 +255,122 @@ pub struct GroundEntry {
 
 fn is_zero(v: &f32) -> bool {
     *v == 0.0
+}
+
+/// The law of a builder's links (physical or algorithmic, as in a link entry).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LawEntry {
+    /// `k`, N/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f32>,
+    /// `z`, N·s/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f32>,
+    /// `Ka`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ka: Option<f32>,
+    /// `Za`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub za: Option<f32>,
+}
+
+/// Which edge of a cloth is pinned.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Pin {
+    /// Nothing.
+    None,
+    /// Row 0.
+    #[default]
+    Top,
+    /// Column 0 (a flag on its pole).
+    Left,
+    /// The two corners of row 0.
+    Corners,
+}
+
+/// A shape, expanded into masses and links.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Builder {
+    /// A rope from `from` to `to`.
+    Rope {
+        /// Prefix of the mass names: `name/0` … `name/segments`.
+        name: String,
+        /// First end.
+        from: Coords,
+        /// Last end.
+        to: Coords,
+        /// Links (masses = segments + 1).
+        segments: u32,
+        /// Mass of each mobile mass (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f32>,
+        /// Both ends fixed (default true).
+        #[serde(default = "yes")]
+        fixed_ends: bool,
+        /// The links' law.
+        law: LawEntry,
+    },
+    /// A cloth in the plane of its two edge vectors.
+    Cloth {
+        /// Prefix: `name/i_j` (column i, row j).
+        name: String,
+        /// Position of mass (0, 0).
+        origin: Coords,
+        /// Step from one column to the next.
+        across: Coords,
+        /// Step from one row to the next.
+        down: Coords,
+        /// Columns.
+        columns: u32,
+        /// Rows.
+        rows: u32,
+        /// Mass of each mobile mass (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f32>,
+        /// Pinned edge.
+        #[serde(default)]
+        pin: Pin,
+        /// Structural links (neighbours).
+        law: LawEntry,
+        /// Shear links (diagonals), if any.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        shear: Option<LawEntry>,
+        /// Bend links (two cells apart), if any.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bend: Option<LawEntry>,
+    },
+    /// A regular grid linking every pair of masses within `span` cells (Chebyshev distance).
+    Lattice {
+        /// Prefix: `name/i_j` or `name/i_j_k`.
+        name: String,
+        /// Position of mass (0, 0, 0).
+        origin: Coords,
+        /// Masses along each axis (as many numbers as the dimension).
+        counts: Vec<u32>,
+        /// Distance between neighbours.
+        spacing: f32,
+        /// Neighbour span (1: nearest and diagonal neighbours).
+        #[serde(default = "one")]
+        span: u32,
+        /// Mass of each mass (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f32>,
+        /// The links' law.
+        law: LawEntry,
+    },
+    /// Particles with a radius on a grid filling a box, no links (contacts act between them).
+    ParticleBox {
+        /// Prefix: `name/n`.
+        name: String,
+        /// One corner.
+        min: Coords,
+        /// The opposite corner.
+        max: Coords,
+        /// Radius of each particle; they are placed `2 radius` apart.
+        radius: f32,
+        /// Mass of each (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f32>,
+    },
 }

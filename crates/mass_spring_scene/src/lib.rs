@@ -32,12 +32,11 @@ mod headless;
 mod spawn;
 mod validate;
 
-pub use builders::{Builder, LawEntry, Pin};
 pub use coords::Coords;
 pub use error::SceneError;
 pub use format::{
-    AttractorEntry, ContactsEntry, GroundEntry, GustEntry, LinkEntry, MassEntry, PiecewiseEntry,
-    PlaneEntry, SceneFile, WindEntry,
+    AttractorEntry, Builder, ContactsEntry, GroundEntry, GustEntry, LawEntry, LinkEntry, MassEntry,
+    PiecewiseEntry, Pin, PlaneEntry, SceneFile, WindEntry,
 };
 pub use headless::HeadlessScene;
 pub use spawn::SpawnedScene;

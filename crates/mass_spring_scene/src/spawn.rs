@@ -26,26 +26,17 @@ pub struct SpawnedScene {
     pub links: Vec<Entity>,
 }
 
-/// A vector of the file in dimension `V` (validated: the right number of finite numbers).
-pub(crate) fn vector<V: PhysicsVector>(c: &Coords) -> V {
-    let mut v = [0.0_f32; 3];
-    for (d, x) in c.0.iter().take(3).enumerate() {
-        v[d] = *x;
-    }
-    V::from_vec3(v.into())
-}
-
 impl MassEntry {
     /// The PMat this entry describes.
     pub fn pmat<V: PhysicsVector>(&self) -> PMat<V> {
-        let position = vector::<V>(&self.position);
+        let position = self.position.to_vector::<V>();
         let mut pmat = if self.fixed {
             PMat::fixed(position)
         } else {
             PMat::particle(self.mass.unwrap_or(1.0), position)
         };
         if let (false, Some(v)) = (self.fixed, &self.velocity) {
-            pmat.velocity = vector::<V>(v);
+            pmat.velocity = v.to_vector::<V>();
         }
         pmat.radius = self.radius.unwrap_or(0.0);
         pmat

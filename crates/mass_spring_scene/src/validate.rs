@@ -56,7 +56,7 @@ impl Checker<'_> {
         if c.0.iter().any(|v| !v.is_finite()) {
             return Err(self.error(format!("{what}: {:?} is not finite", c.0)));
         }
-        Ok(crate::spawn::vector(c))
+        Ok(c.to_vector())
     }
 
     fn non_negative(&self, what: &str, v: Option<f32>) -> Result<(), SceneError> {
@@ -83,7 +83,7 @@ impl Checker<'_> {
             self.vector::<V>(&format!("{what} velocity"), v)?;
         }
         let mass = m.mass.unwrap_or(1.0);
-        if !m.fixed && !(mass.is_finite() && mass > 0.0) {
+        if !(m.fixed || mass.is_finite() && mass > 0.0) {
             return Err(self.error(format!(
                 "{what}: mass {mass} (must be finite and > 0; use fixed: true for an immobile point)"
             )));
@@ -106,54 +106,53 @@ impl Checker<'_> {
         if l.a == l.b {
             return Err(self.error(format!("{what}: a link from a mass to itself")));
         }
+        self.link_law(&what, l)?;
+        self.link_values(&what, l)
+    }
+
+    /// At most one form of each parameter, one law, one condition; something that acts.
+    fn link_law(&self, what: &str, l: &LinkEntry) -> Result<(), SceneError> {
         let count = |v: &[bool]| v.iter().filter(|&&b| b).count();
-        let stiffness = [l.stiffness.is_some(), l.ka.is_some(), l.frequency.is_some()];
-        let damping = [
+        let stiffness = count(&[l.stiffness.is_some(), l.ka.is_some(), l.frequency.is_some()]);
+        let damping = count(&[
             l.damping.is_some(),
             l.za.is_some(),
             l.damping_ratio.is_some(),
-        ];
-        if count(&stiffness) > 1 || count(&damping) > 1 {
-            return Err(self.error(format!(
-                "{what}: give one of stiffness, ka, frequency (and one of damping, za, damping_ratio)"
-            )));
-        }
-        let shapes = [
+        ]);
+        let shapes = count(&[
             l.power.is_some(),
             l.piecewise.is_some(),
             l.attractor.is_some(),
-        ];
-        if count(&shapes) > 1 {
-            return Err(self.error(format!(
-                "{what}: power, piecewise and attractor are different laws: give one"
-            )));
-        }
-        let conditions = [
+        ]);
+        let conditions = count(&[
             l.active_below.is_some(),
             l.active_above.is_some(),
             l.tension_only,
-        ];
-        if count(&conditions) > 1 {
-            return Err(self.error(format!(
-                "{what}: active_below, active_above and tension_only together"
-            )));
-        }
-        let elastic = count(&stiffness) > 0 || l.attractor.is_some();
-        if !elastic && count(&damping) == 0 {
-            return Err(self.error(format!(
-                "{what}: neither stiffness (ka, frequency) nor damping (za, damping_ratio)"
-            )));
-        }
-        if l.attractor.is_some() && count(&stiffness) > 0 {
-            return Err(self.error(format!(
-                "{what}: an attractor has a strength, not a stiffness"
-            )));
-        }
-        if l.damping_ratio.is_some() && count(&stiffness) == 0 {
-            return Err(self.error(format!(
-                "{what}: damping_ratio needs a stiffness to be a ratio of"
-            )));
-        }
+        ]);
+        let wrong = if stiffness > 1 || damping > 1 {
+            "give one of stiffness, ka, frequency (and one of damping, za, damping_ratio)"
+        } else if shapes > 1 {
+            "power, piecewise and attractor are different laws: give one"
+        } else if conditions > 1 {
+            "active_below, active_above and tension_only together"
+        } else if stiffness == 0 && l.attractor.is_none() && damping == 0 {
+            "neither stiffness (ka, frequency) nor damping (za, damping_ratio)"
+        } else if l.attractor.is_some() && stiffness > 0 {
+            "an attractor has a strength, not a stiffness"
+        } else if l.damping_ratio.is_some() && stiffness == 0 {
+            "damping_ratio needs a stiffness to be a ratio of"
+        } else if l.despawn_on_break && l.break_distance.is_none() && l.break_force.is_none() {
+            "despawn_on_break without break_distance or break_force"
+        } else if l.power == Some(0.0) {
+            "power = 0 (the exponent must be > 0)"
+        } else {
+            return Ok(());
+        };
+        Err(self.error(format!("{what}: {wrong}")))
+    }
+
+    /// Every number finite and, but an attractor's strength, not negative.
+    fn link_values(&self, what: &str, l: &LinkEntry) -> Result<(), SceneError> {
         let piecewise = l.piecewise.map(|p| (p.knee, p.stiffness_beyond));
         for (name, v) in [
             ("stiffness", l.stiffness),
@@ -177,18 +176,10 @@ impl Checker<'_> {
         ] {
             self.non_negative(&format!("{what} {name}"), v)?;
         }
-        if l.power == Some(0.0) {
-            return Err(self.error(format!("{what}: power = 0 (the exponent must be > 0)")));
+        match l.attractor {
+            Some(a) => self.finite(&format!("{what} attractor strength"), a.strength),
+            None => Ok(()),
         }
-        if let Some(a) = l.attractor {
-            self.finite(&format!("{what} attractor strength"), a.strength)?;
-        }
-        if l.despawn_on_break && l.break_distance.is_none() && l.break_force.is_none() {
-            return Err(self.error(format!(
-                "{what}: despawn_on_break without break_distance or break_force"
-            )));
-        }
-        Ok(())
     }
 }
 

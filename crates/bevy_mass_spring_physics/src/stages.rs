@@ -1,0 +1,70 @@
+//! The stage systems of one force pass (`MassSpringSubstepSchedule`): clear the forces, every
+//! link's force, integration — the barrier between links and masses is the only ordering they
+//! need (`theory.md` §2). The macro-links' systems are in [`macro_links`](crate::macro_links).
+
+use bevy::prelude::*;
+
+use crate::clock::MassSpringClock;
+use crate::dimension::PhysicsVector;
+use crate::divergence::{DivergencePolicy, SimulationDiverged};
+use crate::solver::MassSpringSolver;
+use crate::watch::watch_divergence;
+
+/// `ClearForces`: every mass's force accumulator starts the pass at zero.
+pub(crate) fn clear_forces<V: PhysicsVector>(mut solver: ResMut<MassSpringSolver<V>>) {
+    let solver = &mut *solver;
+    solver.model.clear_forces(&solver.par);
+}
+
+/// True when this world takes part in the current pass (its integrator and substeps need it,
+/// and no divergence froze it).
+fn takes_part<V: PhysicsVector>(solver: &MassSpringSolver<V>, clock: &MassSpringClock) -> bool {
+    clock.pass() < solver.passes() && !solver.frozen
+}
+
+/// Run condition: this world takes part in the current pass.
+pub(crate) fn in_pass<V: PhysicsVector>(
+    solver: Res<MassSpringSolver<V>>,
+    clock: Res<MassSpringClock>,
+) -> bool {
+    takes_part(&solver, &clock)
+}
+
+/// Run condition: the last pass of one of this world's substeps (its state is then a whole
+/// step further: ruptures are decided).
+pub(crate) fn substep_ends<V: PhysicsVector>(
+    solver: Res<MassSpringSolver<V>>,
+    clock: Res<MassSpringClock>,
+) -> bool {
+    let passes = solver.integrator.passes();
+    takes_part(&solver, &clock) && clock.pass() % passes + 1 == passes
+}
+
+/// `Links`: every link computes its force, every mass gathers those of its links.
+pub(crate) fn distribute_link_forces<V: PhysicsVector>(mut solver: ResMut<MassSpringSolver<V>>) {
+    let solver = &mut *solver;
+    solver.model.distribute_link_forces(&solver.par);
+}
+
+/// `Integrate`: every mass updates its state; at the end of each of this world's substeps the
+/// divergence watch looks at it ([`watch_divergence`]).
+pub(crate) fn integrate<V: PhysicsVector>(
+    mut solver: ResMut<MassSpringSolver<V>>,
+    mut clock: ResMut<MassSpringClock>,
+    policy: Option<Res<DivergencePolicy>>,
+    mut diverged: MessageWriter<SimulationDiverged>,
+) {
+    let solver = &mut *solver;
+    // The pass within this world's current (sub)step.
+    let pass = clock.pass() % solver.integrator.passes();
+    let finite = solver
+        .integrator
+        .integrate_pass(&mut solver.model, pass, solver.h, &solver.par);
+    // The watch looks at the end of each of this world's (sub)steps, whatever other worlds do.
+    if pass + 1 == solver.integrator.passes() {
+        let policy = policy.map(|p| *p).unwrap_or_default();
+        if let Some(message) = watch_divergence(solver, &mut clock, policy, finite) {
+            diverged.write(message);
+        }
+    }
+}

@@ -1,0 +1,157 @@
+//! `SyncIn`: component edits and topology changes reach the dense tables at the start of every
+//! clock step, looking only at what changed. A different number of PMats or Links (a spawn or a
+//! despawn), a change of groups or wind surfaces, or an edited component of an entity the tables
+//! do not know rebuilds the tables from the components (`compile.rs`) — which
+//! loses nothing, since the components hold the state. Other edits are copied in place. Every
+//! entity carries its dense index ([`MassIndex`], [`LinkIndex`]), so no step looks an entity up
+//! by hash. When the model changed, the stability predictor runs again.
+
+use bevy::prelude::*;
+use mass_spring_core::{State, validate_mass};
+
+use crate::clock::MassSpringClock;
+use crate::compile::{ModelComponents, is_foreign, valid_radius};
+use crate::dimension::PhysicsVector;
+use crate::divergence::StabilityWarning;
+use crate::link::LinkIndex;
+use crate::pmat::PMat;
+use crate::solver::MassSpringSolver;
+
+/// `SyncIn`: brings component edits and topology changes into the dense tables, re-runs the
+/// stability predictor when the model changed, and asks for this world's force passes.
+pub(crate) fn sync_in<V: PhysicsVector>(
+    mut solver: ResMut<MassSpringSolver<V>>,
+    mut clock: ResMut<MassSpringClock>,
+    mut components: ModelComponents<V>,
+    mut warnings: MessageWriter<StabilityWarning>,
+) {
+    let solver = &mut *solver;
+    clock.request_passes(solver.passes());
+    let h = clock.h() / solver.substeps as f32;
+    let mut relaw = solver.h != h;
+    solver.h = h;
+    let c = &mut components;
+    // A spawn or a despawn changes a count; a spawn also shows as a change of an unknown entity.
+    let mut rebuild = core::mem::take(&mut solver.rebuild)
+        || c.pmats.p1().count() != solver.mass_entities.len()
+        || c.links.p1().count() != solver.link_count;
+    rebuild |= c.extras.changed();
+    if solver.frozen && (rebuild || !c.pmats.p0().is_empty()) {
+        // Edited after a divergence (a reset, say): it steps again.
+        solver.frozen = false;
+    }
+    if !rebuild {
+        match solver.apply_mass_edits(c) {
+            Some(mass_changed) => relaw |= mass_changed,
+            None => rebuild = true,
+        }
+    }
+    rebuild = rebuild || !solver.reresolve_links(c, relaw);
+    if rebuild {
+        solver.rebuild_tables(c);
+    }
+    let recheck = core::mem::take(&mut solver.recheck);
+    if rebuild || relaw || recheck {
+        solver.rerun_predictor(clock.steps(), &mut warnings);
+    }
+}
+
+impl<V: PhysicsVector> MassSpringSolver<V> {
+    /// Copies every edited PMat into its mass. `None` when the tables must be rebuilt instead,
+    /// else whether a mass value changed (algorithmic link parameters depend on it).
+    fn apply_mass_edits(&mut self, c: &mut ModelComponents<V>) -> Option<bool> {
+        let mut mass_changed = false;
+        for (entity, pmat, &index) in &c.pmats.p0() {
+            let i = self.mass_of(entity, index)?;
+            mass_changed |= self.apply_mass_edit(i, pmat).ok()?;
+        }
+        Some(mass_changed)
+    }
+
+    /// Copies an edited PMat into mass `i`. Returns `Err` when the tables must be rebuilt,
+    /// `Ok(true)` when the mass value changed (algorithmic link parameters depend on it).
+    fn apply_mass_edit(&mut self, i: usize, pmat: &PMat<V>) -> Result<bool, ()> {
+        let valid = validate_mass(pmat.mass).is_ok()
+            && pmat.position.is_finite()
+            && pmat.velocity.is_finite()
+            && valid_radius(pmat.radius);
+        if !valid || self.inert[i] {
+            return Err(());
+        }
+        let masses = &mut self.model.masses;
+        masses.radius[i] = pmat.radius;
+        // A velocity set by the user is synchronous: LeapFrog restarts with a half step.
+        masses.fresh[i] |= masses.state[i].velocity != pmat.velocity.to_dense();
+        masses.state[i] = State {
+            position: pmat.position.to_dense(),
+            velocity: pmat.velocity.to_dense(),
+        };
+        let changed = masses.mass[i] != pmat.mass;
+        if changed {
+            masses.mass[i] = pmat.mass;
+            masses.inv_mass[i] = 1.0 / pmat.mass;
+        }
+        Ok(changed)
+    }
+
+    /// Re-resolves the links whose law may have changed: the edited ones, or every link when
+    /// `h` or a mass changed (`relaw`). False when the tables must be rebuilt instead (a changed
+    /// end, a link not in the tables, an invalid value, a rupture added or removed).
+    fn reresolve_links(&mut self, c: &mut ModelComponents<V>, relaw: bool) -> bool {
+        let edited: Vec<(Entity, LinkIndex)> = c.links.p0().iter().map(|(e, i)| (e, *i)).collect();
+        // An edited law may move the stability verdict.
+        self.recheck |= !edited.is_empty();
+        let pmats = c.pmats.p1();
+        let links = c.links.p1();
+        let todo: Vec<(Entity, LinkIndex)> = if relaw {
+            // Links left out stay out until edited: they were reported.
+            let all = links.iter().map(|(e, _, i)| (e, *i));
+            all.filter(|(_, i)| *i != LinkIndex::NONE).collect()
+        } else {
+            edited
+        };
+        for (entity, index) in todo {
+            let link = links.get(entity).ok().map(|(_, link, _)| link);
+            if link.is_some_and(|link| is_foreign(link, |e| pmats.contains(e), c.entities)) {
+                continue;
+            }
+            let end = |e: Entity| {
+                let (_, _, index, _) = pmats.get(e).ok()?;
+                self.mass_of(e, *index)
+            };
+            let resolved = link.and_then(|link| self.resolve(link, end).ok());
+            let l = index.0 as usize;
+            let table = &mut self.model.links;
+            let Some(r) = resolved.filter(|r| table.ends.get(l) == Some(&r.ends)) else {
+                return false;
+            };
+            table.law[l] = r.law;
+            table.activity[l] = r.activity;
+            let slot = table
+                .ruptures
+                .binary_search_by_key(&(l as u32), |&(k, _)| k);
+            match (slot, r.rupture) {
+                (Ok(k), Some(rupture)) => table.ruptures[k].1 = rupture,
+                (Err(_), None) => {}
+                // A rupture added or removed: the sparse table changes shape.
+                _ => return false,
+            }
+        }
+        true
+    }
+
+    /// The predictor on the model as it now is: Gershgorin first (linear cost), Lanczos only
+    /// when that is inconclusive; an unstable verdict is logged and written.
+    fn rerun_predictor(&mut self, step: u64, warnings: &mut MessageWriter<StabilityWarning>) {
+        let report = self.predict_stability();
+        if !report.stable {
+            warn!("mass-spring: {}", report.advice);
+            warnings.write(StabilityWarning {
+                step,
+                report: report.clone(),
+            });
+        }
+        self.stability = Some(report);
+        self.revision += 1;
+    }
+}
