@@ -10,7 +10,8 @@
 //! - energy error against time over a long run;
 //! - stability maps in the (Ka, Za) plane over the theoretical boundaries.
 //!
-//! `cargo run --release -p mass_spring_lab [-- OUT_DIR]`
+//! `cargo run --release -p mass_spring_lab [-- --out DIR]` (default `docs/lab`, under the current
+//! directory: run it from the repository's root to regenerate the committed charts).
 
 mod charts;
 mod problems;
@@ -68,11 +69,18 @@ fn timed(problem: &dyn Problem, integrator: Integrator, steps: u32) -> (f64, f64
     (start.elapsed().as_secs_f64() / f64::from(reps), error)
 }
 
+/// The accuracy lab: work-precision, convergence, energy and stability charts of every
+/// integrator, with the CSV behind each.
+#[derive(clap::Parser)]
+#[command(name = "mass-spring-lab", version)]
+struct Args {
+    /// Where the charts, their CSV and the README go.
+    #[arg(long, value_name = "DIR", default_value = "docs/lab")]
+    out: PathBuf,
+}
+
 fn main() -> Result<()> {
-    let out = std::env::args().nth(1).map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/lab"),
-        PathBuf::from,
-    );
+    let out = <Args as clap::Parser>::parse().out;
     std::fs::create_dir_all(&out)?;
     plotters::style::register_font(
         "sans-serif",
