@@ -3,18 +3,19 @@
 //! DESIGN.md §5):
 //!
 //! - `core`: `mass_spring_core::Model::step` (per-link force, per-mass gather, LeapFrog);
-//! - `plugin`: the same model as `PMat`/`Link` entities stepped through the Bevy schedule
-//!   (sync-in and write-back included).
+//! - `plugin`: the same model as `PMat`/`Link` entities stepped by `App::update`, 16 steps a
+//!   frame (sync-in and write-back once a frame; and, as a baseline in the same run, at every
+//!   step with `per_step_components`).
 //!
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench step [-- SIDE ...]`
 
 use std::hint::black_box;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
 use bevy_mass_spring::mass_spring_core::{self, Integrator, LinkLaw, Model, Parallelism, Vector};
 use bevy_mass_spring::prelude::*;
-use bevy_mass_spring::run_steps;
 use glam::Vec3A;
 
 const H: f32 = 1e-3;
@@ -150,15 +151,26 @@ fn predictor(c: &Cloth) -> (f64, f64) {
     (time(H), time(H * 100.0))
 }
 
-fn plugin(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
+/// Steps per frame in the plugin rows: 1 kHz physics in a 64 Hz game.
+const STEPS_PER_FRAME: u32 = 16;
+
+/// The cloth as `PMat`/`Link` entities, stepped by `App::update` as a game does:
+/// [`STEPS_PER_FRAME`] steps a frame (sync-in, substeps, write-back, the driver and Bevy's own
+/// frame). `per_step_components`: components in and out at every step instead of once a frame.
+fn plugin(c: &Cloth, threads: usize, per_step_components: bool, frames: u32, reps: usize) -> f64 {
+    let mut plugin = MassSpringPlugin3d::default()
+        .sample_rate(1.0 / H)
+        .threads(threads)
+        .headless(STEPS_PER_FRAME);
+    if per_step_components {
+        plugin = plugin.per_step_components();
+    }
     let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        MassSpringPlugin3d::default()
-            .sample_rate(1.0 / H)
-            .threads(threads),
-    ))
-    .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
+    app.add_plugins((MinimalPlugins, plugin))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
+            15_625,
+        )))
+        .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     let world = app.world_mut();
     let ids: Vec<Entity> = c
         .positions
@@ -180,7 +192,18 @@ fn plugin(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
                 .damping(Z),
         );
     }
-    time_per_step(steps, reps, |n| run_steps(app.world_mut(), n))
+    app.update(); // Bevy's first frame runs no fixed step
+    let per_frame = time_per_step(frames, reps, |n| {
+        for _ in 0..n {
+            app.update();
+        }
+    });
+    let steps = app.world().resource::<MassSpringClock>().steps();
+    assert!(
+        steps >= u64::from(frames * STEPS_PER_FRAME),
+        "{steps} steps"
+    );
+    per_frame / f64::from(STEPS_PER_FRAME)
 }
 
 fn main() {
@@ -189,7 +212,7 @@ fn main() {
         .filter_map(|a| a.parse().ok())
         .collect();
     let sides = if sides.is_empty() {
-        vec![32, 100, 316]
+        vec![32, 128, 316]
     } else {
         sides
     };
@@ -198,7 +221,8 @@ fn main() {
     for side in sides {
         let c = cloth(side);
         let links = c.links.len() as f64;
-        let steps = (2_000_000 / c.links.len()).clamp(10, 2000) as u32;
+        let steps = (2_000_000 / c.links.len()).clamp(16, 2000) as u32;
+        let frames = steps.div_ceil(STEPS_PER_FRAME);
         let reps = 7;
         let base = naive(&c, steps, reps);
         let rows = [
@@ -207,8 +231,12 @@ fn main() {
             ("core Vec3, 2 threads", core::<Vec3>(&c, 2, steps, reps)),
             ("core Vec3A, 1 thread", core::<Vec3A>(&c, 1, steps, reps)),
             ("core Vec3A, 2 threads", core::<Vec3A>(&c, 2, steps, reps)),
-            ("plugin, 1 thread", plugin(&c, 1, steps, reps)),
-            ("plugin, 2 threads", plugin(&c, 2, steps, reps)),
+            ("plugin, 1 thread", plugin(&c, 1, false, frames, reps)),
+            ("plugin, 2 threads", plugin(&c, 2, false, frames, reps)),
+            (
+                "plugin, 1 thread, per-step components",
+                plugin(&c, 1, true, frames, reps),
+            ),
         ];
         let (gershgorin, lanczos) = predictor(&c);
         let rows = rows.into_iter().chain([

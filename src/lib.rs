@@ -27,6 +27,11 @@ pub use bevy_mass_spring_physics::*;
 #[cfg(feature = "scene")]
 pub use bevy_mass_spring_assets as assets;
 
+/// The scene format, its builders (`scene::Builder::spawn` makes a rope, cloth or lattice from
+/// code) and headless runs of a file.
+#[cfg(feature = "scene")]
+pub use mass_spring_scene as scene;
+
 /// Renderer systems: they read PMat state and link topology, never write physics.
 #[cfg(feature = "render")]
 pub use bevy_mass_spring_render as render;

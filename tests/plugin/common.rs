@@ -51,13 +51,14 @@ pub struct Trace<V: PhysicsVector> {
     pub positions: Vec<V>,
 }
 
-fn record<V: PhysicsVector>(mut trace: ResMut<Trace<V>>, pmats: Query<&PMat<V>>) {
-    if let Ok(p) = pmats.get(trace.entity) {
-        trace.positions.push(p.position);
+fn record<V: PhysicsVector>(mut trace: ResMut<Trace<V>>, solver: Res<MassSpringSolver<V>>) {
+    if let Some(s) = solver.state(trace.entity) {
+        trace.positions.push(s.position);
     }
 }
 
-/// Records `entity`'s position after each step's write-back.
+/// Records `entity`'s position after each step (the solver's: within a run of steps the
+/// components are written back at its last step only).
 pub fn trace<V: PhysicsVector>(app: &mut App, entity: Entity) {
     app.insert_resource(Trace::<V> {
         entity,
@@ -65,7 +66,7 @@ pub fn trace<V: PhysicsVector>(app: &mut App, entity: Entity) {
     })
     .add_systems(
         MassSpringSchedule,
-        record::<V>.after(MassSpringSystems::Writeback),
+        record::<V>.after(MassSpringSystems::Substeps),
     );
 }
 

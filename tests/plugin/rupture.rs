@@ -44,6 +44,9 @@ fn watch(
 
 fn bar_app(link: impl Fn(Entity, Entity) -> Link) -> (App, Entity, Entity) {
     let mut app = headless_app::<f32>(FE, 1);
+    app.world_mut()
+        .resource_mut::<MassSpringClock>()
+        .per_step_components = true;
     collect_messages::<LinkBroken>(&mut app);
     let anchor = spawn(&mut app, PMat::fixed(0.0_f32));
     let puller = spawn(&mut app, PMat::fixed(1.0_f32));
@@ -55,6 +58,7 @@ fn bar_app(link: impl Fn(Entity, Entity) -> Link) -> (App, Entity, Entity) {
         link: bar,
         seen: Vec::new(),
     })
+    // The puller is a component moved at every step: components in and out every step.
     .add_systems(MassSpringSchedule, pull.before(MassSpringSystems::SyncIn))
     .add_systems(
         MassSpringSubstepSchedule,

@@ -31,6 +31,10 @@ fn systems_between_sets_see_each_stage() {
     use MassSpringSystems::*;
     let (fe, k, m, g) = (1000.0_f32, 50.0_f32, 2.0_f32, -9.81_f32);
     let mut app = headless_app::<f32>(fe, 1);
+    // Components in and out at every step, so that "after Writeback" sees them caught up.
+    app.world_mut()
+        .resource_mut::<MassSpringClock>()
+        .per_step_components = true;
     app.insert_resource(Gravity::new(g)).init_resource::<Seen>();
     // Once per step around the substeps, once per pass between the stages of a pass.
     app.add_systems(
@@ -87,4 +91,42 @@ fn systems_between_sets_see_each_stage() {
     assert_eq!(first[3].3, x0);
     // Writeback: the component caught up.
     assert_eq!(first[4].3, first[4].2);
+}
+
+/// By default the components are read at the first step of a run and written at its last: in
+/// between, the solver is the truth and `PMat` keeps the state of the last run's end.
+#[test]
+fn components_are_written_once_per_run_by_default() {
+    #[derive(Resource, Default)]
+    struct Written(Vec<(bool, bool)>);
+    let mut app = headless_app::<f32>(1000.0, 1);
+    app.insert_resource(Gravity::new(-9.81_f32))
+        .init_resource::<Written>();
+    let ball = spawn(&mut app, PMat::particle(1.0, 0.0_f32));
+    app.add_systems(
+        MassSpringSchedule,
+        (move |solver: Res<MassSpringSolver<f32>>,
+               clock: Res<MassSpringClock>,
+               pmats: Query<&PMat<f32>>,
+               mut out: ResMut<Written>| {
+            let caught_up =
+                pmats.get(ball).unwrap().position == solver.state(ball).unwrap().position;
+            out.0.push((caught_up, clock.is_last_step_of_run()));
+        })
+        .after(MassSpringSystems::Writeback),
+    );
+    for _ in 0..5 {
+        app.update();
+    }
+    let written = &app.world().resource::<Written>().0;
+    // 1/64 s frames at 1 kHz: 15 or 16 steps a run (Bevy's first frame runs none).
+    let runs = written.iter().filter(|w| w.1).count();
+    assert!(runs >= 4, "{runs} runs");
+    assert!(written.len() >= 15 * runs, "{} steps", written.len());
+    // The component is the solver's state exactly at the last step of each run, and stale
+    // (the previous run's end) at every other.
+    assert!(
+        written.iter().all(|&(caught_up, last)| caught_up == last),
+        "{written:?}"
+    );
 }

@@ -32,6 +32,13 @@ pub struct MassSpringClock {
     pub max_steps_per_frame: u32,
     /// While paused, only steps requested with [`MassSpringClock::single_step`] run.
     pub paused: bool,
+    /// Components in and out at every step instead of once per run (default `false`). Within
+    /// a run of steps the solver's tables are the truth: edits to `PMat`/`Link` reach them at
+    /// the run's first step, and the state reaches `PMat` at its last. Set this when a system
+    /// inside [`MassSpringSchedule`](crate::MassSpringSchedule) reads or writes the components
+    /// themselves at every step (rather than the solver); it costs a pass over every entity per
+    /// step.
+    pub per_step_components: bool,
     pending_single_steps: u32,
     owed_steps: f64,
     steps: u64,
@@ -39,6 +46,7 @@ pub struct MassSpringClock {
     dropped_steps: u64,
     dropped_this_frame: bool,
     behind: bool,
+    first_in_run: bool,
     last_in_run: bool,
     pass: u32,
     passes: u32,
@@ -53,6 +61,7 @@ impl MassSpringClock {
             mode: StepMode::RealTime,
             max_steps_per_frame: (sample_rate / 10.0).ceil().max(1.0) as u32,
             paused: false,
+            per_step_components: false,
             pending_single_steps: 0,
             owed_steps: 0.0,
             steps: 0,
@@ -60,6 +69,7 @@ impl MassSpringClock {
             dropped_steps: 0,
             dropped_this_frame: false,
             behind: false,
+            first_in_run: true,
             last_in_run: true,
             pass: 0,
             passes: 1,
@@ -114,6 +124,29 @@ impl MassSpringClock {
     /// True during the last step of a run (write-back to `Transform` happens then only).
     pub fn is_last_step_of_run(&self) -> bool {
         self.last_in_run
+    }
+
+    /// True during the first step of a run (edits to the components reach the tables then).
+    pub fn is_first_step_of_run(&self) -> bool {
+        self.first_in_run
+    }
+
+    /// True when components are read at this step (`SyncIn` runs): the first step of a run,
+    /// or every step with [`MassSpringClock::per_step_components`].
+    pub fn syncs_components(&self) -> bool {
+        self.first_in_run || self.per_step_components
+    }
+
+    /// True when the state is written back to the components at this step: the last of a
+    /// run, or every step with [`MassSpringClock::per_step_components`].
+    pub fn writes_components(&self) -> bool {
+        self.last_in_run || self.per_step_components
+    }
+
+    /// Makes the current step the last of its run as far as the components go: its state is
+    /// written back (a divergence that pauses the clock ends the run there).
+    pub(crate) fn end_run_here(&mut self) {
+        self.last_in_run = true;
     }
 
     /// The force pass within the current clock step, counted over the substeps (`0` for
@@ -192,10 +225,14 @@ impl MassSpringClock {
         }
     }
 
-    pub(crate) fn begin_step(&mut self, last_in_run: bool) {
+    pub(crate) fn begin_step(&mut self, first_in_run: bool, last_in_run: bool) {
+        self.first_in_run = first_in_run;
         self.last_in_run = last_in_run;
         self.pass = 0;
-        self.passes = 1;
+        // The worlds ask for their passes when they sync; between syncs the count holds.
+        if self.syncs_components() {
+            self.passes = 1;
+        }
     }
 
     pub(crate) fn end_step(&mut self) {

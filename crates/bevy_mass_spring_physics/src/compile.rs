@@ -6,7 +6,7 @@ use bevy::ecs::entity::Entities;
 use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 use mass_spring_core::units::reference_mass;
-use mass_spring_core::{Activity, LinkLaw, Model, Rupture, Vector};
+use mass_spring_core::{Activity, BreakThresholds, LinkLaw, Model, Vector};
 
 use crate::dimension::PhysicsVector;
 use crate::errors::{ModelError, ModelErrorKind};
@@ -72,7 +72,7 @@ pub(crate) struct Resolved {
     pub(crate) ends: [u32; 2],
     pub(crate) law: LinkLaw,
     pub(crate) activity: Activity,
-    pub(crate) rupture: Option<Rupture>,
+    pub(crate) rupture: Option<BreakThresholds>,
     pub(crate) rest_length: f32,
 }
 
@@ -133,7 +133,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             ends: [a, b],
             law,
             activity: link.activity(rest_length),
-            rupture: link.core_rupture(),
+            rupture: link.break_thresholds(),
             rest_length,
         })
     }
@@ -164,7 +164,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                     pmat.velocity.to_dense(),
                 )
             } else {
-                Err(mass_spring_core::ModelError::NonFiniteState)
+                Err(mass_spring_core::TableError::NonFiniteState)
             };
             let i = match added {
                 Ok(i) => {
@@ -181,7 +181,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                 }
                 Err(err) => {
                     let kind = match err {
-                        mass_spring_core::ModelError::InvalidMass(m) => {
+                        mass_spring_core::TableError::InvalidMass(m) => {
                             ModelErrorKind::InvalidMass(m)
                         }
                         _ if !valid_radius(pmat.radius) => {

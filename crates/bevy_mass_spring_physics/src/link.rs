@@ -3,7 +3,7 @@
 
 use bevy::prelude::*;
 use mass_spring_core::units::{damping_from_za, ka_for_frequency, stiffness_from_ka};
-use mass_spring_core::{Activity, Elastic, LinkLaw, Rupture as CoreRupture};
+use mass_spring_core::{Activity, BreakThresholds, Elastic, LinkLaw};
 
 /// A link parameter as the user gave it: physical, or algorithmic (resolved with `h = 1/Fe` and
 /// the mass the link drives, so that a model keeps its discrete behaviour when `Fe` changes).
@@ -383,10 +383,10 @@ impl Link {
     }
 
     /// The rupture thresholds, if any.
-    pub fn core_rupture(&self) -> Option<CoreRupture> {
-        self.rupture.map(|r| CoreRupture {
-            max_distance: r.break_distance.unwrap_or(f32::INFINITY),
-            max_force: r.break_force.unwrap_or(f32::INFINITY),
+    pub fn break_thresholds(&self) -> Option<BreakThresholds> {
+        self.rupture.map(|r| BreakThresholds {
+            break_distance: r.break_distance.unwrap_or(f32::INFINITY),
+            break_force: r.break_force.unwrap_or(f32::INFINITY),
         })
     }
 }

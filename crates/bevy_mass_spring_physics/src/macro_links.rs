@@ -255,14 +255,14 @@ pub(crate) fn apply_wind_system<V: PhysicsVector>(
 pub(crate) fn apply_ground_system<V: PhysicsVector>(
     ground: Res<Ground<V>>,
     mut solver: ResMut<MassSpringSolver<V>>,
-    mut planes: Local<Vec<mass_spring_core::macro_links::Plane<V::Dense>>>,
+    mut planes: Local<Vec<mass_spring_core::macro_links::HalfSpace<V::Dense>>>,
 ) {
     planes.clear();
     for p in &ground.planes {
         let n = p.normal.to_dense();
         let len = n.length();
         if len > 0.0 && len.is_finite() {
-            planes.push(mass_spring_core::macro_links::Plane {
+            planes.push(mass_spring_core::macro_links::HalfSpace {
                 normal: n * (1.0 / len),
                 offset: p.offset,
             });

@@ -47,6 +47,7 @@ pub struct MassSpringPlugin<V: PhysicsVector> {
     max_steps_per_frame: Option<u32>,
     integrator: Integrator,
     substeps: u32,
+    per_step_components: bool,
     _dimension: PhantomData<fn() -> V>,
 }
 
@@ -68,6 +69,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             max_steps_per_frame: None,
             integrator: Integrator::LeapFrog,
             substeps: 1,
+            per_step_components: false,
             _dimension: PhantomData,
         }
     }
@@ -110,6 +112,14 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
         self
     }
 
+    /// Reads and writes the components at every step instead of once per run of steps (see
+    /// [`MassSpringClock::per_step_components`]): for systems inside the physics schedule that
+    /// use `PMat`/`Link` rather than the solver.
+    pub fn per_step_components(mut self) -> Self {
+        self.per_step_components = true;
+        self
+    }
+
     /// Caps the steps run in one frame (default: `Fe / 10`, a tenth of a second).
     pub fn max_steps_per_frame(mut self, steps: u32) -> Self {
         self.max_steps_per_frame = Some(steps);
@@ -145,6 +155,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
         }
         let mut clock = MassSpringClock::new(self.sample_rate);
         clock.mode = self.mode;
+        clock.per_step_components = self.per_step_components;
         if let Some(cap) = self.max_steps_per_frame {
             clock.max_steps_per_frame = cap;
         }
@@ -210,8 +221,12 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             .add_systems(
                 MassSpringSchedule,
                 (
-                    sync_in::<V>.in_set(MassSpringSystems::SyncIn),
-                    writeback::<V>.in_set(MassSpringSystems::Writeback),
+                    sync_in::<V>
+                        .in_set(MassSpringSystems::SyncIn)
+                        .run_if(|clock: Res<MassSpringClock>| clock.syncs_components()),
+                    writeback::<V>
+                        .in_set(MassSpringSystems::Writeback)
+                        .run_if(|clock: Res<MassSpringClock>| clock.writes_components()),
                 ),
             )
             .add_systems(

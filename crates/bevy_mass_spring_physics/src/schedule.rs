@@ -42,10 +42,16 @@ pub struct MassSpringSchedule;
 pub struct MassSpringSubstepSchedule;
 
 /// The stages of one clock step, run in this order inside [`MassSpringSchedule`]:
-/// 1. `SyncIn` — component edits and topology changes reach the solver;
+/// 1. `SyncIn` — component edits and topology changes reach the solver (at the first step of a
+///    run of steps, or every step with
+///    [`MassSpringClock::per_step_components`]);
 /// 2. `Substeps` — [`MassSpringSubstepSchedule`] runs each force pass of each substep;
-/// 3. `Writeback` — state goes back to `PMat` components, and to `Transform` on the last step of
-///    a run.
+/// 3. `Writeback` — state goes back to `PMat` components and `Transform` (at the last step of a
+///    run, or every step with `per_step_components`).
+///
+/// Within a run the solver's tables are the truth: a system in this schedule reads them
+/// ([`MassSpringSolver::state`](crate::MassSpringSolver::state)), or sets `per_step_components`
+/// to read and write the components themselves.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MassSpringSystems {
     /// Component edits and topology changes reach the solver.
@@ -109,7 +115,7 @@ pub fn run_steps(world: &mut World, steps: u32) {
         done += 1;
         let was_paused = {
             let mut clock = world.resource_mut::<MassSpringClock>();
-            clock.begin_step(k + 1 == steps);
+            clock.begin_step(k == 0, k + 1 == steps);
             clock.paused
         };
         world.run_schedule(MassSpringSchedule);

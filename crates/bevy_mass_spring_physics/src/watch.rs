@@ -50,11 +50,13 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
     match policy {
         DivergencePolicy::Pause => {
             clock.pause();
+            clock.end_run_here();
             // Resuming restarts from the components, which hold the last written finite state.
             solver.rebuild = true;
         }
         DivergencePolicy::Reset => {
             clock.pause();
+            clock.end_run_here();
             solver.restore_good_state();
         }
         DivergencePolicy::Continue => {}

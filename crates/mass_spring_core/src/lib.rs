@@ -25,8 +25,8 @@ pub use glam;
 pub use integrator::Integrator;
 pub use law::{Elastic, LinkLaw};
 pub use model::{
-    Activity, BreakCause, Incidence, LinkTable, MassTable, Model, ModelError, Rupture, State,
-    validate_mass,
+    Activity, BreakCause, BreakThresholds, Incidence, LinkTable, MassTable, Model, State,
+    TableError, validate_mass,
 };
 pub use parallel::Parallelism;
 pub use stability::{StabilityReport, predict};

@@ -105,19 +105,19 @@ impl Activity {
 
 /// Thresholds past which a rupture link breaks for good.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Rupture {
+pub struct BreakThresholds {
     /// Breaks when its length exceeds this (`f32::INFINITY`: never by length).
-    pub max_distance: f32,
+    pub break_distance: f32,
     /// Breaks when its force's magnitude exceeds this (`f32::INFINITY`: never by force).
-    pub max_force: f32,
+    pub break_force: f32,
 }
 
 /// Why a rupture link broke.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BreakCause {
-    /// Its length passed `max_distance`; the length then.
+    /// Its length passed `break_distance`; the length then.
     Distance(f32),
-    /// Its force passed `max_force`; the force's magnitude then.
+    /// Its force passed `break_force`; the force's magnitude then.
     Force(f32),
 }
 
@@ -135,7 +135,7 @@ pub struct LinkTable<V> {
     /// Force on end `a` computed by each link at the last step (end `b` received the opposite).
     pub force: Vec<V>,
     /// The rupture links and their thresholds (sparse: most links never break).
-    pub ruptures: Vec<(u32, Rupture)>,
+    pub ruptures: Vec<(u32, BreakThresholds)>,
 }
 
 impl<V> LinkTable<V> {
@@ -197,7 +197,7 @@ impl Incidence {
 
 /// Why a mass or link cannot enter a model.
 #[derive(Clone, Debug, PartialEq)]
-pub enum ModelError {
+pub enum TableError {
     /// A mass must be positive and not NaN (infinite means fixed).
     InvalidMass(f32),
     /// A position or velocity has a NaN or infinite coordinate.
@@ -210,17 +210,17 @@ pub enum ModelError {
     InvalidLaw(LinkLaw),
 }
 
-impl core::fmt::Display for ModelError {
+impl core::fmt::Display for TableError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            ModelError::InvalidMass(m) => write!(
+            TableError::InvalidMass(m) => write!(
                 f,
                 "mass {m} is invalid: a mass must be > 0 (use a fixed point for an immobile one)"
             ),
-            ModelError::NonFiniteState => write!(f, "position or velocity is not finite"),
-            ModelError::NoSuchMass(i) => write!(f, "link end {i} is not a mass of the model"),
-            ModelError::SelfLink(i) => write!(f, "link from mass {i} to itself"),
-            ModelError::InvalidLaw(law) => write!(
+            TableError::NonFiniteState => write!(f, "position or velocity is not finite"),
+            TableError::NoSuchMass(i) => write!(f, "link end {i} is not a mass of the model"),
+            TableError::SelfLink(i) => write!(f, "link from mass {i} to itself"),
+            TableError::InvalidLaw(law) => write!(
                 f,
                 "link parameters must be finite and non-negative, got {law:?}"
             ),
@@ -228,14 +228,14 @@ impl core::fmt::Display for ModelError {
     }
 }
 
-impl std::error::Error for ModelError {}
+impl std::error::Error for TableError {}
 
 /// Checks a mass value: positive, or `f32::INFINITY` for a fixed point.
-pub fn validate_mass(mass: f32) -> Result<(), ModelError> {
+pub fn validate_mass(mass: f32) -> Result<(), TableError> {
     if mass > 0.0 {
         Ok(())
     } else {
-        Err(ModelError::InvalidMass(mass))
+        Err(TableError::InvalidMass(mass))
     }
 }
 
@@ -257,23 +257,23 @@ impl<V: Vector> Model<V> {
     }
 
     /// Adds a mobile particle of mass `mass` and returns its index.
-    pub fn add_particle(&mut self, mass: f32, position: V, velocity: V) -> Result<u32, ModelError> {
+    pub fn add_particle(&mut self, mass: f32, position: V, velocity: V) -> Result<u32, TableError> {
         if !mass.is_finite() {
-            return Err(ModelError::InvalidMass(mass));
+            return Err(TableError::InvalidMass(mass));
         }
         self.add_mass(mass, position, velocity)
     }
 
     /// Adds a fixed point (infinite mass) and returns its index.
-    pub fn add_fixed(&mut self, position: V) -> Result<u32, ModelError> {
+    pub fn add_fixed(&mut self, position: V) -> Result<u32, TableError> {
         self.add_mass(f32::INFINITY, position, V::ZERO)
     }
 
     /// Adds a mass (`f32::INFINITY` for a fixed point) and returns its index.
-    pub fn add_mass(&mut self, mass: f32, position: V, velocity: V) -> Result<u32, ModelError> {
+    pub fn add_mass(&mut self, mass: f32, position: V, velocity: V) -> Result<u32, TableError> {
         validate_mass(mass)?;
         if !position.is_finite() || !velocity.is_finite() {
-            return Err(ModelError::NonFiniteState);
+            return Err(TableError::NonFiniteState);
         }
         let i = self.masses.len() as u32;
         self.masses.state.push(State { position, velocity });
@@ -288,7 +288,7 @@ impl<V: Vector> Model<V> {
     }
 
     /// Adds a link between masses `a` and `b` and returns its index.
-    pub fn add_link(&mut self, a: u32, b: u32, law: LinkLaw) -> Result<u32, ModelError> {
+    pub fn add_link(&mut self, a: u32, b: u32, law: LinkLaw) -> Result<u32, TableError> {
         self.add_conditional_link(a, b, law, Activity::Always, None)
     }
 
@@ -299,19 +299,19 @@ impl<V: Vector> Model<V> {
         b: u32,
         law: LinkLaw,
         activity: Activity,
-        rupture: Option<Rupture>,
-    ) -> Result<u32, ModelError> {
+        rupture: Option<BreakThresholds>,
+    ) -> Result<u32, TableError> {
         let n = self.masses.len() as u32;
         for end in [a, b] {
             if end >= n {
-                return Err(ModelError::NoSuchMass(end));
+                return Err(TableError::NoSuchMass(end));
             }
         }
         if a == b {
-            return Err(ModelError::SelfLink(a));
+            return Err(TableError::SelfLink(a));
         }
         if !law.is_valid() {
-            return Err(ModelError::InvalidLaw(law));
+            return Err(TableError::InvalidLaw(law));
         }
         let l = self.links.len() as u32;
         self.links.ends.push([a, b]);
@@ -393,9 +393,9 @@ impl<V: Vector> Model<V> {
             let [a, b] = links.ends[l_us];
             let d = (state[b as usize].position - state[a as usize].position).length();
             let f = links.force[l_us].length();
-            let cause = if d > rupture.max_distance {
+            let cause = if d > rupture.break_distance {
                 BreakCause::Distance(d)
-            } else if f > rupture.max_force {
+            } else if f > rupture.break_force {
                 BreakCause::Force(f)
             } else {
                 continue;
@@ -436,29 +436,29 @@ mod tests {
         let mut m = Model::<f32>::new();
         assert_eq!(
             m.add_particle(0.0, 0.0, 0.0),
-            Err(ModelError::InvalidMass(0.0))
+            Err(TableError::InvalidMass(0.0))
         );
         assert_eq!(
             m.add_particle(-1.0, 0.0, 0.0),
-            Err(ModelError::InvalidMass(-1.0))
+            Err(TableError::InvalidMass(-1.0))
         );
         assert!(m.add_particle(f32::NAN, 0.0, 0.0).is_err());
         assert_eq!(
             m.add_particle(1.0, f32::NAN, 0.0),
-            Err(ModelError::NonFiniteState)
+            Err(TableError::NonFiniteState)
         );
         let a = m.add_fixed(0.0).unwrap();
         assert_eq!(
             m.add_link(a, a, LinkLaw::damper(1.0)),
-            Err(ModelError::SelfLink(a))
+            Err(TableError::SelfLink(a))
         );
         assert_eq!(
             m.add_link(a, 7, LinkLaw::damper(1.0)),
-            Err(ModelError::NoSuchMass(7))
+            Err(TableError::NoSuchMass(7))
         );
         let b = m.add_particle(1.0, 1.0, 0.0).unwrap();
         let bad = LinkLaw::damper(-1.0);
-        assert_eq!(m.add_link(a, b, bad), Err(ModelError::InvalidLaw(bad)));
+        assert_eq!(m.add_link(a, b, bad), Err(TableError::InvalidLaw(bad)));
         assert_eq!(m.masses.len(), 2);
         assert!(
             m.links.is_empty(),

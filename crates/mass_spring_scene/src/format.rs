@@ -53,6 +53,29 @@ pub struct SceneFile {
     pub ground: Option<GroundEntry>,
 }
 
+impl SceneFile {
+    /// An empty scene of `dimension` at `sample_rate`: LeapFrog, no substep, no mass, link,
+    /// builder or macro-link.
+    pub fn new(dimension: u32, sample_rate: f32) -> SceneFile {
+        SceneFile {
+            dimension,
+            sample_rate,
+            integrator: leapfrog(),
+            substeps: 1,
+            masses: Vec::new(),
+            links: Vec::new(),
+            builders: Vec::new(),
+            gravity: None,
+            gravity_groups: None,
+            drag: None,
+            drag_groups: None,
+            wind: None,
+            contacts: None,
+            ground: None,
+        }
+    }
+}
+
 fn leapfrog() -> String {
     "leapfrog".into()
 }

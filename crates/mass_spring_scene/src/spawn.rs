@@ -11,7 +11,7 @@ use bevy_mass_spring_physics::{
 
 use crate::SceneError;
 use crate::coords::Coords;
-use crate::format::{AttractorEntry, LinkEntry, MassEntry, PiecewiseEntry, SceneFile};
+use crate::format::{AttractorEntry, Builder, LinkEntry, MassEntry, PiecewiseEntry, SceneFile};
 use crate::validate::WorldSettings;
 
 /// What [`SceneFile::spawn`] made, in file order (builders expanded after the plain masses and
@@ -24,6 +24,65 @@ pub struct SpawnedScene {
     pub names: Vec<String>,
     /// The Link entity of each link.
     pub links: Vec<Entity>,
+}
+
+impl SpawnedScene {
+    /// The PMat entity of the mass named `name` (`"rope/3"`, `"flag/2_5"`).
+    pub fn mass(&self, name: &str) -> Option<Entity> {
+        let i = self.names.iter().position(|n| n == name)?;
+        Some(self.masses[i])
+    }
+}
+
+impl Builder {
+    /// Spawns this shape into a game, each entity with `extra`, exactly as a scene file holding
+    /// it would. The masses come in the builder's order, so a shape's entities are found by
+    /// index: a `Rope`'s mass `k` at `k`; a `Cloth`'s `(i, j)` at `j × columns + i`; a
+    /// `Lattice`'s `(i, j)` or `(i, j, k)` at `(k × ny + j) × nx + i`; a `ParticleBox`'s in
+    /// filling order (x fastest).
+    ///
+    /// ```
+    /// # use bevy::prelude::*;
+    /// # use mass_spring_scene::{Builder, Coords, LawEntry, Pin};
+    /// fn setup(mut commands: Commands) {
+    ///     let cloth = Builder::Cloth {
+    ///         name: "flag".into(),
+    ///         origin: Coords(vec![0.0, 2.0, 0.0]),
+    ///         across: Coords(vec![0.1, 0.0, 0.0]),
+    ///         down: Coords(vec![0.0, -0.1, 0.0]),
+    ///         columns: 20,
+    ///         rows: 12,
+    ///         mass: None,
+    ///         pin: Pin::Left,
+    ///         law: LawEntry { ka: Some(0.1), za: Some(0.01), ..default() },
+    ///         shear: None,
+    ///         bend: None,
+    ///     };
+    ///     let flag = cloth.spawn::<Vec3>(&mut commands, ()).unwrap();
+    ///     let corner = flag.masses[11 * 20 + 19]; // (i, j) = (19, 11)
+    /// }
+    /// ```
+    pub fn spawn<V: PhysicsVector>(
+        &self,
+        commands: &mut Commands,
+        extra: impl Bundle + Clone,
+    ) -> Result<SpawnedScene, SceneError> {
+        let file = SceneFile {
+            builders: vec![self.clone()],
+            ..SceneFile::new(V::DIM as u32, 1000.0)
+        };
+        file.spawn::<V>(commands, self.name(), extra)
+    }
+
+    /// The prefix of its masses' names.
+    pub fn name(&self) -> &str {
+        match self {
+            Builder::Rope { name, .. }
+            | Builder::Cloth { name, .. }
+            | Builder::Lattice { name, .. }
+            | Builder::ParticleBox { name, .. } => name,
+        }
+    }
 }
 
 impl MassEntry {

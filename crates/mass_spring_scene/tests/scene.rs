@@ -201,7 +201,7 @@ fn components_round_trip_through_a_scene_file_for_every_variant() {
             .iter()
             .map(|l| LinkEntry::from_link(l, "a", "b"))
             .collect(),
-        ..parse("(dimension: 2, sample_rate: 1000.0)", "empty.ron").unwrap()
+        ..SceneFile::new(2, 1000.0)
     };
     let text = to_ron(&file);
     let again = parse(&text, "again.ron").unwrap();
@@ -424,4 +424,55 @@ fn runs<V: bevy_mass_spring_physics::PhysicsVector>(file: &SceneFile, name: &str
         .states()
         .all(|st| st.is_some_and(|st| st.position.is_finite()));
     (ran == 1000 && diverged.is_empty() && finite, stable)
+}
+
+#[test]
+fn a_builder_spawns_from_code_with_its_masses_by_index() {
+    use mass_spring_scene::{Builder, Coords, LawEntry, Pin};
+    let (columns, rows) = (6, 4);
+    let cloth = Builder::Cloth {
+        name: "sheet".into(),
+        origin: Coords(vec![0.0, 2.0, 0.0]),
+        across: Coords(vec![0.1, 0.0, 0.0]),
+        down: Coords(vec![0.0, -0.1, 0.0]),
+        columns,
+        rows,
+        mass: Some(0.5),
+        pin: Pin::Top,
+        law: LawEntry {
+            stiffness: Some(100.0),
+            ..default()
+        },
+        shear: None,
+        bend: None,
+    };
+    let mut world = World::new();
+    let sheet = cloth.spawn::<Vec3>(&mut world.commands(), ()).unwrap();
+    world.flush();
+    assert_eq!(sheet.masses.len(), (columns * rows) as usize);
+    // Structural links only: (columns − 1) rows + (rows − 1) columns.
+    assert_eq!(
+        sheet.links.len(),
+        ((columns - 1) * rows + (rows - 1) * columns) as usize
+    );
+    let (i, j) = (4_usize, 2_usize);
+    let e = sheet.masses[j * columns as usize + i];
+    assert_eq!(sheet.mass("sheet/4_2"), Some(e));
+    let pmat = world.get::<PMat<Vec3>>(e).unwrap();
+    assert!((pmat.position - Vec3::new(0.4, 1.8, 0.0)).length() < 1e-6);
+    assert_eq!(pmat.mass, 0.5);
+    assert!(
+        world.get::<PMat<Vec3>>(sheet.masses[3]).unwrap().is_fixed(),
+        "top row pinned"
+    );
+    // A builder whose coordinates do not fit the dimension is refused, nothing spawned.
+    let mut world = World::new();
+    let before = world.entities().len();
+    let err = cloth.spawn::<Vec2>(&mut world.commands(), ()).unwrap_err();
+    world.flush();
+    assert!(
+        err.to_string().contains("3 numbers for a 2D scene"),
+        "{err}"
+    );
+    assert_eq!(world.entities().len(), before);
 }

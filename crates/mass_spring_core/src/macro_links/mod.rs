@@ -12,7 +12,7 @@ mod wind;
 pub use contacts::{ContactGrid, ContactLaw, brute_force_contacts};
 pub use drag::apply_drag;
 pub use gravity::apply_gravity;
-pub use plane::{Plane, PlaneContact, apply_plane_contacts};
+pub use plane::{HalfSpace, PlaneContact, apply_plane_contacts};
 pub use wind::{apply_surface_wind, apply_wind, triangle_normal};
 
 /// True when a macro-link with group mask `mask` acts on a mass of inverse mass `inv_mass` and

@@ -5,9 +5,10 @@ use crate::model::MassTable;
 use crate::parallel::Parallelism;
 use crate::vector::Vector;
 
-/// The plane `normal · x = offset`; the side `normal` points to is free space.
+/// The solid below the plane `normal · x = offset` (the table side of the plugin's ground
+/// `Plane`); the side `normal` points to is free space.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Plane<V> {
+pub struct HalfSpace<V> {
     /// Unit normal, pointing out of the solid.
     pub normal: V,
     /// `normal · x` on the plane.
@@ -32,7 +33,7 @@ const STICK_SPEED: f32 = 1e-3;
 /// Adds the contact force of every plane to every mobile mass in `mask` that penetrates it.
 pub fn apply_plane_contacts<V: Vector>(
     masses: &mut MassTable<V>,
-    planes: &[Plane<V>],
+    planes: &[HalfSpace<V>],
     law: PlaneContact,
     mask: u32,
     par: &Parallelism,
