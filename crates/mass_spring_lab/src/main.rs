@@ -17,7 +17,6 @@ mod charts;
 mod problems;
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use charts::{Series, StabilityPanel, loglog, stability_map, write_csv};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -58,15 +57,18 @@ fn order(points: &[(f64, f64)]) -> Option<f64> {
 }
 
 /// Wall time of one run, averaged over enough repetitions to last 2 ms.
+/// Mean seconds of stepping per run, and the error of the last run: runs are repeated until
+/// they add up to 2 ms of stepping.
 fn timed(problem: &dyn Problem, integrator: Integrator, steps: u32) -> (f64, f64) {
-    let mut reps = 0u32;
-    let start = Instant::now();
+    let (mut reps, mut total) = (0u32, 0.0);
     let mut error = 0.0;
-    while reps == 0 || start.elapsed().as_secs_f64() < 2e-3 {
-        error = problem.error(integrator, steps);
+    while reps == 0 || total < 2e-3 {
+        let (seconds, e) = problem.run(integrator, steps);
+        total += seconds;
+        error = e;
         reps += 1;
     }
-    (start.elapsed().as_secs_f64() / f64::from(reps), error)
+    (total / f64::from(reps), error)
 }
 
 /// The accuracy lab: work-precision, convergence, energy and stability charts of every
@@ -164,7 +166,7 @@ fn main() -> Result<()> {
                 bar.inc(1);
                 (
                     oscillator.duration() / f64::from(steps),
-                    oscillator.error(integrator, steps),
+                    oscillator.run(integrator, steps).1,
                 )
             })
             .collect();

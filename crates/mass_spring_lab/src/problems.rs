@@ -1,7 +1,15 @@
-//! The test problems of the lab, each with its exact (or reference) solution.
+//! The test problems of the lab, each with its exact (or reference) solution. The
+//! work-precision problems run through the plugin, as scene files in a headless `App`
+//! ([`HeadlessScene`]): their timings are the plugin's. The energy and stability sweeps (tens of
+//! thousands of tiny runs) use the core's `Model::step`, which gives the plugin's bits (a test
+//! below checks it for every integrator).
 
+use std::time::Instant;
+
+use bevy_mass_spring_physics::{PhysicsVector, SimulationDiverged};
 use glam::Vec3;
-use mass_spring_core::{Integrator, LinkLaw, Model, Parallelism, Vector};
+use mass_spring_core::{Integrator, LinkLaw, Model, Parallelism};
+use mass_spring_scene::{Coords, HeadlessScene, LinkEntry, MassEntry, SceneFile};
 
 /// Something to integrate over `[0, duration]` and measure against the truth.
 pub trait Problem {
@@ -9,8 +17,65 @@ pub trait Problem {
     fn name(&self) -> &'static str;
     /// Simulated time.
     fn duration(&self) -> f64;
-    /// Runs the problem with `steps` steps; the error at the end (non-finite when it diverged).
-    fn error(&self, integrator: Integrator, steps: u32) -> f64;
+    /// Runs the problem through the plugin with `steps` steps: the wall time of the stepping
+    /// (not of building the `App`) and the error at the end (infinite when it diverged).
+    fn run(&self, integrator: Integrator, steps: u32) -> (f64, f64);
+}
+
+/// A scene of `dimension` running `steps` steps over `duration` under `integrator`.
+fn scene(dimension: u32, integrator: Integrator, steps: u32, duration: f64) -> SceneFile {
+    SceneFile {
+        integrator: integrator.name().into(),
+        ..SceneFile::new(dimension, (f64::from(steps) / duration) as f32)
+    }
+}
+
+fn mass(name: String, position: &[f32], mass: Option<f32>) -> MassEntry {
+    MassEntry {
+        name,
+        fixed: mass.is_none(),
+        mass,
+        position: Coords(position.to_vec()),
+        ..MassEntry::default()
+    }
+}
+
+fn link(a: String, b: String, k: f32, z: f32, rest_length: Option<f32>) -> LinkEntry {
+    LinkEntry {
+        a,
+        b,
+        stiffness: Some(k),
+        damping: (z > 0.0).then_some(z),
+        rest_length,
+        ..LinkEntry::default()
+    }
+}
+
+/// Steps the scene through the plugin: seconds spent stepping, and the final positions of its
+/// masses (`None` when it diverged).
+fn stepped<V: PhysicsVector>(file: &SceneFile, steps: u32) -> (f64, Option<Vec<V>>) {
+    let mut s = HeadlessScene::<V>::new(file, "lab", 1).expect("the lab's scenes are valid");
+    let start = Instant::now();
+    let ran = s.run(steps);
+    let seconds = start.elapsed().as_secs_f64();
+    let diverged = !s.drain::<SimulationDiverged>().is_empty();
+    let positions: Option<Vec<V>> = s
+        .states()
+        .map(|st| st.map(|st| st.position).filter(|p| p.is_finite()))
+        .collect();
+    let ok = ran == u64::from(steps) && !diverged;
+    (seconds, positions.filter(|_| ok))
+}
+
+fn oscillator_scene(k: f32, z: f32, x0: f32) -> SceneFile {
+    SceneFile {
+        masses: vec![
+            mass("anchor".into(), &[0.0], None),
+            mass("bob".into(), &[x0], Some(1.0)),
+        ],
+        links: vec![link("anchor".into(), "bob".into(), k, z, Some(0.0))],
+        ..SceneFile::new(1, 1000.0)
+    }
 }
 
 fn oscillator(k: f32, z: f32, x0: f32) -> Model<f32> {
@@ -50,18 +115,19 @@ impl Problem for DampedOscillator {
     fn duration(&self) -> f64 {
         0.7
     }
-    fn error(&self, integrator: Integrator, steps: u32) -> f64 {
-        let h = (self.duration() / f64::from(steps)) as f32;
+    fn run(&self, integrator: Integrator, steps: u32) -> (f64, f64) {
         let k = (self.omega * self.omega) as f32;
         let z = (2.0 * self.zeta * self.omega) as f32;
-        let mut m = oscillator(k, z, 1.0);
-        let par = Parallelism::Sequential;
-        for _ in 0..steps {
-            if !m.step(h, integrator, &par, None) {
-                return f64::INFINITY;
-            }
-        }
-        (f64::from(m.masses.state[1].position) - self.exact(self.duration())).abs()
+        let file = SceneFile {
+            sample_rate: (f64::from(steps) / self.duration()) as f32,
+            integrator: integrator.name().into(),
+            ..oscillator_scene(k, z, 1.0)
+        };
+        let (seconds, positions) = stepped::<f32>(&file, steps);
+        let error = positions.map_or(f64::INFINITY, |p| {
+            (f64::from(p[1]) - self.exact(self.duration())).abs()
+        });
+        (seconds, error)
     }
 }
 
@@ -96,31 +162,40 @@ impl Problem for Chain {
     fn duration(&self) -> f64 {
         0.7
     }
-    fn error(&self, integrator: Integrator, steps: u32) -> f64 {
-        let h = (self.duration() / f64::from(steps)) as f32;
-        let mut m = Model::<f32>::new();
-        m.add_fixed(0.0).unwrap();
-        for i in 1..=self.n {
-            m.add_particle(1.0, i as f32 + self.exact(i, 0.0) as f32, 0.0)
-                .unwrap();
+    fn run(&self, integrator: Integrator, steps: u32) -> (f64, f64) {
+        let mut file = scene(1, integrator, steps, self.duration());
+        let n = self.n;
+        for i in 0..=n + 1 {
+            let fixed = i == 0 || i == n + 1;
+            let x = i as f32
+                + if fixed {
+                    0.0
+                } else {
+                    self.exact(i, 0.0) as f32
+                };
+            file.masses
+                .push(mass(format!("m{i}"), &[x], (!fixed).then_some(1.0)));
         }
-        m.add_fixed((self.n + 1) as f32).unwrap();
-        for i in 0..=self.n as u32 {
-            m.add_link(i, i + 1, LinkLaw::spring(self.k as f32, 1.0))
-                .unwrap();
+        for i in 0..=n {
+            let l = link(
+                format!("m{i}"),
+                format!("m{}", i + 1),
+                self.k as f32,
+                0.0,
+                Some(1.0),
+            );
+            file.links.push(l);
         }
-        let par = Parallelism::Sequential;
-        for _ in 0..steps {
-            if !m.step(h, integrator, &par, None) {
-                return f64::INFINITY;
-            }
-        }
-        (1..=self.n)
-            .map(|i| {
-                let x = f64::from(m.masses.state[i].position) - i as f64;
-                (x - self.exact(i, self.duration())).abs()
-            })
-            .fold(0.0, f64::max)
+        let (seconds, positions) = stepped::<f32>(&file, steps);
+        let error = positions.map_or(f64::INFINITY, |p| {
+            (1..=n)
+                .map(|i| {
+                    let x = f64::from(p[i]) - i as f64;
+                    (x - self.exact(i, self.duration())).abs()
+                })
+                .fold(0.0, f64::max)
+        });
+        (seconds, error)
     }
 }
 
@@ -134,67 +209,48 @@ pub struct HangingCloth {
 const CLOTH: usize = 6;
 const CLOTH_K: f32 = 400.0;
 const CLOTH_Z: f32 = 0.05;
+const CLOTH_DURATION: f64 = 0.5;
 
-fn cloth() -> Model<Vec3> {
-    let mut m = Model::new();
+fn cloth(integrator: Integrator, steps: u32) -> SceneFile {
+    let mut file = scene(3, integrator, steps, CLOTH_DURATION);
+    let id = |i: usize, j: usize| format!("c{i}_{j}");
     for j in 0..CLOTH {
         for i in 0..CLOTH {
-            let p = Vec3::new(i as f32 * 0.1, 0.0, j as f32 * 0.1);
-            if j == 0 && (i == 0 || i == CLOTH - 1) {
-                m.add_fixed(p).unwrap();
-            } else {
-                m.add_particle(0.05, p, Vec3::ZERO).unwrap();
-            }
+            let p = [i as f32 * 0.1, 0.0, j as f32 * 0.1];
+            let pinned = j == 0 && (i == 0 || i == CLOTH - 1);
+            file.masses
+                .push(mass(id(i, j), &p, (!pinned).then_some(0.05)));
         }
     }
-    let id = |i: usize, j: usize| (j * CLOTH + i) as u32;
     for j in 0..CLOTH {
         for i in 0..CLOTH {
-            let mut link = |a: u32, b: u32| {
-                let rest = (m.masses.state[b as usize].position
-                    - m.masses.state[a as usize].position)
-                    .length();
-                m.add_link(a, b, LinkLaw::spring_damper(CLOTH_K, CLOTH_Z, rest))
-                    .unwrap();
+            let mut to = |a: (usize, usize)| {
+                let l = link(id(i, j), id(a.0, a.1), CLOTH_K, CLOTH_Z, None);
+                file.links.push(l);
             };
             if i + 1 < CLOTH {
-                link(id(i, j), id(i + 1, j));
+                to((i + 1, j));
             }
             if j + 1 < CLOTH {
-                link(id(i, j), id(i, j + 1));
+                to((i, j + 1));
             }
             if i + 1 < CLOTH && j + 1 < CLOTH {
-                link(id(i, j), id(i + 1, j + 1));
+                to((i + 1, j + 1));
             }
         }
     }
-    m
-}
-
-fn run_cloth(integrator: Integrator, steps: u32, duration: f64) -> Option<Vec<Vec3>> {
-    let h = (duration / f64::from(steps)) as f32;
-    let mut m = cloth();
-    let par = Parallelism::Sequential;
-    for _ in 0..steps {
-        if !m.step(h, integrator, &par, Some(Vec3::NEG_Y * 9.81)) {
-            return None;
-        }
-    }
-    Some(
-        m.masses
-            .state
-            .iter()
-            .map(|s| s.position.to_vec3())
-            .collect(),
-    )
+    file.gravity = Some(Coords(vec![0.0, -9.81, 0.0]));
+    file
 }
 
 impl HangingCloth {
     /// The scene with its reference, computed with `steps` RK4 steps.
     pub fn new(reference_steps: u32) -> Self {
-        let reference =
-            run_cloth(Integrator::Rk4, reference_steps, 0.5).expect("the reference is stable");
-        HangingCloth { reference }
+        let file = cloth(Integrator::Rk4, reference_steps);
+        let (_, reference) = stepped::<Vec3>(&file, reference_steps);
+        HangingCloth {
+            reference: reference.expect("the reference is stable"),
+        }
     }
 }
 
@@ -203,17 +259,17 @@ impl Problem for HangingCloth {
         "hanging cloth 6×6 (3D, nonlinear)"
     }
     fn duration(&self) -> f64 {
-        0.5
+        CLOTH_DURATION
     }
-    fn error(&self, integrator: Integrator, steps: u32) -> f64 {
-        match run_cloth(integrator, steps, self.duration()) {
-            Some(p) => p
-                .iter()
+    fn run(&self, integrator: Integrator, steps: u32) -> (f64, f64) {
+        let (seconds, positions) = stepped::<Vec3>(&cloth(integrator, steps), steps);
+        let error = positions.map_or(f64::INFINITY, |p| {
+            p.iter()
                 .zip(&self.reference)
                 .map(|(a, b)| f64::from((*a - *b).length()))
-                .fold(0.0, f64::max),
-            None => f64::INFINITY,
-        }
+                .fold(0.0, f64::max)
+        });
+        (seconds, error)
     }
 }
 
@@ -263,4 +319,37 @@ pub fn diverges(integrator: Integrator, ka: f32, za: f32) -> bool {
         }
     }
     false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sweeps run on the core because the plugin gives its bits: one oscillator, every
+    /// integrator, 500 steps, at two damped points where every scheme is stable (explicit Euler
+    /// needs `Ka < Za`).
+    #[test]
+    fn the_core_sweeps_give_the_plugins_bits() {
+        for integrator in Integrator::ALL {
+            for (ka, za) in [(0.02_f32, 0.05_f32), (0.1, 0.2)] {
+                let h = 1e-3_f32;
+                let (k, z) = (ka / (h * h), za / h);
+                let mut core = oscillator(k, z, 1e-2);
+                let par = Parallelism::Sequential;
+                for _ in 0..500 {
+                    core.step(h, integrator, &par, None);
+                }
+                let file = SceneFile {
+                    integrator: integrator.name().into(),
+                    ..oscillator_scene(k, z, 1e-2)
+                };
+                let (_, plugin) = stepped::<f32>(&file, 500);
+                assert_eq!(
+                    plugin.map(|p| p[1].to_bits()),
+                    Some(core.masses.state[1].position.to_bits()),
+                    "{integrator:?} at Ka = {ka}, Za = {za}"
+                );
+            }
+        }
+    }
 }
