@@ -11,6 +11,7 @@
 
 use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
+use bevy_mass_spring::scene::{Builder, Coords, LawEntry, Pin};
 
 const COLUMNS: usize = 40;
 const ROWS: usize = 10;
@@ -68,44 +69,32 @@ fn setup(mut commands: Commands) {
         }),
         Transform::from_xyz(0.0, 0.25, 0.0),
     ));
+    // The plate: a cloth builder (structural and shear links, the end columns clamped), every
+    // link breaking past BREAKING_STRAIN of its own length.
     let width = (COLUMNS - 1) as f32 * SPACING;
-    let mut grid = Vec::with_capacity(COLUMNS * ROWS);
-    for j in 0..ROWS {
-        for i in 0..COLUMNS {
-            let at = Vec2::new(i as f32 * SPACING - width / 2.0, -(j as f32) * SPACING);
-            // The two end columns are clamped.
-            let pmat = if i == 0 || i == COLUMNS - 1 {
-                PMat::fixed(at)
-            } else {
-                PMat::particle(0.01, at)
-            };
-            grid.push(commands.spawn(pmat.with_radius(SPACING / 2.0)).id());
-        }
-    }
-    let at = |i: usize, j: usize| grid[j * COLUMNS + i];
-    let mut link = |a: Entity, b: Entity, rest: f32| {
-        commands.spawn(
-            Link::spring_damper(a, b)
-                .ka(0.1)
-                .za(0.01)
-                .break_distance(rest * (1.0 + BREAKING_STRAIN)),
-        );
+    let law = LawEntry {
+        ka: Some(0.1),
+        za: Some(0.01),
+        break_stretch: Some(BREAKING_STRAIN),
+        ..default()
     };
-    let diagonal = SPACING * core::f32::consts::SQRT_2;
-    for j in 0..ROWS {
-        for i in 0..COLUMNS {
-            if i + 1 < COLUMNS {
-                link(at(i, j), at(i + 1, j), SPACING);
-            }
-            if j + 1 < ROWS {
-                link(at(i, j), at(i, j + 1), SPACING);
-            }
-            if i + 1 < COLUMNS && j + 1 < ROWS {
-                link(at(i, j), at(i + 1, j + 1), diagonal);
-                link(at(i + 1, j), at(i, j + 1), diagonal);
-            }
-        }
-    }
+    let plate = Builder::Cloth {
+        name: "plate".into(),
+        origin: Coords(vec![-width / 2.0, 0.0]),
+        across: Coords(vec![SPACING, 0.0]),
+        down: Coords(vec![0.0, -SPACING]),
+        columns: COLUMNS as u32,
+        rows: ROWS as u32,
+        mass: Some(0.01),
+        radius: Some(SPACING / 2.0),
+        pin: Pin::Sides,
+        law,
+        shear: Some(law),
+        bend: None,
+    };
+    plate
+        .spawn::<Vec2>(&mut commands, ())
+        .expect("the plate fits a 2D world");
     commands.spawn((
         Ball,
         PMat::particle(0.3, BALL_START)

@@ -11,7 +11,8 @@ use crate::coords::Coords;
 use crate::format::{Builder, LawEntry, LinkEntry, MassEntry, Pin};
 
 impl LawEntry {
-    fn link(&self, a: String, b: String) -> LinkEntry {
+    /// The link entry between the masses named `a` and `b`, `length` apart at the start.
+    fn link(&self, a: String, b: String, length: f32) -> LinkEntry {
         LinkEntry {
             a,
             b,
@@ -19,9 +20,18 @@ impl LawEntry {
             damping: self.damping,
             ka: self.ka,
             za: self.za,
+            break_distance: self.break_stretch.map(|s| length * (1.0 + s)),
             ..LinkEntry::default()
         }
     }
+}
+
+fn distance(a: &Coords, b: &Coords) -> f32 {
+    a.0.iter()
+        .zip(&b.0)
+        .map(|(x, y)| (y - x) * (y - x))
+        .sum::<f32>()
+        .sqrt()
 }
 
 fn lerp(a: &Coords, b: &Coords, t: f32) -> Coords {
@@ -52,7 +62,9 @@ impl Builder {
     /// The masses and links this shape stands for. Builders never fail: what they produce is
     /// validated with the rest of the file (a wrong vector length is reported on the mass).
     pub fn expand(&self) -> (Vec<MassEntry>, Vec<LinkEntry>) {
-        let (mut masses, mut links) = (Vec::new(), Vec::new());
+        let mut masses: Vec<MassEntry> = Vec::new();
+        // Links by end names and law; their lengths are known once every mass is placed.
+        let mut pending: Vec<(LawEntry, String, String)> = Vec::new();
         match self {
             Builder::Rope {
                 name,
@@ -73,7 +85,7 @@ impl Builder {
                         *m,
                     ));
                     if i > 0 {
-                        links.push(law.link(format!("{name}/{}", i - 1), format!("{name}/{i}")));
+                        pending.push((*law, format!("{name}/{}", i - 1), format!("{name}/{i}")));
                     }
                 }
             }
@@ -85,6 +97,7 @@ impl Builder {
                 columns,
                 rows,
                 mass: m,
+                radius,
                 pin,
                 law,
                 shear,
@@ -98,32 +111,35 @@ impl Builder {
                             Pin::Top => j == 0,
                             Pin::Left => i == 0,
                             Pin::Corners => j == 0 && (i == 0 || i + 1 == *columns),
+                            Pin::Sides => i == 0 || i + 1 == *columns,
                         };
                         let p = offset(origin, &[(across, i as f32), (down, j as f32)]);
-                        masses.push(mass(id(i, j), p, fixed, *m));
+                        let mut e = mass(id(i, j), p, fixed, *m);
+                        e.radius = *radius;
+                        masses.push(e);
                     }
                 }
                 for j in 0..*rows {
                     for i in 0..*columns {
                         if i + 1 < *columns {
-                            links.push(law.link(id(i, j), id(i + 1, j)));
+                            pending.push((*law, id(i, j), id(i + 1, j)));
                         }
                         if j + 1 < *rows {
-                            links.push(law.link(id(i, j), id(i, j + 1)));
+                            pending.push((*law, id(i, j), id(i, j + 1)));
                         }
                         if let Some(s) = shear
                             && i + 1 < *columns
                             && j + 1 < *rows
                         {
-                            links.push(s.link(id(i, j), id(i + 1, j + 1)));
-                            links.push(s.link(id(i + 1, j), id(i, j + 1)));
+                            pending.push((*s, id(i, j), id(i + 1, j + 1)));
+                            pending.push((*s, id(i + 1, j), id(i, j + 1)));
                         }
                         if let Some(b) = bend {
                             if i + 2 < *columns {
-                                links.push(b.link(id(i, j), id(i + 2, j)));
+                                pending.push((*b, id(i, j), id(i + 2, j)));
                             }
                             if j + 2 < *rows {
-                                links.push(b.link(id(i, j), id(i, j + 2)));
+                                pending.push((*b, id(i, j), id(i, j + 2)));
                             }
                         }
                     }
@@ -166,7 +182,7 @@ impl Builder {
                         // Each pair once: q after p in lexicographic (k, j, i) order.
                         let after = (d[2], d[1], d[0]) > (0, 0, 0);
                         if after && cheb <= s {
-                            links.push(law.link(id(*p), id(*q)));
+                            pending.push((*law, id(*p), id(*q)));
                         }
                     }
                 }
@@ -204,6 +220,17 @@ impl Builder {
                 }
             }
         }
+        let at: std::collections::HashMap<&str, &Coords> = masses
+            .iter()
+            .map(|m| (m.name.as_str(), &m.position))
+            .collect();
+        let links = pending
+            .into_iter()
+            .map(|(law, a, b)| {
+                let length = distance(at[a.as_str()], at[b.as_str()]);
+                law.link(a, b, length)
+            })
+            .collect();
         (masses, links)
     }
 }

@@ -296,6 +296,10 @@ pub struct LawEntry {
     /// `Za`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub za: Option<f32>,
+    /// Breaks for good past this relative stretch: each link's `break_distance` is
+    /// `(1 + break_stretch) ×` its initial length.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub break_stretch: Option<f32>,
 }
 
 /// Which edge of a cloth is pinned.
@@ -310,6 +314,8 @@ pub enum Pin {
     Left,
     /// The two corners of row 0.
     Corners,
+    /// The first and the last columns (a plate clamped at both ends).
+    Sides,
 }
 
 /// A shape, expanded into masses and links.
@@ -351,6 +357,9 @@ pub enum Builder {
         /// Mass of each mobile mass (default 1).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         mass: Option<f32>,
+        /// Radius of every mass (for contacts and the ground; default 0).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        radius: Option<f32>,
         /// Pinned edge.
         #[serde(default)]
         pin: Pin,

@@ -53,6 +53,7 @@ impl Builder {
     ///         columns: 20,
     ///         rows: 12,
     ///         mass: None,
+    ///         radius: None,
     ///         pin: Pin::Left,
     ///         law: LawEntry { ka: Some(0.1), za: Some(0.01), ..default() },
     ///         shear: None,

@@ -438,9 +438,11 @@ fn a_builder_spawns_from_code_with_its_masses_by_index() {
         columns,
         rows,
         mass: Some(0.5),
+        radius: None,
         pin: Pin::Top,
         law: LawEntry {
             stiffness: Some(100.0),
+            break_stretch: Some(0.05),
             ..default()
         },
         shear: None,
@@ -461,6 +463,13 @@ fn a_builder_spawns_from_code_with_its_masses_by_index() {
     let pmat = world.get::<PMat<Vec3>>(e).unwrap();
     assert!((pmat.position - Vec3::new(0.4, 1.8, 0.0)).length() < 1e-6);
     assert_eq!(pmat.mass, 0.5);
+    // break_stretch: each link breaks past 1.05 × its own initial length (0.1 here).
+    let first = world.get::<Link>(sheet.links[0]).unwrap();
+    let rupture = first.rupture.unwrap();
+    assert!(
+        (rupture.break_distance.unwrap() - 0.105).abs() < 1e-6,
+        "{rupture:?}"
+    );
     assert!(
         world.get::<PMat<Vec3>>(sheet.masses[3]).unwrap().is_fixed(),
         "top row pinned"
