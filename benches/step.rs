@@ -7,6 +7,10 @@
 //!   frame (sync-in and write-back once a frame; and, as a baseline in the same run, at every
 //!   step with `per_step_components`).
 //!
+//! The variants are timed in interleaved rounds (one batch each per round, nine rounds) and each
+//! ratio is the median of its per-round ratios: a shared host's drift over a run hits every
+//! variant of a round alike.
+//!
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench step [-- SIDE ...]`
 
 use std::hint::black_box;
@@ -61,21 +65,37 @@ fn cloth(side: usize) -> Cloth {
     }
 }
 
-/// Median seconds per step of `step` over `reps` batches of `steps`.
-fn time_per_step(steps: u32, reps: usize, mut step: impl FnMut(u32)) -> f64 {
-    step(steps); // warm-up
-    let mut samples: Vec<f64> = (0..reps)
-        .map(|_| {
+/// Advances a variant by `n` steps.
+type Stepper<'a> = Box<dyn FnMut(u32) + 'a>;
+
+/// Times every variant in rounds, interleaved (one batch of `steps` each per round), so that the
+/// host's drift hits them alike; returns, per variant, the median over rounds of its seconds per
+/// step and of its ratio to variant 0 within the same round.
+fn interleaved(steppers: &mut [Stepper], steps: u32, rounds: usize) -> Vec<(f64, f64)> {
+    for step in steppers.iter_mut() {
+        step(steps); // warm-up
+    }
+    let mut times = vec![Vec::with_capacity(rounds); steppers.len()];
+    for _ in 0..rounds {
+        for (v, step) in steppers.iter_mut().enumerate() {
             let t = Instant::now();
             step(steps);
-            t.elapsed().as_secs_f64() / f64::from(steps)
+            times[v].push(t.elapsed().as_secs_f64() / f64::from(steps));
+        }
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (0..steppers.len())
+        .map(|v| {
+            let ratios = (0..rounds).map(|r| times[v][r] / times[0][r]).collect();
+            (median(times[v].clone()), median(ratios))
         })
-        .collect();
-    samples.sort_by(f64::total_cmp);
-    samples[reps / 2]
+        .collect()
 }
 
-fn naive(c: &Cloth, steps: u32, reps: usize) -> f64 {
+fn naive(c: &Cloth) -> Stepper<'_> {
     let mut x: Vec<Vec3A> = c.positions.iter().map(|&p| p.into()).collect();
     let mut v = vec![Vec3A::ZERO; x.len()];
     let mut f = vec![Vec3A::ZERO; x.len()];
@@ -90,7 +110,7 @@ fn naive(c: &Cloth, steps: u32, reps: usize) -> f64 {
         .map(|&[a, b]| c.positions[a as usize].distance(c.positions[b as usize]))
         .collect();
     let g = Vec3A::new(0.0, -9.81, 0.0);
-    time_per_step(steps, reps, |n| {
+    Box::new(move |n| {
         for _ in 0..n {
             f.iter_mut().for_each(|f| *f = g);
             for (l, &[a, b]) in c.links.iter().enumerate() {
@@ -127,11 +147,11 @@ fn core_model<V: Vector>(c: &Cloth) -> Model<V> {
     m
 }
 
-fn core<V: Vector>(c: &Cloth, threads: usize, steps: u32, reps: usize) -> f64 {
+fn core<V: Vector>(c: &Cloth, threads: usize) -> Stepper<'static> {
     let mut m = core_model::<V>(c);
     let par = Parallelism::with_threads(threads).unwrap();
     let g = Some(V::from_vec3(Vec3::NEG_Y * 9.81));
-    time_per_step(steps, reps, |n| {
+    Box::new(move |n| {
         for _ in 0..n {
             m.step(H, Integrator::LeapFrog, &par, g);
         }
@@ -157,7 +177,8 @@ const STEPS_PER_FRAME: u32 = 16;
 /// The cloth as `PMat`/`Link` entities, stepped by `App::update` as a game does:
 /// [`STEPS_PER_FRAME`] steps a frame (sync-in, substeps, write-back, the driver and Bevy's own
 /// frame). `per_step_components`: components in and out at every step instead of once a frame.
-fn plugin(c: &Cloth, threads: usize, per_step_components: bool, frames: u32, reps: usize) -> f64 {
+/// `n` steps are `n / 16` frames (a multiple of 16 is asked for).
+fn plugin(c: &Cloth, threads: usize, per_step_components: bool) -> Stepper<'static> {
     let mut plugin = MassSpringPlugin3d::default()
         .sample_rate(1.0 / H)
         .threads(threads)
@@ -193,17 +214,14 @@ fn plugin(c: &Cloth, threads: usize, per_step_components: bool, frames: u32, rep
         );
     }
     app.update(); // Bevy's first frame runs no fixed step
-    let per_frame = time_per_step(frames, reps, |n| {
-        for _ in 0..n {
+    Box::new(move |n| {
+        let before = app.world().resource::<MassSpringClock>().steps();
+        for _ in 0..n / STEPS_PER_FRAME {
             app.update();
         }
-    });
-    let steps = app.world().resource::<MassSpringClock>().steps();
-    assert!(
-        steps >= u64::from(frames * STEPS_PER_FRAME),
-        "{steps} steps"
-    );
-    per_frame / f64::from(STEPS_PER_FRAME)
+        let ran = app.world().resource::<MassSpringClock>().steps() - before;
+        assert_eq!(ran, u64::from(n), "one frame, {STEPS_PER_FRAME} steps");
+    })
 }
 
 fn main() {
@@ -221,29 +239,46 @@ fn main() {
     for side in sides {
         let c = cloth(side);
         let links = c.links.len() as f64;
-        let steps = (2_000_000 / c.links.len()).clamp(16, 2000) as u32;
-        let frames = steps.div_ceil(STEPS_PER_FRAME);
-        let reps = 7;
-        let base = naive(&c, steps, reps);
-        let rows = [
-            ("naive dense, 1 thread", base),
-            ("core Vec3, 1 thread", core::<Vec3>(&c, 1, steps, reps)),
-            ("core Vec3, 2 threads", core::<Vec3>(&c, 2, steps, reps)),
-            ("core Vec3A, 1 thread", core::<Vec3A>(&c, 1, steps, reps)),
-            ("core Vec3A, 2 threads", core::<Vec3A>(&c, 2, steps, reps)),
-            ("plugin, 1 thread", plugin(&c, 1, false, frames, reps)),
-            ("plugin, 2 threads", plugin(&c, 2, false, frames, reps)),
-            (
-                "plugin, 1 thread, per-step components",
-                plugin(&c, 1, true, frames, reps),
-            ),
+        // A multiple of a frame's steps, ≈ 2M link-steps a batch.
+        let steps =
+            (2_000_000 / c.links.len()).clamp(16, 2000) as u32 / STEPS_PER_FRAME * STEPS_PER_FRAME;
+        let names = [
+            "naive dense, 1 thread",
+            "core Vec3, 1 thread",
+            "core Vec3, 2 threads",
+            "core Vec3A, 1 thread",
+            "core Vec3A, 2 threads",
+            "plugin, 1 thread",
+            "plugin, 2 threads",
+            "plugin, 1 thread, per-step components",
         ];
+        let mut steppers: Vec<Stepper> = vec![
+            naive(&c),
+            core::<Vec3>(&c, 1),
+            core::<Vec3>(&c, 2),
+            core::<Vec3A>(&c, 1),
+            core::<Vec3A>(&c, 2),
+            plugin(&c, 1, false),
+            plugin(&c, 2, false),
+            plugin(&c, 1, true),
+        ];
+        let measured = interleaved(&mut steppers, steps, 9);
+        drop(steppers);
+        for (name, (t, ratio)) in names.iter().zip(measured) {
+            println!(
+                "| {side}×{side} | {} | {} | {name} | {:.2} | {ratio:.2} |",
+                c.positions.len(),
+                c.links.len(),
+                t * 1e9 / links,
+            );
+        }
+        // The predictor, in the same units (its ratio against the naive step's median).
+        let base = measured_base(&c, steps);
         let (gershgorin, lanczos) = predictor(&c);
-        let rows = rows.into_iter().chain([
+        for (name, t) in [
             ("stability predictor, Gershgorin only", gershgorin),
             ("stability predictor, Lanczos (80 iterations)", lanczos),
-        ]);
-        for (name, t) in rows {
+        ] {
             println!(
                 "| {side}×{side} | {} | {} | {name} | {:.2} | {:.2} |",
                 c.positions.len(),
@@ -253,4 +288,10 @@ fn main() {
             );
         }
     }
+}
+
+/// Seconds per step of the naive kernel, alone, for the predictor's ratio.
+fn measured_base(c: &Cloth, steps: u32) -> f64 {
+    let mut naive = [naive(c)];
+    interleaved(&mut naive, steps, 5)[0].0
 }
