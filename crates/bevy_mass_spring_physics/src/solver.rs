@@ -169,10 +169,11 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.model.links.active.get(index.0 as usize).copied()
     }
 
-    /// Force the link with this index applied to its end `a` at the last step.
+    /// Force the link with this index applies to its end `a` at the solver's current state
+    /// (between `Links` and `Integrate`: the force of this pass); zero while inactive.
     pub fn link_force(&self, index: LinkIndex) -> Option<V> {
-        let f = *self.model.links.force.get(index.0 as usize)?;
-        Some(V::from_dense(f))
+        let l = index.0 as usize;
+        (l < self.model.links.len()).then(|| V::from_dense(self.model.link_force(l)))
     }
 
     /// Number of links being simulated.

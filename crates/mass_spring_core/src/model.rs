@@ -132,7 +132,9 @@ pub struct LinkTable<V> {
     pub activity: Vec<Activity>,
     /// Whether each link acted at the last step.
     pub active: Vec<bool>,
-    /// Force on end `a` computed by each link at the last step (end `b` received the opposite).
+    /// Force on end `a` computed by each link at the last step (end `b` received the opposite):
+    /// kept for the rupture links (a break by force reads it) and, on several threads, for all;
+    /// [`Model::link_force`] gives any link's force at the current state.
     pub force: Vec<V>,
     /// The rupture links and their thresholds (sparse: most links never break).
     pub ruptures: Vec<(u32, BreakThresholds)>,
@@ -365,6 +367,23 @@ impl<V: Vector> Model<V> {
             .filter(|(_, m)| m.is_finite())
             .map(|(s, m)| 0.5 * m * s.velocity.length_squared())
             .sum()
+    }
+
+    /// The force link `l` applies to its end `a` at the current state (zero while its condition
+    /// keeps it inactive, or once broken); end `b` receives the opposite.
+    pub fn link_force(&self, l: usize) -> V {
+        let [a, b] = self.links.ends[l];
+        let (sa, sb) = (self.masses.state[a as usize], self.masses.state[b as usize]);
+        let delta = sb.position - sa.position;
+        let acts = match self.links.activity[l] {
+            Activity::Always => true,
+            condition => condition.allows(delta.length()),
+        };
+        if acts {
+            self.links.law[l].force(delta, sb.velocity - sa.velocity)
+        } else {
+            V::ZERO
+        }
     }
 
     /// Potential energy stored in the links that acted at the last step.

@@ -21,9 +21,10 @@ impl<V: Vector> Model<V> {
     /// Every link computes its force from the current state; every mass adds the forces of its
     /// links (`+F` at end `a`, `-F` at end `b`) to what the macro-links already put there.
     ///
-    /// On one thread the forces are scattered as they are computed; on several, each link writes
-    /// its own force, then each mass gathers its links' forces. Both sum every mass's forces in
-    /// link order, so the bits are the same.
+    /// On one thread the forces are scattered as they are computed (and recorded in
+    /// `links.force` for the rupture links only); on several, each link writes its own force,
+    /// then each mass gathers its links' forces. Both sum every mass's forces in link order, so
+    /// the bits are the same.
     pub fn distribute_link_forces(&mut self, par: &Parallelism) {
         let (masses, links, incidence) = self.parts_mut();
         let state = &masses.state;
@@ -45,13 +46,18 @@ impl<V: Vector> Model<V> {
         };
         if !par.splits(links.len().max(masses.len())) {
             let force = &mut masses.force;
-            let outputs = links.force.iter_mut().zip(links.active.iter_mut());
-            for (l, (out, active)) in outputs.enumerate() {
+            for (l, active) in links.active.iter_mut().enumerate() {
                 let f = link_force(l, active);
-                *out = f;
                 let [a, b] = ends[l];
                 force[a as usize] += f;
                 force[b as usize] -= f;
+            }
+            // Only the rupture links' forces are read again (a break by force): recorded for
+            // them alone, the same bits the loop applied, instead of 16 bytes per link.
+            for &(l, _) in &links.ruptures {
+                let l = l as usize;
+                let mut active = links.active[l];
+                links.force[l] = link_force(l, &mut active);
             }
             return;
         }
