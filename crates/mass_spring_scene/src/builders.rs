@@ -174,15 +174,22 @@ impl Builder {
                     );
                     masses.push(mass(id(*p), pos, false, *m));
                 }
+                // Every pair within `span` cells (Chebyshev), once: q after p in (k, j, i)
+                // order. The offsets run in that order too, so q comes in increasing cell order
+                // — the links are listed as a pass over every pair would list them, at a cost
+                // of (2 span + 1)^dim per cell instead of the number of cells.
                 let s = i64::from((*span).max(1));
+                let reach = |d: usize| if d < dims { s } else { 0 };
                 for p in &cells {
-                    for q in &cells {
-                        let d: Vec<i64> = (0..3).map(|k| q[k] - p[k]).collect();
-                        let cheb = d.iter().map(|v| v.abs()).max().unwrap_or(0);
-                        // Each pair once: q after p in lexicographic (k, j, i) order.
-                        let after = (d[2], d[1], d[0]) > (0, 0, 0);
-                        if after && cheb <= s {
-                            pending.push((*law, id(*p), id(*q)));
+                    for dk in -reach(2)..=reach(2) {
+                        for dj in -reach(1)..=reach(1) {
+                            for di in -reach(0)..=reach(0) {
+                                let q = [p[0] + di, p[1] + dj, p[2] + dk];
+                                let inside = (0..3).all(|d| (0..c[d]).contains(&q[d]));
+                                if (dk, dj, di) > (0, 0, 0) && inside {
+                                    pending.push((*law, id(*p), id(q)));
+                                }
+                            }
                         }
                     }
                 }

@@ -485,3 +485,40 @@ fn a_builder_spawns_from_code_with_its_masses_by_index() {
     );
     assert_eq!(world.entities().len(), before);
 }
+
+/// The lattice lists its links as a pass over every pair of cells would (the order the links
+/// get their indices in), for a 3D lattice with a span of 2.
+#[test]
+fn a_lattice_links_every_pair_within_its_span_in_pair_order() {
+    use mass_spring_scene::{Builder, Coords, LawEntry};
+    let (nx, ny, nz, span) = (4_i64, 3_i64, 2_i64, 2_i64);
+    let lattice = Builder::Lattice {
+        name: "l".into(),
+        origin: Coords(vec![0.0, 0.0, 0.0]),
+        counts: vec![nx as u32, ny as u32, nz as u32],
+        spacing: 0.1,
+        span: span as u32,
+        mass: None,
+        law: LawEntry {
+            stiffness: Some(1.0),
+            ..default()
+        },
+    };
+    let (_, links) = lattice.expand();
+    let cells: Vec<[i64; 3]> = (0..nz)
+        .flat_map(|k| (0..ny).flat_map(move |j| (0..nx).map(move |i| [i, j, k])))
+        .collect();
+    let name = |p: [i64; 3]| format!("l/{}_{}_{}", p[0], p[1], p[2]);
+    let mut expected = Vec::new();
+    for p in &cells {
+        for q in &cells {
+            let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+            let chebyshev = d.iter().map(|v| v.abs()).max().unwrap();
+            if (d[2], d[1], d[0]) > (0, 0, 0) && chebyshev <= span {
+                expected.push((name(*p), name(*q)));
+            }
+        }
+    }
+    let got: Vec<(String, String)> = links.into_iter().map(|l| (l.a, l.b)).collect();
+    assert_eq!(got, expected);
+}
