@@ -264,7 +264,9 @@ fn main() {
         ];
         let measured = interleaved(&mut steppers, steps, 9);
         drop(steppers);
-        for (name, (t, ratio)) in names.iter().zip(measured) {
+        // The naive step's median, for the predictor's ratio below.
+        let base = measured[0].0;
+        for (name, &(t, ratio)) in names.iter().zip(&measured) {
             println!(
                 "| {side}×{side} | {} | {} | {name} | {:.2} | {ratio:.2} |",
                 c.positions.len(),
@@ -272,8 +274,7 @@ fn main() {
                 t * 1e9 / links,
             );
         }
-        // The predictor, in the same units (its ratio against the naive step's median).
-        let base = measured_base(&c, steps);
+        // The predictor, in the same units.
         let (gershgorin, lanczos) = predictor(&c);
         for (name, t) in [
             ("stability predictor, Gershgorin only", gershgorin),
@@ -288,10 +289,4 @@ fn main() {
             );
         }
     }
-}
-
-/// Seconds per step of the naive kernel, alone, for the predictor's ratio.
-fn measured_base(c: &Cloth, steps: u32) -> f64 {
-    let mut naive = [naive(c)];
-    interleaved(&mut naive, steps, 5)[0].0
 }

@@ -31,7 +31,8 @@ impl<V: PhysicsVector> HeadlessScene<V> {
                 .threads(threads),
         );
         let world = app.world_mut();
-        let spawned = file.spawn::<V>(&mut world.commands(), name, ())?;
+        // Validated above: spawned without checking the file twice.
+        let spawned = file.spawn_valid::<V>(&mut world.commands(), ());
         world.resource_scope(|world, mut clock: Mut<MassSpringClock>| {
             world.resource_scope(|world, mut solver: Mut<MassSpringSolver<V>>| {
                 settings.apply(&mut world.commands(), &mut clock, &mut solver);

@@ -245,6 +245,15 @@ impl SceneFile {
         extra: impl Bundle + Clone,
     ) -> Result<SpawnedScene, SceneError> {
         self.validate::<V>(file)?;
+        Ok(self.spawn_valid::<V>(commands, extra))
+    }
+
+    /// [`SceneFile::spawn`] for a file already validated for `V`.
+    pub(crate) fn spawn_valid<V: PhysicsVector>(
+        &self,
+        commands: &mut Commands,
+        extra: impl Bundle + Clone,
+    ) -> SpawnedScene {
         let file = self.expanded();
         let masses: Vec<Entity> = file
             .masses
@@ -274,11 +283,11 @@ impl SceneFile {
                 Some(commands.spawn((link, extra.clone())).id())
             })
             .collect();
-        Ok(SpawnedScene {
+        SpawnedScene {
             masses,
             names: file.masses.into_iter().map(|m| m.name).collect(),
             links,
-        })
+        }
     }
 }
 
