@@ -11,7 +11,7 @@ fn law(app: &App) -> LinkLaw {
         .resource::<MassSpringSolver<Vec2>>()
         .model()
         .links
-        .law[0]
+        .law()[0]
 }
 
 #[test]

@@ -125,13 +125,13 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             let Some(r) = resolved.filter(|r| table.ends.get(l) == Some(&r.ends)) else {
                 return false;
             };
-            table.law[l] = r.law;
-            table.activity[l] = r.activity;
+            table.set_law(l, r.law);
+            table.set_activity(l, r.activity);
             let slot = table
-                .ruptures
+                .ruptures()
                 .binary_search_by_key(&(l as u32), |&(k, _)| k);
             match (slot, r.rupture) {
-                (Ok(k), Some(rupture)) => table.ruptures[k].1 = rupture,
+                (Ok(k), Some(rupture)) => table.set_break_thresholds(k, rupture),
                 (Err(_), None) => {}
                 // A rupture added or removed: the sparse table changes shape.
                 _ => return false,

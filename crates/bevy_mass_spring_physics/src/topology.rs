@@ -20,7 +20,7 @@ pub(crate) fn break_links<V: PhysicsVector>(
     mut messages: MessageWriter<LinkBroken>,
     mut broken: Local<Vec<(u32, BreakCause)>>,
 ) {
-    if solver.model.links.ruptures.is_empty() {
+    if solver.model.links.ruptures().is_empty() {
         return;
     }
     broken.clear();

@@ -48,7 +48,7 @@ pub fn main_link_family<V: Vector>(model: &Model<V>, h: f32) -> Option<LinkFamil
         else {
             continue;
         };
-        let law = &links.law[l];
+        let law = &links.law()[l];
         let ka = round3(h * h * law.elastic.stiffness() / m);
         let za = round3(h * law.damping / m);
         let entry = counts.entry((ka.to_bits(), za.to_bits())).or_insert((0, l));

@@ -384,13 +384,13 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
                 let l = first + k;
                 let [a, c] = links.ends[l];
                 let d = positions[a as usize].distance(positions[c as usize]);
-                let state = match (links.active[l], links.activity[l]) {
+                let state = match (links.active[l], links.activity()[l]) {
                     (_, Activity::Broken) => LinkState::Broken,
                     (true, _) => LinkState::Active,
                     (false, _) => LinkState::Off,
                 };
                 let color = palette
-                    .link_color(state, d, links.law[l].rest_length())
+                    .link_color(state, d, links.law()[l].rest_length())
                     .to_f32_array();
                 pair[0] = color;
                 pair[1] = color;

@@ -12,6 +12,8 @@
 
 pub mod divergence;
 pub mod integrator;
+mod kernel;
+pub mod lanes;
 pub mod law;
 pub mod macro_links;
 pub mod model;

@@ -5,6 +5,7 @@
 //! mass, in link order) exists only so that forces can be gathered per mass in parallel without
 //! two threads ever writing the same mass.
 
+use crate::kernel::LinkPlan;
 use crate::law::LinkLaw;
 use crate::vector::Vector;
 
@@ -122,25 +123,69 @@ pub enum BreakCause {
 }
 
 /// The links of a model.
+///
+/// Laws, conditions and rupture thresholds are read through [`LinkTable::law`],
+/// [`LinkTable::activity`] and [`LinkTable::ruptures`] and changed through the setters, so
+/// that the link kernels' plan (which links take the specialised loop) follows every edit.
 #[derive(Clone, Debug, Default)]
 pub struct LinkTable<V> {
     /// Indices of the two masses of each link (`a`, `b`).
     pub ends: Vec<[u32; 2]>,
     /// Force law of each link.
-    pub law: Vec<LinkLaw>,
+    pub(crate) law: Vec<LinkLaw>,
     /// When each link acts.
-    pub activity: Vec<Activity>,
+    pub(crate) activity: Vec<Activity>,
     /// Whether each link acted at the last step.
     pub active: Vec<bool>,
     /// Force on end `a` computed by each link at the last step (end `b` received the opposite):
     /// kept for the rupture links (a break by force reads it) and, on several threads, for all;
     /// [`Model::link_force`] gives any link's force at the current state.
     pub force: Vec<V>,
-    /// The rupture links and their thresholds (sparse: most links never break).
-    pub ruptures: Vec<(u32, BreakThresholds)>,
+    /// The rupture links and their thresholds, in link order (sparse: most links never break).
+    pub(crate) ruptures: Vec<(u32, BreakThresholds)>,
+    /// Which groups of links take the plain spring-damper kernel.
+    pub(crate) plan: LinkPlan,
 }
 
 impl<V> LinkTable<V> {
+    /// The force law of each link.
+    pub fn law(&self) -> &[LinkLaw] {
+        &self.law
+    }
+
+    /// When each link acts.
+    pub fn activity(&self) -> &[Activity] {
+        &self.activity
+    }
+
+    /// The rupture links and their thresholds, in link order.
+    pub fn ruptures(&self) -> &[(u32, BreakThresholds)] {
+        &self.ruptures
+    }
+
+    /// Replaces the law of link `l` (it must be valid: see [`LinkLaw::is_valid`]).
+    pub fn set_law(&mut self, l: usize, law: LinkLaw) {
+        self.law[l] = law;
+        self.plan.invalidate();
+    }
+
+    /// Replaces the condition of link `l`.
+    pub fn set_activity(&mut self, l: usize, activity: Activity) {
+        self.activity[l] = activity;
+        self.plan.invalidate();
+    }
+
+    /// Replaces the thresholds of the rupture entry `slot` (an index into
+    /// [`LinkTable::ruptures`]).
+    pub fn set_break_thresholds(&mut self, slot: usize, thresholds: BreakThresholds) {
+        self.ruptures[slot].1 = thresholds;
+    }
+
+    /// Number of links that take the plain spring-damper kernel, as of the last step.
+    pub fn plain_links(&self) -> usize {
+        self.plan.plain_links()
+    }
+
     /// Number of links.
     pub fn len(&self) -> usize {
         self.ends.len()
@@ -324,6 +369,7 @@ impl<V: Vector> Model<V> {
         if let Some(rupture) = rupture {
             self.links.ruptures.push((l, rupture));
         }
+        self.links.plan.invalidate();
         self.incidence_stale = true;
         Ok(l)
     }

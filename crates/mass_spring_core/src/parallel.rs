@@ -97,6 +97,32 @@ impl Parallelism {
         }
     }
 
+    /// Runs `f(c, &mut a[chunk c], &mut b[chunk c])` for every chunk of `chunk` elements of two
+    /// tables of the same length (the last chunk may be shorter).
+    #[inline]
+    pub fn for_each_chunk_zip<A, B, F>(&self, a: &mut [A], b: &mut [B], chunk: usize, f: F)
+    where
+        A: Send,
+        B: Send,
+        F: Fn(usize, &mut [A], &mut [B]) + Send + Sync,
+    {
+        debug_assert_eq!(a.len(), b.len());
+        match self {
+            Parallelism::Pool(pool) if a.len() >= MIN_PARALLEL_LEN => pool.install(|| {
+                a.par_chunks_mut(chunk)
+                    .zip(b.par_chunks_mut(chunk))
+                    .with_min_len(MIN_PARALLEL_LEN / 4 / chunk)
+                    .enumerate()
+                    .for_each(|(c, (x, y))| f(c, x, y))
+            }),
+            _ => a
+                .chunks_mut(chunk)
+                .zip(b.chunks_mut(chunk))
+                .enumerate()
+                .for_each(|(c, (x, y))| f(c, x, y)),
+        }
+    }
+
     /// Runs `f(i, &mut data[i])` for every element and returns whether all calls returned true.
     /// Every element is visited (no short-circuit).
     #[inline]

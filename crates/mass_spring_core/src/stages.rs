@@ -7,6 +7,8 @@
 //! thread count.
 
 use crate::integrator::Integrator;
+use crate::kernel::plain_group;
+use crate::lanes::LANES;
 use crate::macro_links::apply_gravity;
 use crate::model::{Activity, Model};
 use crate::parallel::Parallelism;
@@ -21,14 +23,16 @@ impl<V: Vector> Model<V> {
     /// Every link computes its force from the current state; every mass adds the forces of its
     /// links (`+F` at end `a`, `-F` at end `b`) to what the macro-links already put there.
     ///
-    /// On one thread the forces are scattered as they are computed (and recorded in
-    /// `links.force` for the rupture links only); on several, each link writes its own force,
-    /// then each mass gathers its links' forces. Both sum every mass's forces in link order, so
-    /// the bits are the same.
+    /// Links go in groups of four, in link order: plain spring-dampers through the specialised
+    /// kernel, the others through their general law ([`crate::kernel`]). On one thread the
+    /// forces are scattered as they are computed (and recorded in `links.force` for the rupture
+    /// links only); on several, each group writes its links' forces, then each mass gathers its
+    /// links' forces. Both sum every mass's forces in link order, so the bits are the same.
     pub fn distribute_link_forces(&mut self, par: &Parallelism) {
         let (masses, links, incidence) = self.parts_mut();
+        links.refresh_plan();
         let state = &masses.state;
-        let (ends, law, activity) = (&links.ends, &links.law, &links.activity);
+        let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
         // The force on end `a`, zero when the link's condition keeps it inactive.
         let link_force = |l: usize, active: &mut bool| {
             let [a, b] = ends[l];
@@ -44,13 +48,31 @@ impl<V: Vector> Model<V> {
                 V::ZERO
             }
         };
+        let groups = links.len() / LANES;
         if !par.splits(links.len().max(masses.len())) {
             let force = &mut masses.force;
-            for (l, active) in links.active.iter_mut().enumerate() {
-                let f = link_force(l, active);
+            let mut scatter = |l: usize, f: V| {
                 let [a, b] = ends[l];
                 force[a as usize] += f;
                 force[b as usize] -= f;
+            };
+            for g in 0..groups {
+                let l = g * LANES;
+                if plan.is_plain(g) {
+                    let f = plain_group(state, ends, plan, l);
+                    for (j, f) in f.into_iter().enumerate() {
+                        scatter(l + j, f);
+                    }
+                } else {
+                    for l in l..l + LANES {
+                        let f = link_force(l, &mut links.active[l]);
+                        scatter(l, f);
+                    }
+                }
+            }
+            for l in groups * LANES..links.len() {
+                let f = link_force(l, &mut links.active[l]);
+                scatter(l, f);
             }
             // Only the rupture links' forces are read again (a break by force): recorded for
             // them alone, the same bits the loop applied, instead of 16 bytes per link.
@@ -61,9 +83,21 @@ impl<V: Vector> Model<V> {
             }
             return;
         }
-        par.for_each_zip(&mut links.force, &mut links.active, |l, out, active| {
-            *out = link_force(l, active)
-        });
+        par.for_each_chunk_zip(
+            &mut links.force,
+            &mut links.active,
+            LANES,
+            |g, out, active| {
+                let l = g * LANES;
+                if out.len() == LANES && plan.is_plain(g) {
+                    out.copy_from_slice(&plain_group(state, ends, plan, l));
+                } else {
+                    for (j, (out, active)) in out.iter_mut().zip(active).enumerate() {
+                        *out = link_force(l + j, active);
+                    }
+                }
+            },
+        );
         let link_force = &links.force;
         par.for_each(&mut masses.force, |i, f| {
             let mut acc = *f;

@@ -45,7 +45,7 @@ fn the_minimal_form_spawns_and_compiles() {
     assert_eq!(pmat(1).radius, 0.05);
     let model = scene.solver().model();
     assert_eq!(model.masses.len(), 2);
-    let laws = &model.links.law;
+    let laws = &model.links.law();
     assert_eq!((laws[0].stiffness(), laws[0].damping()), (400.0, 0.2));
     // ka = 0.1 with m = 1 (the mobile end), h = 1e-3: k = 1e5; za = 0.001: z = 1.
     assert!((laws[1].stiffness() - 1e5).abs() < 1.0);
@@ -81,7 +81,7 @@ fn one_and_three_dimensions_and_trailing_commas() {
     let b = s.world().get::<PMat<Vec3>>(s.spawned().masses[1]).unwrap();
     assert_eq!(b.position, Vec3::ZERO);
     assert_eq!(s.solver().integrator().name(), "rk4");
-    assert_eq!(s.solver().model().links.ruptures.len(), 1);
+    assert_eq!(s.solver().model().links.ruptures().len(), 1);
 }
 
 #[test]

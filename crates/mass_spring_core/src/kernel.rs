@@ -1,0 +1,260 @@
+//! The link stage's kernels: a scene pays only for the laws it uses.
+//!
+//! Links are taken in groups of [`LANES`], in link order. At compile time (the first step after
+//! the table changed) each group is classified: a group of four *plain spring-dampers* — Hooke
+//! elastic part, always active, no rupture — runs the specialised kernel [`plain_group`]: its
+//! stiffnesses, rest lengths and viscosities in arrays of their own (12 bytes a link instead of
+//! a 24-byte law and an 8-byte condition), no law dispatch, no activity test, no force recorded,
+//! and the four square roots and divisions in one SIMD operation ([`crate::lanes`]). Any other
+//! group runs each link's general law.
+//!
+//! The plain kernel computes, link by link, exactly the operations of
+//! [`crate::LinkLaw::force`] (`Δ · (k (d − l0) / d) + z Δv`, viscous force alone when `d = 0`), and
+//! groups keep the link order, so the bits are those of the general path: which kernel ran never
+//! shows in the result.
+
+use crate::lanes::{LANES, tension_over_length};
+use crate::law::{Elastic, LinkLaw};
+use crate::model::{Activity, LinkTable, State};
+use crate::vector::Vector;
+
+/// The links' classification into groups and the plain groups' parameters, derived from the
+/// link table and rebuilt when it changes.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct LinkPlan {
+    /// Whether group `g` (links `LANES g .. LANES g + LANES`) is four plain spring-dampers.
+    plain: Vec<bool>,
+    /// `k` of each link (read for plain groups only).
+    stiffness: Vec<f32>,
+    /// `l0` of each link.
+    rest_length: Vec<f32>,
+    /// `z` of each link.
+    damping: Vec<f32>,
+    /// False when the table changed since the plan was built.
+    built: bool,
+}
+
+impl LinkPlan {
+    /// Marks the plan for a rebuild before the next link stage.
+    pub(crate) fn invalidate(&mut self) {
+        self.built = false;
+    }
+
+    /// Whether group `g` is plain.
+    #[inline]
+    pub(crate) fn is_plain(&self, g: usize) -> bool {
+        self.plain[g]
+    }
+
+    /// Number of plain links (for reports and benchmarks).
+    pub(crate) fn plain_links(&self) -> usize {
+        self.plain.iter().filter(|&&p| p).count() * LANES
+    }
+}
+
+/// Whether a link takes the plain kernel: a Hooke spring (any viscosity), always active.
+fn is_plain(law: &LinkLaw, activity: Activity) -> bool {
+    matches!(law.elastic, Elastic::Hooke { .. }) && activity == Activity::Always
+}
+
+impl<V: Vector> LinkTable<V> {
+    /// Rebuilds the plan if the table changed since it was built.
+    pub(crate) fn refresh_plan(&mut self) {
+        if self.plan.built && self.plan.stiffness.len() == self.len() {
+            return;
+        }
+        let n = self.len();
+        let mut rupture = vec![false; n];
+        for &(l, _) in &self.ruptures {
+            rupture[l as usize] = true;
+        }
+        let plain_link = |l: usize| !rupture[l] && is_plain(&self.law[l], self.activity[l]);
+        let plain: Vec<bool> = (0..n / LANES)
+            .map(|g| (g * LANES..(g + 1) * LANES).all(plain_link))
+            .collect();
+        let (mut stiffness, mut rest_length) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for law in &self.law {
+            let (k, l0) = match law.elastic {
+                Elastic::Hooke {
+                    stiffness,
+                    rest_length,
+                } => (stiffness, rest_length),
+                _ => (0.0, 0.0),
+            };
+            stiffness.push(k);
+            rest_length.push(l0);
+        }
+        // A plain link always acts: its flag is set once here, not at every step.
+        for (g, _) in plain.iter().enumerate().filter(|(_, p)| **p) {
+            self.active[g * LANES..(g + 1) * LANES].fill(true);
+        }
+        self.plan = LinkPlan {
+            plain,
+            stiffness,
+            rest_length,
+            damping: self.law.iter().map(|law| law.damping).collect(),
+            built: true,
+        };
+    }
+}
+
+/// The forces on end `a` of the plain links `l .. l + LANES` (end `b` receives the opposite).
+#[inline(always)]
+pub(crate) fn plain_group<V: Vector>(
+    state: &[State<V>],
+    ends: &[[u32; 2]],
+    plan: &LinkPlan,
+    l: usize,
+) -> [V; LANES] {
+    let mut delta = [V::ZERO; LANES];
+    let mut delta_v = [V::ZERO; LANES];
+    // Squared lengths in 2D and 3D, lengths in 1D (where `|Δ|` is the length, as in the law).
+    let mut x = [0.0_f32; LANES];
+    for j in 0..LANES {
+        let [a, b] = ends[l + j];
+        let (sa, sb) = (state[a as usize], state[b as usize]);
+        delta[j] = sb.position - sa.position;
+        delta_v[j] = sb.velocity - sa.velocity;
+        x[j] = if V::DIM == 1 {
+            delta[j].length()
+        } else {
+            delta[j].length_squared()
+        };
+    }
+    // Coincident ends have no direction: their lanes compute on 1 and are discarded below.
+    let safe = x.map(|x| if x > 0.0 { x } else { 1.0 });
+    let k = &plan.stiffness[l..l + LANES];
+    let l0 = &plan.rest_length[l..l + LANES];
+    let s = if V::DIM == 1 {
+        tension_over_length::<false>(safe, k, l0)
+    } else {
+        tension_over_length::<true>(safe, k, l0)
+    };
+    core::array::from_fn(|j| {
+        let viscous = delta_v[j] * plan.damping[l + j];
+        if x[j] > 0.0 {
+            delta[j] * s[j] + viscous
+        } else {
+            viscous
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::law::LinkLaw;
+    use crate::model::{Activity, BreakThresholds, Model};
+    use crate::parallel::Parallelism;
+    use crate::vector::Vector;
+    use glam::{Vec2, Vec3, Vec3A};
+
+    /// Masses at random with links between them of every kind: plain spring-dampers (with and
+    /// without damping, coincident ends among them), springs at rest, a conditional link and a
+    /// rupture link that make their groups general.
+    fn model<V: Vector>(mixed: bool) -> Model<V> {
+        let mut m = Model::new();
+        let mut seed = 7_u32;
+        let mut r = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1 << 24) as f32
+        };
+        let n = 37;
+        for i in 0..n {
+            let p = V::from_vec3(Vec3::new(r(), r(), r()) * 2.0);
+            let v = V::from_vec3(Vec3::new(r(), r(), r()) - 0.5);
+            if i % 9 == 0 {
+                m.add_fixed(p).unwrap();
+            } else {
+                m.add_particle(1.0 + r(), p, v).unwrap();
+            }
+        }
+        // Two masses at the same place: a link between them has no direction.
+        m.masses.state[5].position = m.masses.state[4].position;
+        // Past the parallel cut-off, so that two threads split the stage; not a multiple of four.
+        for l in 0..17_002_u32 {
+            let (a, b) = (l % n, (l * 7 + 1) % n);
+            let (a, b) = if a == b { (a, (b + 1) % n) } else { (a, b) };
+            let z = if l % 5 == 0 { 0.0 } else { r() };
+            let law = LinkLaw::spring_damper(10.0 + 100.0 * r(), z, r());
+            if mixed && l == 17 {
+                m.add_conditional_link(a, b, law, Activity::Below(1.0), None)
+                    .unwrap();
+            } else if mixed && l == 90 {
+                let t = BreakThresholds {
+                    break_distance: 10.0,
+                    break_force: f32::INFINITY,
+                };
+                m.add_conditional_link(a, b, law, Activity::Always, Some(t))
+                    .unwrap();
+            } else {
+                m.add_link(a, b, law).unwrap();
+            }
+        }
+        m.add_link(4, 5, LinkLaw::spring_damper(5.0, 0.3, 0.1))
+            .unwrap();
+        m
+    }
+
+    /// The forces every kernel scatters are those of each link's own law (`Model::link_force`)
+    /// summed in link order, to the bit.
+    fn same_bits_as_the_law<V: Vector>() {
+        for mixed in [false, true] {
+            let mut m = model::<V>(mixed);
+            let mut expected = vec![V::ZERO; m.masses.len()];
+            for l in 0..m.links.len() {
+                let f = m.link_force(l);
+                let [a, b] = m.links.ends[l];
+                expected[a as usize] += f;
+                expected[b as usize] -= f;
+            }
+            for par in [
+                Parallelism::Sequential,
+                Parallelism::with_threads(2).unwrap(),
+            ] {
+                m.clear_forces(&par);
+                m.distribute_link_forces(&par);
+                let bits = |f: &[V]| -> Vec<u32> {
+                    f.iter()
+                        .flat_map(|v| v.to_vec3().to_array().map(f32::to_bits))
+                        .collect()
+                };
+                assert_eq!(bits(&m.masses.force), bits(&expected), "mixed {mixed}");
+            }
+            let plain = m.links.plain_links();
+            // 17,003 links: 4,250 whole groups, two of them general when mixed.
+            assert_eq!(plain, if mixed { 17_000 - 8 } else { 17_000 });
+        }
+    }
+
+    #[test]
+    fn plain_kernel_gives_the_laws_bits_in_every_dimension() {
+        same_bits_as_the_law::<f32>();
+        same_bits_as_the_law::<Vec2>();
+        same_bits_as_the_law::<Vec3>();
+        same_bits_as_the_law::<Vec3A>();
+    }
+
+    /// Editing a law through the table changes the kernel's parameters at the next step.
+    #[test]
+    fn an_edited_law_reaches_the_kernel() {
+        let mut m = model::<Vec3A>(false);
+        let par = Parallelism::Sequential;
+        m.distribute_link_forces(&par);
+        m.links.set_law(3, LinkLaw::spring_damper(1e4, 0.0, 0.0));
+        m.clear_forces(&par);
+        m.distribute_link_forces(&par);
+        let f = m.link_force(3);
+        assert_eq!(f.length(), 1e4 * m.link_length(3), "k d with l0 = 0");
+        let [a, _] = m.links.ends[3];
+        let mut expected = Vec3A::ZERO;
+        for l in 0..m.links.len() {
+            let [x, y] = m.links.ends[l];
+            if x == a {
+                expected += m.link_force(l);
+            } else if y == a {
+                expected -= m.link_force(l);
+            }
+        }
+        assert_eq!(m.masses.force[a as usize], expected);
+    }
+}
