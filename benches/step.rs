@@ -2,7 +2,8 @@
 //! dense kernel (spring-damper + symplectic Euler on `Vec3A` arrays, one thread: the baseline of
 //! DESIGN.md §5):
 //!
-//! - `core`: `mass_spring_core::Model::step` (per-link force, per-mass gather, LeapFrog);
+//! - `core`: `mass_spring_core::Model::step` (link kernels, scatter or per-mass gather,
+//!   LeapFrog), and the same cloth plus one rupture link (a scene pays only for what it uses);
 //! - `plugin`: the same model as `PMat`/`Link` entities stepped by `App::update`, 16 steps a
 //!   frame (sync-in and write-back once a frame; and, as a baseline in the same run, at every
 //!   step with `per_step_components`).
@@ -148,7 +149,26 @@ fn core_model<V: Vector>(c: &Cloth) -> Model<V> {
 }
 
 fn core<V: Vector>(c: &Cloth, threads: usize) -> Stepper<'static> {
-    let mut m = core_model::<V>(c);
+    core_stepper(core_model::<V>(c), threads)
+}
+
+/// The same cloth with one more link, a rupture link that never breaks (a scene that pays for
+/// one rupture should pay for one link, not for all).
+fn core_with_rupture(c: &Cloth) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    let [a, b] = c.links[c.links.len() / 2];
+    let rest_length = c.positions[a as usize].distance(c.positions[b as usize]);
+    let never = mass_spring_core::BreakThresholds {
+        break_distance: 1e6,
+        break_force: f32::INFINITY,
+    };
+    let law = LinkLaw::spring_damper(K, Z, rest_length);
+    m.add_conditional_link(a, b, law, mass_spring_core::Activity::Always, Some(never))
+        .unwrap();
+    core_stepper(m, 1)
+}
+
+fn core_stepper<V: Vector>(mut m: Model<V>, threads: usize) -> Stepper<'static> {
     let par = Parallelism::with_threads(threads).unwrap();
     let g = Some(V::from_vec3(Vec3::NEG_Y * 9.81));
     Box::new(move |n| {
@@ -248,6 +268,7 @@ fn main() {
             "core Vec3, 2 threads",
             "core Vec3A, 1 thread",
             "core Vec3A, 2 threads",
+            "core Vec3A + 1 rupture link, 1 thread",
             "plugin, 1 thread",
             "plugin, 2 threads",
             "plugin, 1 thread, per-step components",
@@ -258,6 +279,7 @@ fn main() {
             core::<Vec3>(&c, 2),
             core::<Vec3A>(&c, 1),
             core::<Vec3A>(&c, 2),
+            core_with_rupture(&c),
             plugin(&c, 1, false),
             plugin(&c, 2, false),
             plugin(&c, 1, true),

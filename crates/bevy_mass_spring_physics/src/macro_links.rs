@@ -294,9 +294,7 @@ pub(crate) fn apply_contacts_system<V: PhysicsVector>(
     };
     let solver = &mut *solver;
     let (masses, links, incidence) = solver.model.parts_mut();
-    let exclude = contacts
-        .exclude_linked
-        .then_some((incidence, links.ends.as_slice()));
+    let exclude = contacts.exclude_linked.then_some((incidence, links.ends()));
     grid.apply(masses, law, contacts.groups, exclude, &solver.par);
 }
 

@@ -122,7 +122,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             let resolved = link.and_then(|link| self.resolve(link, end).ok());
             let l = index.0 as usize;
             let table = &mut self.model.links;
-            let Some(r) = resolved.filter(|r| table.ends.get(l) == Some(&r.ends)) else {
+            let Some(r) = resolved.filter(|r| table.ends().get(l) == Some(&r.ends)) else {
                 return false;
             };
             table.set_law(l, r.law);

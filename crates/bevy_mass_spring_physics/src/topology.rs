@@ -29,7 +29,8 @@ pub(crate) fn break_links<V: PhysicsVector>(
         let Some(entity) = solver.link_entity(l as usize) else {
             continue;
         };
-        let [a, b] = solver.model.links.ends[l as usize].map(|i| solver.mass_entities[i as usize]);
+        let [a, b] =
+            solver.model.links.ends()[l as usize].map(|i| solver.mass_entities[i as usize]);
         messages.write(LinkBroken {
             link: entity,
             a,

@@ -38,7 +38,7 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
         .collect();
     let links: Vec<Entity> = (0..solver.model.links.len())
         .filter(|&l| {
-            let [a, b] = solver.model.links.ends[l];
+            let [a, b] = solver.model.links.ends()[l];
             fastest.contains(&(a as usize)) || fastest.contains(&(b as usize))
         })
         .filter_map(|l| solver.link_entity(l))

@@ -43,7 +43,7 @@ pub fn main_link_family<V: Vector>(model: &Model<V>, h: f32) -> Option<LinkFamil
     let mut counts: HashMap<(u32, u32), (usize, usize)> = HashMap::default();
     let links = &model.links;
     for l in 0..links.len() {
-        let [a, b] = links.ends[l];
+        let [a, b] = links.ends()[l];
         let Some(m) = reference_mass(model.masses.mass[a as usize], model.masses.mass[b as usize])
         else {
             continue;

@@ -373,7 +373,7 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
         // Two vertices per link; big models fill in chunks on Bevy's compute pool.
         let fill_positions = |first: usize, out: &mut [[f32; 3]]| {
             let ends = (first..first + out.len() / 2).map(|l| {
-                let [a, c] = links.ends[l];
+                let [a, c] = links.ends()[l];
                 let visible = show_inactive || links.active[l];
                 (positions[a as usize], positions[c as usize], visible)
             });
@@ -382,7 +382,7 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
         let fill_colors = |first: usize, out: &mut [[f32; 4]]| {
             for (k, pair) in out.chunks_exact_mut(2).enumerate() {
                 let l = first + k;
-                let [a, c] = links.ends[l];
+                let [a, c] = links.ends()[l];
                 let d = positions[a as usize].distance(positions[c as usize]);
                 let state = match (links.active[l], links.activity()[l]) {
                     (_, Activity::Broken) => LinkState::Broken,

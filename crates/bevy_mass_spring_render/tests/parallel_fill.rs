@@ -80,7 +80,7 @@ fn a_large_link_mesh_filled_in_parallel_chunks_matches_the_links() {
     // colour (10 % > the 5 % scale).
     let solver = world.resource::<MassSpringSolver<Vec2>>();
     for l in 0..n - 1 {
-        let [a, b] = solver.model().links.ends[l];
+        let [a, b] = solver.model().links.ends()[l];
         let (pa, pb) = (1.1 * a as f32, 1.1 * b as f32);
         assert_eq!(positions[2 * l], [pa, 0.0, 0.0], "link {l}");
         assert_eq!(positions[2 * l + 1], [pb, 0.0, 0.0], "link {l}");

@@ -125,17 +125,28 @@ impl Integrator {
                 let half_start = self == Integrator::LeapFrog;
                 let fresh = &mut masses.fresh;
                 let state = &mut masses.state;
-                let finite = par.all(state, |i, s| {
-                    let w = inv_mass[i];
+                // The half-step start of LeapFrog, for masses whose velocity was just set.
+                let kick = |fresh: bool| if half_start && fresh { 0.5 * h } else { h };
+                let update = |s: &mut State<V>, f: V, w: f32, fresh: bool| {
                     if w > 0.0 {
-                        // The half-step start of LeapFrog, for masses whose velocity was just set.
-                        let kick = if half_start && fresh[i] { 0.5 * h } else { h };
-                        s.velocity += force[i] * (kick * w);
+                        s.velocity += f * (kick(fresh) * w);
                         s.position += s.velocity * h;
                     }
                     finite_state(s)
-                });
-                fresh.iter_mut().for_each(|f| *f = false);
+                };
+                let finite = if par.splits(state.len()) {
+                    par.all(state, |i, s| update(s, force[i], inv_mass[i], fresh[i]))
+                } else {
+                    // Zipped tables, no index: the loop carries no bounds check.
+                    let tables = force.iter().zip(inv_mass).zip(fresh.iter());
+                    state
+                        .iter_mut()
+                        .zip(tables)
+                        .fold(true, |ok, (s, ((&f, &w), &fresh))| {
+                            update(s, f, w, fresh) & ok
+                        })
+                };
+                fresh.fill(false);
                 finite
             }
             Integrator::ExplicitEuler => par.all(&mut masses.state, |i, s| {

@@ -30,6 +30,8 @@ pub(crate) struct LinkPlan {
     rest_length: Vec<f32>,
     /// `z` of each link.
     damping: Vec<f32>,
+    /// One past the largest mass index any link names.
+    mass_bound: usize,
     /// False when the table changed since the plan was built.
     built: bool,
 }
@@ -44,6 +46,13 @@ impl LinkPlan {
     #[inline]
     pub(crate) fn is_plain(&self, g: usize) -> bool {
         self.plain[g]
+    }
+
+    /// True when every link end indexes a table of `masses` masses: what the kernels' unchecked
+    /// reads and writes require.
+    #[inline]
+    pub(crate) fn fits(&self, masses: usize) -> bool {
+        self.mass_bound <= masses
     }
 
     /// Number of plain links (for reports and benchmarks).
@@ -93,14 +102,24 @@ impl<V: Vector> LinkTable<V> {
             stiffness,
             rest_length,
             damping: self.law.iter().map(|law| law.damping).collect(),
+            mass_bound: self
+                .ends
+                .iter()
+                .map(|&[a, b]| a.max(b) as usize + 1)
+                .max()
+                .unwrap_or(0),
             built: true,
         };
     }
 }
 
 /// The forces on end `a` of the plain links `l .. l + LANES` (end `b` receives the opposite).
+///
+/// # Safety
+/// `plan` was built for `ends` (a fresh plan of the same table), `plan.fits(state.len())`,
+/// and `l + LANES <= ends.len()`: the ends' state is then read without bounds checks.
 #[inline(always)]
-pub(crate) fn plain_group<V: Vector>(
+pub(crate) unsafe fn plain_group<V: Vector>(
     state: &[State<V>],
     ends: &[[u32; 2]],
     plan: &LinkPlan,
@@ -111,8 +130,14 @@ pub(crate) fn plain_group<V: Vector>(
     // Squared lengths in 2D and 3D, lengths in 1D (where `|Δ|` is the length, as in the law).
     let mut x = [0.0_f32; LANES];
     for j in 0..LANES {
-        let [a, b] = ends[l + j];
-        let (sa, sb) = (state[a as usize], state[b as usize]);
+        // SAFETY: `l + j < ends.len()`, and every end is below `plan.mass_bound <= state.len()`.
+        let [a, b] = unsafe { *ends.get_unchecked(l + j) };
+        let (sa, sb) = unsafe {
+            (
+                *state.get_unchecked(a as usize),
+                *state.get_unchecked(b as usize),
+            )
+        };
         delta[j] = sb.position - sa.position;
         delta_v[j] = sb.velocity - sa.velocity;
         x[j] = if V::DIM == 1 {

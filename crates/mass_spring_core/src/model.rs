@@ -129,8 +129,9 @@ pub enum BreakCause {
 /// that the link kernels' plan (which links take the specialised loop) follows every edit.
 #[derive(Clone, Debug, Default)]
 pub struct LinkTable<V> {
-    /// Indices of the two masses of each link (`a`, `b`).
-    pub ends: Vec<[u32; 2]>,
+    /// Indices of the two masses of each link (`a`, `b`), each checked against the mass table
+    /// when the link was added (the kernels rely on it).
+    pub(crate) ends: Vec<[u32; 2]>,
     /// Force law of each link.
     pub(crate) law: Vec<LinkLaw>,
     /// When each link acts.
@@ -148,6 +149,11 @@ pub struct LinkTable<V> {
 }
 
 impl<V> LinkTable<V> {
+    /// Indices of the two masses of each link (`a`, `b`).
+    pub fn ends(&self) -> &[[u32; 2]] {
+        &self.ends
+    }
+
     /// The force law of each link.
     pub fn law(&self) -> &[LinkLaw] {
         &self.law

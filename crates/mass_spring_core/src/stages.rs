@@ -32,6 +32,13 @@ impl<V: Vector> Model<V> {
         let (masses, links, incidence) = self.parts_mut();
         links.refresh_plan();
         let state = &masses.state;
+        // The mass table is public: a caller who shrank it would leave links pointing past it.
+        assert!(
+            links.plan.fits(state.len()) && masses.force.len() == state.len(),
+            "a link names a mass the table no longer has ({} masses, {} forces)",
+            state.len(),
+            masses.force.len()
+        );
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
         // The force on end `a`, zero when the link's condition keeps it inactive.
         let link_force = |l: usize, active: &mut bool| {
@@ -50,29 +57,31 @@ impl<V: Vector> Model<V> {
         };
         let groups = links.len() / LANES;
         if !par.splits(links.len().max(masses.len())) {
-            let force = &mut masses.force;
-            let mut scatter = |l: usize, f: V| {
-                let [a, b] = ends[l];
-                force[a as usize] += f;
-                force[b as usize] -= f;
+            // Slices, not the `Vec`s: the scatter's stores cannot move a slice's pointer, so it
+            // stays in a register.
+            let force: &mut [V] = &mut masses.force;
+            let active: &mut [bool] = &mut links.active;
+            // SAFETY: every end is below the plan's bound, checked against `force.len()` above.
+            let scatter = |force: &mut [V], [a, b]: [u32; 2], f: V| unsafe {
+                *force.get_unchecked_mut(a as usize) += f;
+                *force.get_unchecked_mut(b as usize) -= f;
             };
             for g in 0..groups {
                 let l = g * LANES;
                 if plan.is_plain(g) {
-                    let f = plain_group(state, ends, plan, l);
+                    // SAFETY: a fresh plan of this table, checked to fit it; a whole group.
+                    let f = unsafe { plain_group(state, ends, plan, l) };
                     for (j, f) in f.into_iter().enumerate() {
-                        scatter(l + j, f);
+                        scatter(force, ends[l + j], f);
                     }
                 } else {
                     for l in l..l + LANES {
-                        let f = link_force(l, &mut links.active[l]);
-                        scatter(l, f);
+                        scatter(force, ends[l], link_force(l, &mut active[l]));
                     }
                 }
             }
-            for l in groups * LANES..links.len() {
-                let f = link_force(l, &mut links.active[l]);
-                scatter(l, f);
+            for l in groups * LANES..ends.len() {
+                scatter(force, ends[l], link_force(l, &mut active[l]));
             }
             // Only the rupture links' forces are read again (a break by force): recorded for
             // them alone, the same bits the loop applied, instead of 16 bytes per link.
@@ -90,7 +99,8 @@ impl<V: Vector> Model<V> {
             |g, out, active| {
                 let l = g * LANES;
                 if out.len() == LANES && plan.is_plain(g) {
-                    out.copy_from_slice(&plain_group(state, ends, plan, l));
+                    // SAFETY: as in the sequential loop; `out` is a whole group.
+                    out.copy_from_slice(&unsafe { plain_group(state, ends, plan, l) });
                 } else {
                     for (j, (out, active)) in out.iter_mut().zip(active).enumerate() {
                         *out = link_force(l + j, active);

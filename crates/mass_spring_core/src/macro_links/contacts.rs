@@ -438,7 +438,7 @@ mod tests {
             .unwrap();
         m.masses.radius = vec![0.04, 0.04];
         m.add_link(a, b, crate::LinkLaw::damper(0.0)).unwrap();
-        let ends = m.links.ends.clone();
+        let ends = m.links.ends().to_vec();
         let inc = m.incidence().clone();
         let mut grid = ContactGrid::new();
         grid.apply(
