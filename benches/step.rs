@@ -168,8 +168,16 @@ fn core_with_rupture(c: &Cloth) -> Stepper<'static> {
     core_stepper(m, 1)
 }
 
-fn core_stepper<V: Vector>(mut m: Model<V>, threads: usize) -> Stepper<'static> {
-    let par = Parallelism::with_threads(threads).unwrap();
+/// The core on a rayon pool, one job per stage: the baseline the team is measured against.
+fn core_rayon(c: &Cloth, threads: usize) -> Stepper<'static> {
+    core_on(core_model::<Vec3A>(c), Parallelism::rayon(threads).unwrap())
+}
+
+fn core_stepper<V: Vector>(m: Model<V>, threads: usize) -> Stepper<'static> {
+    core_on(m, Parallelism::with_threads(threads).unwrap())
+}
+
+fn core_on<V: Vector>(mut m: Model<V>, par: Parallelism) -> Stepper<'static> {
     let g = Some(V::from_vec3(Vec3::NEG_Y * 9.81));
     Box::new(move |n| {
         for _ in 0..n {
@@ -268,6 +276,7 @@ fn main() {
             "core Vec3, 2 threads",
             "core Vec3A, 1 thread",
             "core Vec3A, 2 threads",
+            "core Vec3A, 2 threads, rayon (one job per stage)",
             "core Vec3A + 1 rupture link, 1 thread",
             "plugin, 1 thread",
             "plugin, 2 threads",
@@ -279,6 +288,7 @@ fn main() {
             core::<Vec3>(&c, 2),
             core::<Vec3A>(&c, 1),
             core::<Vec3A>(&c, 2),
+            core_rayon(&c, 2),
             core_with_rupture(&c),
             plugin(&c, 1, false),
             plugin(&c, 2, false),

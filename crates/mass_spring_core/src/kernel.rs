@@ -15,7 +15,8 @@
 
 use crate::lanes::{LANES, tension_over_length};
 use crate::law::{Elastic, LinkLaw};
-use crate::model::{Activity, LinkTable, State};
+use crate::model::{Activity, Incidence, LinkTable, State};
+use crate::team::share;
 use crate::vector::Vector;
 
 /// The links' classification into groups and the plain groups' parameters, derived from the
@@ -32,6 +33,8 @@ pub(crate) struct LinkPlan {
     damping: Vec<f32>,
     /// One past the largest mass index any link names.
     mass_bound: usize,
+    /// The link ranges each of several threads walks (see [`LinkPlan::shares`]).
+    pub(crate) shares: Option<Shares>,
     /// False when the table changed since the plan was built.
     built: bool,
 }
@@ -58,6 +61,63 @@ impl LinkPlan {
     /// Number of plain links (for reports and benchmarks).
     pub(crate) fn plain_links(&self) -> usize {
         self.plain.iter().filter(|&&p| p).count() * LANES
+    }
+}
+
+/// How the link stage splits over `threads` threads: thread `t` owns the masses
+/// `share(masses, threads, t, 1)` and walks the links `links[t]`, every link that touches one
+/// of its masses (and perhaps others, whose forces it then drops).
+#[derive(Clone, Debug)]
+pub(crate) struct Shares {
+    threads: usize,
+    masses: usize,
+    /// Per thread, the first and one past the last link touching its masses.
+    pub(crate) links: Vec<core::ops::Range<usize>>,
+    /// True when the threads walk few links twice: together at most 1.25× the table. A table
+    /// in no particular order (every thread's masses touched from end to end) takes the
+    /// per-mass gather instead.
+    pub(crate) worth: bool,
+}
+
+impl LinkPlan {
+    /// The split for `threads` threads over `masses` masses (cached until the table changes).
+    pub(crate) fn shares(
+        &mut self,
+        threads: usize,
+        masses: usize,
+        links: usize,
+        incidence: &Incidence,
+    ) -> &Shares {
+        let fresh = self
+            .shares
+            .as_ref()
+            .is_some_and(|s| s.threads == threads && s.masses == masses);
+        if !fresh {
+            let ranges: Vec<_> = (0..threads)
+                .map(|t| {
+                    let mine = share(masses, threads, t, 1);
+                    let (mut first, mut last) = (usize::MAX, 0);
+                    for i in mine {
+                        // Rows are in link order: the first and last entries bound the row.
+                        if let (Some(&lo), Some(&hi)) =
+                            (incidence.of(i).first(), incidence.of(i).last())
+                        {
+                            first = first.min((lo >> 1) as usize);
+                            last = last.max((hi >> 1) as usize + 1);
+                        }
+                    }
+                    if first > last { 0..0 } else { first..last }
+                })
+                .collect();
+            let walked: usize = ranges.iter().map(|r| r.len()).sum();
+            self.shares = Some(Shares {
+                threads,
+                masses,
+                worth: walked * 4 <= links * 5,
+                links: ranges,
+            });
+        }
+        self.shares.as_ref().expect("just built")
     }
 }
 
@@ -108,6 +168,7 @@ impl<V: Vector> LinkTable<V> {
                 .map(|&[a, b]| a.max(b) as usize + 1)
                 .max()
                 .unwrap_or(0),
+            shares: None,
             built: true,
         };
     }
@@ -176,14 +237,14 @@ mod tests {
     /// Masses at random with links between them of every kind: plain spring-dampers (with and
     /// without damping, coincident ends among them), springs at rest, a conditional link and a
     /// rupture link that make their groups general.
-    fn model<V: Vector>(mixed: bool) -> Model<V> {
+    fn model<V: Vector>(mixed: bool, ordered: bool) -> Model<V> {
         let mut m = Model::new();
         let mut seed = 7_u32;
         let mut r = || {
             seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
             (seed >> 8) as f32 / (1 << 24) as f32
         };
-        let n = 37;
+        let n = if ordered { 6_000 } else { 37 };
         for i in 0..n {
             let p = V::from_vec3(Vec3::new(r(), r(), r()) * 2.0);
             let v = V::from_vec3(Vec3::new(r(), r(), r()) - 0.5);
@@ -195,9 +256,17 @@ mod tests {
         }
         // Two masses at the same place: a link between them has no direction.
         m.masses.state[5].position = m.masses.state[4].position;
+        m.add_link(4, 5, LinkLaw::spring_damper(5.0, 0.3, 0.1))
+            .unwrap();
         // Past the parallel cut-off, so that two threads split the stage; not a multiple of four.
         for l in 0..17_002_u32 {
-            let (a, b) = (l % n, (l * 7 + 1) % n);
+            // Ordered: each link between neighbours along a chain, so that several threads own
+            // a stretch each; or random: every thread's masses touched from end to end.
+            let (a, b) = if ordered {
+                (l / 3 % n, (l / 3 + 1 + l % 3) % n)
+            } else {
+                (l % n, (l * 7 + 1) % n)
+            };
             let (a, b) = if a == b { (a, (b + 1) % n) } else { (a, b) };
             let z = if l % 5 == 0 { 0.0 } else { r() };
             let law = LinkLaw::spring_damper(10.0 + 100.0 * r(), z, r());
@@ -215,16 +284,14 @@ mod tests {
                 m.add_link(a, b, law).unwrap();
             }
         }
-        m.add_link(4, 5, LinkLaw::spring_damper(5.0, 0.3, 0.1))
-            .unwrap();
         m
     }
 
     /// The forces every kernel scatters are those of each link's own law (`Model::link_force`)
     /// summed in link order, to the bit.
     fn same_bits_as_the_law<V: Vector>() {
-        for mixed in [false, true] {
-            let mut m = model::<V>(mixed);
+        for (mixed, ordered) in [(false, false), (true, false), (false, true), (true, true)] {
+            let mut m = model::<V>(mixed, ordered);
             let mut expected = vec![V::ZERO; m.masses.len()];
             for l in 0..m.links.len() {
                 let f = m.link_force(l);
@@ -244,6 +311,10 @@ mod tests {
                         .collect()
                 };
                 assert_eq!(bits(&m.masses.force), bits(&expected), "mixed {mixed}");
+                if par.threads() == 2 {
+                    let worth = m.links.plan.shares.as_ref().unwrap().worth;
+                    assert_eq!(worth, ordered, "each thread walks its own stretch");
+                }
             }
             let plain = m.links.plain_links();
             // 17,003 links: 4,250 whole groups, two of them general when mixed.
@@ -262,7 +333,7 @@ mod tests {
     /// Editing a law through the table changes the kernel's parameters at the next step.
     #[test]
     fn an_edited_law_reaches_the_kernel() {
-        let mut m = model::<Vec3A>(false);
+        let mut m = model::<Vec3A>(false, false);
         let par = Parallelism::Sequential;
         m.distribute_link_forces(&par);
         m.links.set_law(3, LinkLaw::spring_damper(1e4, 0.0, 0.0));

@@ -20,6 +20,7 @@ pub mod model;
 pub mod parallel;
 pub mod stability;
 pub mod stages;
+pub mod team;
 pub mod units;
 pub mod vector;
 

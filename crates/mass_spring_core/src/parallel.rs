@@ -3,13 +3,20 @@
 //! Every stage is a loop over one table whose iterations are independent (one link's force, one
 //! mass's gather or update): the result of an element never depends on which thread computes it,
 //! so a model gives the same bits on 1 or N threads. Small tables run on the calling thread.
+//!
+//! Two ways to run a stage on several threads, measured against each other in
+//! `benches/step.rs`: a [`Team`] (the default: the caller and spinning helpers, one static share
+//! each, no job queue) and a rayon pool (one job per stage, work-stealing), kept as the
+//! baseline the team is measured against.
 
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
+use crate::team::{Team, share};
+
 /// Elements below which a stage is not split: on smaller tables the split costs more than it
-/// saves (measured on the cloth of `benches/step.rs`: at 40k links, 2 threads were slower).
+/// saves (measured on the cloth of `benches/step.rs`).
 pub const MIN_PARALLEL_LEN: usize = 16_384;
 
 /// The threads a solver may use.
@@ -18,40 +25,99 @@ pub enum Parallelism {
     /// Everything on the calling thread.
     #[default]
     Sequential,
-    /// A rayon pool of its own (not the global one, so the thread count is the user's choice).
-    Pool(Arc<rayon::ThreadPool>),
+    /// A team: the calling thread and spinning helpers, one static share of each stage each.
+    Team(Arc<Team>),
+    /// A rayon pool of its own, one job per stage (the baseline the team is measured against).
+    Rayon(Arc<rayon::ThreadPool>),
+}
+
+/// Sends a pointer to another thread; each member derives a disjoint slice from it.
+#[derive(Clone, Copy)]
+pub(crate) struct Shared<T>(pub(crate) *mut T);
+// SAFETY: members only form disjoint slices from it (see `split`), of `T: Send` elements.
+unsafe impl<T: Send> Send for Shared<T> {}
+unsafe impl<T: Send> Sync for Shared<T> {}
+
+impl<T> Shared<T> {
+    /// A pointer to element `i` (a method, so that closures capture the `Shared`, not the
+    /// raw pointer inside).
+    ///
+    /// # Safety
+    /// `i` lies within the table.
+    #[inline(always)]
+    pub(crate) unsafe fn at(&self, i: usize) -> *mut T {
+        unsafe { self.0.add(i) }
+    }
+
+    /// The elements `range` of the table behind the pointer.
+    ///
+    /// # Safety
+    /// `range` lies within the table, and no other live slice overlaps it.
+    #[allow(clippy::mut_from_ref)]
+    pub(crate) unsafe fn slice(&self, range: core::ops::Range<usize>) -> &mut [T] {
+        unsafe { core::slice::from_raw_parts_mut(self.0.add(range.start), range.len()) }
+    }
 }
 
 impl Parallelism {
-    /// `threads` workers: 1 means sequential, 0 means one per available core.
-    pub fn with_threads(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
-        let threads = if threads == 0 {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
-        } else {
-            threads
-        };
+    /// `threads` workers in a [`Team`]: 1 means sequential, 0 means one per available core.
+    pub fn with_threads(threads: usize) -> std::io::Result<Self> {
+        let threads = Self::resolve(threads);
+        if threads <= 1 {
+            return Ok(Parallelism::Sequential);
+        }
+        Ok(Parallelism::Team(Arc::new(Team::new(threads)?)))
+    }
+
+    /// `threads` workers in a rayon pool, one job per stage (for comparison).
+    pub fn rayon(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
+        let threads = Self::resolve(threads);
         if threads <= 1 {
             return Ok(Parallelism::Sequential);
         }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
-            .thread_name(|i| format!("mass-spring-{i}"))
+            .thread_name(|i| format!("mass-spring-rayon-{i}"))
             .build()?;
-        Ok(Parallelism::Pool(Arc::new(pool)))
+        Ok(Parallelism::Rayon(Arc::new(pool)))
+    }
+
+    fn resolve(threads: usize) -> usize {
+        if threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            threads
+        }
     }
 
     /// Number of worker threads.
     pub fn threads(&self) -> usize {
         match self {
             Parallelism::Sequential => 1,
-            Parallelism::Pool(pool) => pool.current_num_threads(),
+            Parallelism::Team(team) => team.threads(),
+            Parallelism::Rayon(pool) => pool.current_num_threads(),
         }
     }
 
     /// True when a table of `len` elements is split across threads.
     #[inline]
     pub fn splits(&self, len: usize) -> bool {
-        matches!(self, Parallelism::Pool(_)) && len >= MIN_PARALLEL_LEN
+        !matches!(self, Parallelism::Sequential) && len >= MIN_PARALLEL_LEN
+    }
+
+    /// Runs `f(t, threads)` once for every worker `t` in `0..threads`, all at once (a stage
+    /// that splits its work itself, by `t`).
+    pub fn members<F>(&self, f: F)
+    where
+        F: Fn(usize, usize) + Send + Sync,
+    {
+        match self {
+            Parallelism::Sequential => f(0, 1),
+            Parallelism::Team(team) => team.run(&|t| f(t, team.threads())),
+            Parallelism::Rayon(pool) => {
+                pool.broadcast(|ctx| f(ctx.index(), ctx.num_threads()));
+            }
+        }
     }
 
     /// Runs `f(i, &mut data[i])` for every element.
@@ -61,8 +127,21 @@ impl Parallelism {
         T: Send,
         F: Fn(usize, &mut T) + Send + Sync,
     {
+        let len = data.len();
         match self {
-            Parallelism::Pool(pool) if data.len() >= MIN_PARALLEL_LEN => pool.install(|| {
+            Parallelism::Team(team) if len >= MIN_PARALLEL_LEN => {
+                let data = Shared(data.as_mut_ptr());
+                team.run(&|t| {
+                    let range = share(len, team.threads(), t, 1);
+                    let start = range.start;
+                    // SAFETY: the members' shares are disjoint and within `data`.
+                    let part = unsafe { data.slice(range) };
+                    for (k, x) in part.iter_mut().enumerate() {
+                        f(start + k, x);
+                    }
+                });
+            }
+            Parallelism::Rayon(pool) if len >= MIN_PARALLEL_LEN => pool.install(|| {
                 data.par_iter_mut()
                     .with_min_len(MIN_PARALLEL_LEN / 4)
                     .enumerate()
@@ -80,21 +159,7 @@ impl Parallelism {
         B: Send,
         F: Fn(usize, &mut A, &mut B) + Send + Sync,
     {
-        debug_assert_eq!(a.len(), b.len());
-        match self {
-            Parallelism::Pool(pool) if a.len() >= MIN_PARALLEL_LEN => pool.install(|| {
-                a.par_iter_mut()
-                    .zip(b.par_iter_mut())
-                    .with_min_len(MIN_PARALLEL_LEN / 4)
-                    .enumerate()
-                    .for_each(|(i, (x, y))| f(i, x, y))
-            }),
-            _ => a
-                .iter_mut()
-                .zip(b.iter_mut())
-                .enumerate()
-                .for_each(|(i, (x, y))| f(i, x, y)),
-        }
+        self.for_each_chunk_zip(a, b, 1, |i, x, y| f(i, &mut x[0], &mut y[0]));
     }
 
     /// Runs `f(c, &mut a[chunk c], &mut b[chunk c])` for every chunk of `chunk` elements of two
@@ -106,12 +171,25 @@ impl Parallelism {
         B: Send,
         F: Fn(usize, &mut [A], &mut [B]) + Send + Sync,
     {
-        debug_assert_eq!(a.len(), b.len());
+        assert_eq!(a.len(), b.len(), "zipped tables of the same length");
+        let len = a.len();
         match self {
-            Parallelism::Pool(pool) if a.len() >= MIN_PARALLEL_LEN => pool.install(|| {
+            Parallelism::Team(team) if len >= MIN_PARALLEL_LEN => {
+                let (pa, pb) = (Shared(a.as_mut_ptr()), Shared(b.as_mut_ptr()));
+                team.run(&|t| {
+                    let range = share(len, team.threads(), t, chunk);
+                    let first = range.start / chunk;
+                    // SAFETY: the members' shares are disjoint and within both tables.
+                    let (x, y) = unsafe { (pa.slice(range.clone()), pb.slice(range)) };
+                    for (c, (x, y)) in x.chunks_mut(chunk).zip(y.chunks_mut(chunk)).enumerate() {
+                        f(first + c, x, y);
+                    }
+                });
+            }
+            Parallelism::Rayon(pool) if len >= MIN_PARALLEL_LEN => pool.install(|| {
                 a.par_chunks_mut(chunk)
                     .zip(b.par_chunks_mut(chunk))
-                    .with_min_len(MIN_PARALLEL_LEN / 4 / chunk)
+                    .with_min_len((MIN_PARALLEL_LEN / 4 / chunk).max(1))
                     .enumerate()
                     .for_each(|(c, (x, y))| f(c, x, y))
             }),
@@ -131,8 +209,27 @@ impl Parallelism {
         T: Send,
         F: Fn(usize, &mut T) -> bool + Send + Sync,
     {
+        let len = data.len();
         match self {
-            Parallelism::Pool(pool) if data.len() >= MIN_PARALLEL_LEN => pool.install(|| {
+            Parallelism::Team(team) if len >= MIN_PARALLEL_LEN => {
+                let data = Shared(data.as_mut_ptr());
+                let ok = std::sync::atomic::AtomicBool::new(true);
+                team.run(&|t| {
+                    let range = share(len, team.threads(), t, 1);
+                    let start = range.start;
+                    // SAFETY: the members' shares are disjoint and within `data`.
+                    let part = unsafe { data.slice(range) };
+                    let mine = part
+                        .iter_mut()
+                        .enumerate()
+                        .fold(true, |ok, (k, x)| f(start + k, x) & ok);
+                    if !mine {
+                        ok.store(false, std::sync::atomic::Ordering::Relaxed);
+                    }
+                });
+                ok.into_inner()
+            }
+            Parallelism::Rayon(pool) if len >= MIN_PARALLEL_LEN => pool.install(|| {
                 data.par_iter_mut()
                     .with_min_len(MIN_PARALLEL_LEN / 4)
                     .enumerate()

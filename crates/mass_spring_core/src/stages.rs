@@ -1,17 +1,20 @@
 //! The stages of one step, as functions over the dense tables (Box2D v3 style):
 //! clear forces → macro-links → link forces → gather → integrate.
 //!
-//! The link stage is split in two so that it parallelises without locks and stays
-//! deterministic: every link writes its own force, then every mass sums the forces of its links
-//! in link order. No element is written by two threads, and the sums do not depend on the
-//! thread count.
+//! Every mass sums the forces of its links in link order, from what the macro-links put there,
+//! whatever the thread count: on one thread the links scatter as they go; on several, each
+//! thread owns a range of masses and walks the links that touch them, keeping the forces on its
+//! own masses only (or, for a table in no particular order, every link writes its force and
+//! every mass gathers its own). No element is written by two threads, so the bits do not
+//! depend on the thread count.
 
 use crate::integrator::Integrator;
 use crate::kernel::plain_group;
 use crate::lanes::LANES;
 use crate::macro_links::apply_gravity;
 use crate::model::{Activity, Model};
-use crate::parallel::Parallelism;
+use crate::parallel::{Parallelism, Shared};
+use crate::team::share;
 use crate::vector::Vector;
 
 impl<V: Vector> Model<V> {
@@ -31,6 +34,11 @@ impl<V: Vector> Model<V> {
     pub fn distribute_link_forces(&mut self, par: &Parallelism) {
         let (masses, links, incidence) = self.parts_mut();
         links.refresh_plan();
+        let split = par.splits(links.len().max(masses.len()));
+        if split {
+            let (threads, n) = (par.threads(), links.len());
+            links.plan.shares(threads, masses.len(), n, incidence);
+        }
         let state = &masses.state;
         // The mass table is public: a caller who shrank it would leave links pointing past it.
         assert!(
@@ -56,7 +64,7 @@ impl<V: Vector> Model<V> {
             }
         };
         let groups = links.len() / LANES;
-        if !par.splits(links.len().max(masses.len())) {
+        if !split {
             // Slices, not the `Vec`s: the scatter's stores cannot move a slice's pointer, so it
             // stays in a register.
             let force: &mut [V] = &mut masses.force;
@@ -89,6 +97,62 @@ impl<V: Vector> Model<V> {
                 let l = l as usize;
                 let mut active = links.active[l];
                 links.force[l] = link_force(l, &mut active);
+            }
+            return;
+        }
+        let shares = plan.shares.as_ref().expect("built above");
+        if shares.worth {
+            // Each thread owns a range of masses and walks, in link order, the links that touch
+            // them, adding each force to the ends it owns only: every mass still sums its links
+            // in link order, from what the macro-links put there, so the bits are the
+            // one-thread loop's. No thread writes another's masses.
+            let n_masses = state.len();
+            let force = Shared(masses.force.as_mut_ptr());
+            let active = Shared(links.active.as_mut_ptr());
+            let n_links = ends.len();
+            par.members(|t, threads| {
+                let mine = share(n_masses, threads, t, 1);
+                let owns = |i: u32| mine.contains(&(i as usize));
+                // SAFETY: a thread writes only the masses of its own share, and a link's flag
+                // only when it owns the link's end `a`: no element has two writers.
+                let add = |[a, b]: [u32; 2], f: V| unsafe {
+                    if owns(a) {
+                        *force.at(a as usize) += f;
+                    }
+                    if owns(b) {
+                        *force.at(b as usize) -= f;
+                    }
+                };
+                let range = shares.links[t].clone();
+                let mut g = range.start / LANES;
+                while g * LANES < range.end {
+                    let l = g * LANES;
+                    if l + LANES <= n_links && plan.is_plain(g) {
+                        // SAFETY: as in the one-thread loop.
+                        let f = unsafe { plain_group(state, ends, plan, l) };
+                        for (j, f) in f.into_iter().enumerate() {
+                            add(ends[l + j], f);
+                        }
+                    } else {
+                        for (l, &end) in
+                            ends.iter().enumerate().take(n_links.min(l + LANES)).skip(l)
+                        {
+                            let mut acts = false;
+                            let f = link_force(l, &mut acts);
+                            if owns(end[0]) {
+                                // SAFETY: see `add`.
+                                unsafe { *active.at(l) = acts };
+                            }
+                            add(end, f);
+                        }
+                    }
+                    g += 1;
+                }
+            });
+            for &(l, _) in &links.ruptures {
+                let l = l as usize;
+                let mut acts = links.active[l];
+                links.force[l] = link_force(l, &mut acts);
             }
             return;
         }

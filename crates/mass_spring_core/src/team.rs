@@ -1,0 +1,279 @@
+//! A team of threads that run each stage together, kept awake between stages.
+//!
+//! A step is a handful of short stages (clear, macro-links, links, gather, integrate), each a
+//! fraction of a millisecond. Handing each to a thread pool as a job costs two cross-thread
+//! wake-ups per stage (the pool's worker, then the waiting caller): measured on the 128×128
+//! cloth of `benches/step.rs`, a stage that takes 6 µs on one thread took 70 µs on two. Here
+//! the caller works as member 0 and the helpers spin on a shared counter between stages: a new
+//! stage reaches a spinning helper in well under a microsecond. A helper that sees no stage
+//! for [`SPIN`] parks, so a paused game burns no core; the next stage unparks it.
+//!
+//! Each stage is split statically (member `t` of `T` takes the `t`-th of `T` equal ranges), so
+//! which thread computes an element never depends on timing.
+
+use std::cell::UnsafeCell;
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::thread::{self, JoinHandle, Thread};
+use std::time::{Duration, Instant};
+
+/// How long a helper spins for the next stage before it parks.
+pub const SPIN: Duration = Duration::from_micros(500);
+
+/// The stage being run: a closure called with the member's index, its lifetime erased (the
+/// caller of [`Team::run`] waits for every member before the closure goes out of scope).
+type Job = *const (dyn Fn(usize) + Sync);
+
+struct Shared {
+    /// Bumped once per stage; helpers wait for it to change.
+    epoch: AtomicU64,
+    /// The current stage's closure, written before `epoch` is bumped.
+    job: UnsafeCell<Option<Job>>,
+    /// Helpers done with the current stage.
+    done: AtomicUsize,
+    /// A helper's closure panicked during the current stage.
+    panicked: AtomicBool,
+    /// Helpers that may be parked (they set it before parking, and re-check `epoch`).
+    sleepers: AtomicUsize,
+    /// Set when the team is dropped.
+    stop: AtomicBool,
+}
+
+// SAFETY: `job` is written only by the thread in `Team::run` while no helper reads it (all are
+// done with the previous stage and wait for the epoch bump, which is a release/acquire pair),
+// and read by helpers only between that bump and their `done` increment.
+unsafe impl Sync for Shared {}
+unsafe impl Send for Shared {}
+
+/// A team of `threads` members: the calling thread and `threads - 1` helpers.
+pub struct Team {
+    /// Set while a stage runs: a stage started meanwhile (from another thread sharing the
+    /// team, or from inside a stage) runs every share itself instead.
+    busy: AtomicBool,
+    shared: Arc<Shared>,
+    helpers: Vec<(Thread, JoinHandle<()>)>,
+}
+
+impl core::fmt::Debug for Team {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "Team({} threads)", self.threads())
+    }
+}
+
+impl Team {
+    /// A team of `threads` members (at least 1); `threads - 1` helper threads are spawned.
+    pub fn new(threads: usize) -> std::io::Result<Team> {
+        let shared = Arc::new(Shared {
+            epoch: AtomicU64::new(0),
+            job: UnsafeCell::new(None),
+            done: AtomicUsize::new(0),
+            panicked: AtomicBool::new(false),
+            sleepers: AtomicUsize::new(0),
+            stop: AtomicBool::new(false),
+        });
+        let mut helpers = Vec::new();
+        for member in 1..threads.max(1) {
+            let shared = Arc::clone(&shared);
+            let handle = thread::Builder::new()
+                .name(format!("mass-spring-{member}"))
+                .spawn(move || helper(&shared, member))?;
+            helpers.push((handle.thread().clone(), handle));
+        }
+        Ok(Team {
+            busy: AtomicBool::new(false),
+            shared,
+            helpers,
+        })
+    }
+
+    /// Number of members, the caller included.
+    pub fn threads(&self) -> usize {
+        self.helpers.len() + 1
+    }
+
+    /// Runs `f(t)` for every member `t` at once (`t = 0` on the calling thread) and returns
+    /// when all have finished. A panic in any member is resumed here after all have finished.
+    pub fn run(&self, f: &(dyn Fn(usize) + Sync)) {
+        if self.helpers.is_empty() || self.busy.swap(true, Ordering::Acquire) {
+            // Every share in turn on this thread: the same elements, the same results.
+            for t in 0..self.threads() {
+                f(t);
+            }
+            return;
+        }
+        self.run_together(f);
+        self.busy.store(false, Ordering::Release);
+    }
+
+    fn run_together(&self, f: &(dyn Fn(usize) + Sync)) {
+        let shared = &*self.shared;
+        // SAFETY: every helper finished the previous stage (we waited for `done` below), so
+        // none reads `job` now; the erased lifetime ends after we wait for this stage.
+        unsafe {
+            let job: Job = core::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(f);
+            *shared.job.get() = Some(job);
+        }
+        shared.done.store(0, Ordering::Relaxed);
+        shared.epoch.fetch_add(1, Ordering::SeqCst);
+        if shared.sleepers.load(Ordering::SeqCst) > 0 {
+            for (thread, _) in &self.helpers {
+                thread.unpark();
+            }
+        }
+        let mine = catch_unwind(AssertUnwindSafe(|| f(0)));
+        while shared.done.load(Ordering::Acquire) < self.helpers.len() {
+            core::hint::spin_loop();
+        }
+        let helper_panicked = shared.panicked.swap(false, Ordering::Relaxed);
+        if mine.is_err() || helper_panicked {
+            self.busy.store(false, Ordering::Release);
+        }
+        if let Err(payload) = mine {
+            resume_unwind(payload);
+        }
+        if helper_panicked {
+            panic!("a mass-spring worker thread panicked");
+        }
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::SeqCst);
+        self.shared.epoch.fetch_add(1, Ordering::SeqCst);
+        for (thread, _) in &self.helpers {
+            thread.unpark();
+        }
+        for (_, handle) in self.helpers.drain(..) {
+            let _ = handle.join();
+        }
+    }
+}
+
+/// A helper's life: wait for a stage (spinning, then parked), run its share, report done.
+fn helper(shared: &Shared, member: usize) {
+    // The epoch the team was created with: a stage posted before this thread got going is
+    // still seen as new.
+    let mut seen = 0;
+    loop {
+        let start = Instant::now();
+        let mut spins = 0_u32;
+        while shared.epoch.load(Ordering::Acquire) == seen {
+            core::hint::spin_loop();
+            spins = spins.wrapping_add(1);
+            // The clock is read now and then: it costs more than a spin.
+            if spins.is_multiple_of(1024) && start.elapsed() > SPIN {
+                shared.sleepers.fetch_add(1, Ordering::SeqCst);
+                while shared.epoch.load(Ordering::SeqCst) == seen {
+                    thread::park();
+                }
+                shared.sleepers.fetch_sub(1, Ordering::SeqCst);
+                break;
+            }
+        }
+        seen = shared.epoch.load(Ordering::Acquire);
+        if shared.stop.load(Ordering::SeqCst) {
+            return;
+        }
+        // SAFETY: the epoch changed after `run` wrote the job (release/acquire), and `run`
+        // keeps the closure alive until this helper's `done` increment below.
+        let job = unsafe { (*shared.job.get()).expect("a stage was posted") };
+        let f = unsafe { &*job };
+        if catch_unwind(AssertUnwindSafe(|| f(member))).is_err() {
+            shared.panicked.store(true, Ordering::Relaxed);
+        }
+        shared.done.fetch_add(1, Ordering::Release);
+    }
+}
+
+/// The `t`-th of `threads` near-equal ranges of `0..len`, rounded to multiples of `align`.
+pub fn share(len: usize, threads: usize, t: usize, align: usize) -> core::ops::Range<usize> {
+    let units = len.div_ceil(align);
+    let bound = |t: usize| (units * t / threads * align).min(len);
+    bound(t)..bound(t + 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::AtomicU32;
+
+    #[test]
+    fn every_member_runs_every_stage_once() {
+        let team = Team::new(3).unwrap();
+        let hits: Vec<AtomicU32> = (0..3).map(|_| AtomicU32::new(0)).collect();
+        for _ in 0..1000 {
+            team.run(&|t| {
+                hits[t].fetch_add(1, Ordering::Relaxed);
+            });
+        }
+        // A parked helper is woken by the next stage.
+        thread::sleep(SPIN * 4);
+        team.run(&|t| {
+            hits[t].fetch_add(1, Ordering::Relaxed);
+        });
+        assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 1001));
+    }
+
+    #[test]
+    fn shares_cover_the_range_once_on_aligned_bounds() {
+        for len in [0, 1, 5, 1000, 1003] {
+            for threads in 1..5 {
+                let ranges: Vec<_> = (0..threads).map(|t| share(len, threads, t, 4)).collect();
+                assert_eq!(ranges[0].start, 0);
+                assert_eq!(ranges[threads - 1].end, len);
+                for w in ranges.windows(2) {
+                    assert_eq!(w[0].end, w[1].start);
+                    assert!(w[0].end % 4 == 0 || w[0].end == len);
+                }
+            }
+        }
+    }
+
+    /// A stage started from inside a stage, or from a second thread while one runs, runs every
+    /// share on its own thread.
+    #[test]
+    fn nested_and_concurrent_stages_run_every_share() {
+        let team = Team::new(2).unwrap();
+        let inner = AtomicU32::new(0);
+        team.run(&|_| {
+            team.run(&|_| {
+                inner.fetch_add(1, Ordering::Relaxed);
+            })
+        });
+        assert_eq!(
+            inner.load(Ordering::Relaxed),
+            4,
+            "two members, two shares each"
+        );
+        let total = AtomicU32::new(0);
+        thread::scope(|s| {
+            for _ in 0..2 {
+                s.spawn(|| {
+                    for _ in 0..200 {
+                        team.run(&|_| {
+                            total.fetch_add(1, Ordering::Relaxed);
+                        });
+                    }
+                });
+            }
+        });
+        assert_eq!(total.load(Ordering::Relaxed), 2 * 200 * 2);
+    }
+
+    #[test]
+    fn a_panicking_member_is_reported_to_the_caller() {
+        let team = Team::new(2).unwrap();
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            team.run(&|t| assert!(t != 1, "member 1 fails"));
+        }));
+        assert!(result.is_err());
+        // The team still works afterwards.
+        let ran = AtomicU32::new(0);
+        team.run(&|_| {
+            ran.fetch_add(1, Ordering::Relaxed);
+        });
+        assert_eq!(ran.load(Ordering::Relaxed), 2);
+    }
+}
