@@ -129,7 +129,7 @@ impl Integrator {
                 let kick = |fresh: bool| if half_start && fresh { 0.5 * h } else { h };
                 let update = |s: &mut State<V>, f: V, w: f32, fresh: bool| {
                     if w > 0.0 {
-                        s.velocity += f * (kick(fresh) * w);
+                        s.velocity = (s.velocity + f * (kick(fresh) * w)).flush_tiny();
                         s.position += s.velocity * h;
                     }
                     finite_state(s)
