@@ -3,7 +3,7 @@
 
 use crate::common::*;
 use bevy::prelude::*;
-use bevy_mass_spring::mass_spring_core::parallel::MIN_PARALLEL_LEN;
+use bevy_mass_spring::mass_spring_core::parallel::{MIN_PARALLEL_LEN, MIN_PARALLEL_LINKS};
 use bevy_mass_spring::prelude::*;
 
 /// A 130 × 130 cloth pinned along its top edge, under gravity.
@@ -63,7 +63,8 @@ fn state_hash_is_the_same_for_1_and_2_threads() {
     let solver = two.world().resource::<MassSpringSolver<Vec3>>();
     assert_eq!(solver.threads(), 2);
     assert!(
-        solver.model().masses.len() >= MIN_PARALLEL_LEN,
+        solver.model().masses.len() >= MIN_PARALLEL_LEN
+            && solver.model().links.len() >= MIN_PARALLEL_LINKS,
         "large enough to split"
     );
     let moved = two

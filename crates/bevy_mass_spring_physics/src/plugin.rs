@@ -82,9 +82,10 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
 
     /// Worker threads for the link and mass stages (default 1: sequential; 0: one per core).
     /// Threads pay only on large models: measure yours with `benches/step.rs`
-    /// (`docs/benchmarks.md`) before raising it. Results are the same bits for any count; tables
-    /// under
-    /// [`MIN_PARALLEL_LEN`](mass_spring_core::parallel::MIN_PARALLEL_LEN) run on one thread.
+    /// (`docs/benchmarks.md`) before raising it. Results are the same bits for any count; link
+    /// tables under [`MIN_PARALLEL_LINKS`](mass_spring_core::parallel::MIN_PARALLEL_LINKS) and
+    /// mass tables under [`MIN_PARALLEL_LEN`](mass_spring_core::parallel::MIN_PARALLEL_LEN) run
+    /// on one thread.
     pub fn threads(mut self, threads: usize) -> Self {
         self.threads = threads;
         self
@@ -160,7 +161,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             clock.max_steps_per_frame = cap;
         }
         let mut step = Schedule::new(MassSpringSchedule);
-        // The stages run one after the other; parallelism lives inside them (rayon).
+        // The stages run one after the other; parallelism lives inside them (a team of threads).
         step.set_executor(SingleThreadedExecutor::new());
         step.configure_sets(
             (

@@ -244,7 +244,7 @@ mod tests {
             seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
             (seed >> 8) as f32 / (1 << 24) as f32
         };
-        let n = if ordered { 6_000 } else { 37 };
+        let n = if ordered { 14_000 } else { 37 };
         for i in 0..n {
             let p = V::from_vec3(Vec3::new(r(), r(), r()) * 2.0);
             let v = V::from_vec3(Vec3::new(r(), r(), r()) - 0.5);
@@ -259,7 +259,7 @@ mod tests {
         m.add_link(4, 5, LinkLaw::spring_damper(5.0, 0.3, 0.1))
             .unwrap();
         // Past the parallel cut-off, so that two threads split the stage; not a multiple of four.
-        for l in 0..17_002_u32 {
+        for l in 0..40_002_u32 {
             // Ordered: each link between neighbours along a chain, so that several threads own
             // a stretch each; or random: every thread's masses touched from end to end.
             let (a, b) = if ordered {
@@ -317,8 +317,8 @@ mod tests {
                 }
             }
             let plain = m.links.plain_links();
-            // 17,003 links: 4,250 whole groups, two of them general when mixed.
-            assert_eq!(plain, if mixed { 17_000 - 8 } else { 17_000 });
+            // 40,003 links: 10,000 whole groups, two of them general when mixed.
+            assert_eq!(plain, if mixed { 40_000 - 8 } else { 40_000 });
         }
     }
 

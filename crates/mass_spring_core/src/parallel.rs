@@ -15,9 +15,14 @@ use rayon::prelude::*;
 
 use crate::team::{Team, share};
 
-/// Elements below which a stage is not split: on smaller tables the split costs more than it
-/// saves (measured on the cloth of `benches/step.rs`).
+/// Elements below which a stage over the masses is not split: on smaller tables the split
+/// costs more than it saves (measured on the cloth of `benches/step.rs`).
 pub const MIN_PARALLEL_LEN: usize = 16_384;
+
+/// Links below which the link stage runs on one thread, measured with a team of two on the
+/// cloths of `benches/step.rs`: at 32,580 links two threads took 1.06–1.17× the one-thread
+/// time, at 43,472 they broke even (0.96), at 53,130 they took 0.87×.
+pub const MIN_PARALLEL_LINKS: usize = 40_000;
 
 /// The threads a solver may use.
 #[derive(Clone, Debug, Default)]
@@ -103,6 +108,12 @@ impl Parallelism {
     #[inline]
     pub fn splits(&self, len: usize) -> bool {
         !matches!(self, Parallelism::Sequential) && len >= MIN_PARALLEL_LEN
+    }
+
+    /// True when a link stage over `links` links is split across threads.
+    #[inline]
+    pub fn splits_links(&self, links: usize) -> bool {
+        !matches!(self, Parallelism::Sequential) && links >= MIN_PARALLEL_LINKS
     }
 
     /// Runs `f(t, threads)` once for every worker `t` in `0..threads`, all at once (a stage

@@ -34,7 +34,7 @@ impl<V: Vector> Model<V> {
     pub fn distribute_link_forces(&mut self, par: &Parallelism) {
         let (masses, links, incidence) = self.parts_mut();
         links.refresh_plan();
-        let split = par.splits(links.len().max(masses.len()));
+        let split = par.splits_links(links.len());
         if split {
             let (threads, n) = (par.threads(), links.len());
             links.plan.shares(threads, masses.len(), n, incidence);
@@ -249,7 +249,8 @@ mod tests {
     fn one_and_two_threads_give_the_same_bits() {
         let build = || {
             let mut m = Model::<Vec3>::new();
-            let n = 20_000;
+            // Above the link stage's cut-off (two links a mass).
+            let n = 21_000;
             for i in 0..n {
                 let x = Vec3::new(i as f32 * 0.1, (i % 7) as f32 * 0.01, 0.0);
                 if i == 0 {
