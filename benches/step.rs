@@ -21,7 +21,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_mass_spring::mass_spring_core::{self, Integrator, LinkLaw, Model, Parallelism, Vector};
 use bevy_mass_spring::prelude::*;
-use glam::Vec3A;
+use glam::{Vec2, Vec3A};
 
 const H: f32 = 1e-3;
 const K: f32 = 100.0;
@@ -132,12 +132,17 @@ fn naive(c: &Cloth) -> Stepper<'_> {
 }
 
 fn core_model<V: Vector>(c: &Cloth) -> Model<V> {
+    core_model_placed(c, V::from_vec3)
+}
+
+/// The cloth with each position mapped by `place` (the 2D rows lay it in the x-y plane).
+fn core_model_placed<V: Vector>(c: &Cloth, place: impl Fn(Vec3) -> V) -> Model<V> {
     let mut m = Model::new();
     for (&p, &fx) in c.positions.iter().zip(&c.fixed) {
         if fx {
-            m.add_fixed(V::from_vec3(p)).unwrap();
+            m.add_fixed(place(p)).unwrap();
         } else {
-            m.add_particle(1.0, V::from_vec3(p), V::ZERO).unwrap();
+            m.add_particle(1.0, place(p), V::ZERO).unwrap();
         }
     }
     for &[a, b] in &c.links {
@@ -166,6 +171,13 @@ fn core_with_rupture(c: &Cloth) -> Stepper<'static> {
     m.add_conditional_link(a, b, law, mass_spring_core::Activity::Always, Some(never))
         .unwrap();
     core_stepper(m, 1)
+}
+
+/// The same cloth in 2D (its x-z plane as the model's x-y, hanging in -y): two coordinates a
+/// mass.
+fn core_2d(c: &Cloth, threads: usize) -> Stepper<'static> {
+    let m = core_model_placed(c, |p| Vec2::new(p.x, p.z));
+    core_stepper(m, threads)
 }
 
 /// The core on a rayon pool, one job per stage: the baseline the team is measured against.
@@ -278,6 +290,8 @@ fn main() {
             "core Vec3A, 2 threads",
             "core Vec3A, 2 threads, rayon (one job per stage)",
             "core Vec3A + 1 rupture link, 1 thread",
+            "core Vec2 (the cloth in 2D), 1 thread",
+            "core Vec2 (the cloth in 2D), 2 threads",
             "plugin, 1 thread",
             "plugin, 2 threads",
             "plugin, 1 thread, per-step components",
@@ -290,6 +304,8 @@ fn main() {
             core::<Vec3A>(&c, 2),
             core_rayon(&c, 2),
             core_with_rupture(&c),
+            core_2d(&c, 1),
+            core_2d(&c, 2),
             plugin(&c, 1, false),
             plugin(&c, 2, false),
             plugin(&c, 1, true),
@@ -306,6 +322,17 @@ fn main() {
                 t * 1e9 / links,
             );
         }
+        // Memory, from the core's own tables after a step (the link plan built).
+        let mut m = core_model::<Vec3A>(&c);
+        m.step(H, Integrator::LeapFrog, &Parallelism::Sequential, None);
+        let (mass_bytes, link_bytes) = m.table_bytes();
+        println!(
+            "| {side}×{side} | {} | {} | memory (core Vec3A): {:.1} bytes a mass, {:.1} a link | – | – |",
+            c.positions.len(),
+            c.links.len(),
+            mass_bytes as f64 / c.positions.len() as f64,
+            link_bytes as f64 / links,
+        );
         // The predictor, in the same units.
         let (gershgorin, lanczos) = predictor(&c);
         for (name, t) in [

@@ -58,6 +58,11 @@ impl LinkPlan {
         self.mass_bound <= masses
     }
 
+    /// Bytes of the plan's own tables.
+    pub(crate) fn bytes(&self) -> usize {
+        self.plain.len() + 4 * (self.stiffness.len() + self.rest_length.len() + self.damping.len())
+    }
+
     /// Number of plain links (for reports and benchmarks).
     pub(crate) fn plain_links(&self) -> usize {
         self.plain.iter().filter(|&&p| p).count() * LANES

@@ -476,6 +476,32 @@ impl<V: Vector> Model<V> {
         }
     }
 
+    /// Bytes the model's tables hold per mass and per link (element sizes times lengths, not
+    /// counting the integrators' scratch tables, which only multi-pass and implicit schemes
+    /// fill): `(masses, links)` in bytes, for `docs/perf/`'s memory table.
+    pub fn table_bytes(&self) -> (usize, usize) {
+        use core::mem::size_of;
+        let n = self.masses.len();
+        let per_mass = size_of::<State<V>>()
+            + size_of::<V>()
+            + 3 * size_of::<f32>()
+            + size_of::<u32>()
+            + size_of::<bool>();
+        // The incidence: one start offset per mass, two entries per link.
+        let masses = n * (per_mass + size_of::<u32>());
+        let l = self.links.len();
+        let per_link = size_of::<[u32; 2]>()
+            + size_of::<LinkLaw>()
+            + size_of::<Activity>()
+            + size_of::<bool>()
+            + size_of::<V>()
+            + 2 * size_of::<u32>();
+        let links = l * per_link
+            + self.links.ruptures.len() * size_of::<(u32, BreakThresholds)>()
+            + self.links.plan.bytes();
+        (masses, links)
+    }
+
     /// Total momentum `Σ m v` of the mobile masses.
     pub fn momentum(&self) -> V {
         let mut p = V::ZERO;

@@ -19,7 +19,7 @@ use std::thread::{self, JoinHandle, Thread};
 use std::time::{Duration, Instant};
 
 /// How long a helper spins for the next stage before it parks.
-pub const SPIN: Duration = Duration::from_micros(500);
+pub const SPIN: Duration = Duration::from_micros(50);
 
 /// The stage being run: a closure called with the member's index, its lifetime erased (the
 /// caller of [`Team::run`] waits for every member before the closure goes out of scope).
