@@ -265,10 +265,15 @@ fn plugin(c: &Cloth, threads: usize, per_step_components: bool) -> Stepper<'stat
 }
 
 fn main() {
-    let sides: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let sides: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    // `--csv PATH`: the rows also as CSV, for `mass-spring-lab --perf-csv` (`scripts/perf.sh`).
+    let csv_path = args
+        .iter()
+        .position(|a| a == "--csv")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    let mut csv = String::from("side,masses,links,variant,ns_per_link_step,ratio_to_naive\n");
     let sides = if sides.is_empty() {
         vec![32, 128, 316]
     } else {
@@ -321,6 +326,12 @@ fn main() {
                 c.links.len(),
                 t * 1e9 / links,
             );
+            csv.push_str(&format!(
+                "{side},{},{},\"{name}\",{:.4},{ratio:.4}\n",
+                c.positions.len(),
+                c.links.len(),
+                t * 1e9 / links,
+            ));
         }
         // Memory, from the core's own tables after a step (the link plan built).
         let mut m = core_model::<Vec3A>(&c);
@@ -347,5 +358,9 @@ fn main() {
                 t / base
             );
         }
+    }
+    if let Some(path) = csv_path {
+        std::fs::write(&path, csv).expect("write the CSV");
+        eprintln!("wrote {path}");
     }
 }

@@ -15,13 +15,19 @@ pub struct Series {
 
 /// Colour of the `i`-th series.
 pub fn color(i: usize) -> RGBColor {
-    const PALETTE: [RGBColor; 6] = [
+    const PALETTE: [RGBColor; 12] = [
         RGBColor(31, 119, 180),
         RGBColor(255, 127, 14),
         RGBColor(214, 39, 40),
         RGBColor(44, 160, 44),
         RGBColor(148, 103, 189),
         RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+        RGBColor(0, 0, 0),
+        RGBColor(174, 199, 232),
     ];
     PALETTE[i % PALETTE.len()]
 }
@@ -40,6 +46,15 @@ pub fn write_csv(path: &Path, x: &str, y: &str, series: &[Series]) -> Result<()>
     Ok(())
 }
 
+/// Where a chart's legend goes.
+#[derive(Clone, Copy, PartialEq)]
+pub enum Legend {
+    /// Inside the plot, lower right (a few series).
+    Inside,
+    /// In a column of its own right of the plot (many series).
+    Beside,
+}
+
 /// A log-log chart of `series`, with a note under the title.
 pub fn loglog(
     path: &Path,
@@ -49,6 +64,19 @@ pub fn loglog(
     y: &str,
     series: &[Series],
 ) -> Result<()> {
+    loglog_with(path, title, note, x, y, series, Legend::Inside)
+}
+
+/// [`loglog`] with the legend placed as asked.
+pub fn loglog_with(
+    path: &Path,
+    title: &str,
+    note: &str,
+    x: &str,
+    y: &str,
+    series: &[Series],
+    legend: Legend,
+) -> Result<()> {
     let usable = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite() && p.0 > 0.0 && p.1 > 0.0;
     let all: Vec<(f64, f64)> = series
         .iter()
@@ -56,9 +84,11 @@ pub fn loglog(
         .collect();
     let (x0, x1) = bounds(all.iter().map(|p| p.0));
     let (y0, y1) = bounds(all.iter().map(|p| p.1));
-    let root = BitMapBackend::new(path, (900, 620)).into_drawing_area();
+    let side = if legend == Legend::Beside { 330 } else { 0 };
+    let root = BitMapBackend::new(path, (900 + side, 620)).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(50);
+    let (body, column) = body.split_horizontally(900);
     top.draw(&Text::new(
         title.to_string(),
         (20, 8),
@@ -94,13 +124,26 @@ pub fn loglog(
             });
         chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, c.filled())))?;
     }
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()?;
+    if legend == Legend::Inside {
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()?;
+    } else {
+        for (i, s) in series.iter().enumerate() {
+            let y = 30 + 22 * i as i32;
+            let c = color(i);
+            column.draw(&PathElement::new(vec![(5, y), (30, y)], c.stroke_width(3)))?;
+            column.draw(&Text::new(
+                s.label.clone(),
+                (38, y - 8),
+                ("sans-serif", 13).into_font(),
+            ))?;
+        }
+    }
     root.present()?;
     Ok(())
 }

@@ -18,7 +18,7 @@ mod problems;
 
 use std::path::PathBuf;
 
-use charts::{Series, StabilityPanel, loglog, stability_map, write_csv};
+use charts::{Legend, Series, StabilityPanel, loglog, loglog_with, stability_map, write_csv};
 use indicatif::{ProgressBar, ProgressStyle};
 use mass_spring_core::Integrator;
 use mass_spring_core::stability::oscillator_stable;
@@ -79,17 +79,78 @@ struct Args {
     /// Where the charts, their CSV and the README go.
     #[arg(long, value_name = "DIR", default_value = "docs/lab")]
     out: PathBuf,
+    /// Instead of the lab: draw the step benchmark's CSV (`benches/step.rs --csv FILE`) as
+    /// `step.png` beside it, ns per link-step against the number of links.
+    #[arg(long, value_name = "FILE")]
+    perf_csv: Option<PathBuf>,
+}
+
+/// The step benchmark's chart: one curve per variant, ns per link-step against links.
+fn perf_chart(csv: &std::path::Path) -> Result<()> {
+    let text =
+        std::fs::read_to_string(csv).map_err(|e| format!("cannot read {}: {e}", csv.display()))?;
+    let mut series: Vec<Series> = Vec::new();
+    for (n, line) in text.lines().enumerate().skip(1) {
+        // side,masses,links,"variant",ns_per_link_step,ratio_to_naive
+        let bad = || {
+            format!(
+                "{}:{}: expected side,masses,links,\"variant\",ns,ratio",
+                csv.display(),
+                n + 1
+            )
+        };
+        let mut head = line.splitn(4, ',');
+        let links: f64 = head.nth(2).and_then(|v| v.parse().ok()).ok_or_else(bad)?;
+        let rest = head.next().ok_or_else(bad)?;
+        let mut tail = rest.rsplitn(3, ',');
+        let _ratio = tail.next().ok_or_else(bad)?;
+        let ns: f64 = tail.next().and_then(|v| v.parse().ok()).ok_or_else(bad)?;
+        let variant = tail.next().ok_or_else(bad)?.trim_matches('"').to_string();
+        // The chart keeps the step's variants; memory and predictor rows are the table's.
+        if !(variant.starts_with("naive")
+            || variant.starts_with("core")
+            || variant.starts_with("plugin"))
+        {
+            continue;
+        }
+        match series.iter_mut().find(|s| s.label == variant) {
+            Some(s) => s.points.push((links, ns)),
+            None => series.push(Series {
+                label: variant,
+                points: vec![(links, ns)],
+            }),
+        }
+    }
+    if series.is_empty() {
+        return Err(format!("{}: no rows", csv.display()).into());
+    }
+    let png = csv.with_extension("png");
+    loglog_with(
+        &png,
+        "One step of a pinned cloth (benches/step.rs)",
+        "ns per link-step against links, one run; lower is faster; 16 steps a frame for the plugin",
+        "links",
+        "ns per link-step",
+        &series,
+        Legend::Beside,
+    )?;
+    println!("wrote {}", png.display());
+    Ok(())
 }
 
 fn main() -> Result<()> {
-    let out = <Args as clap::Parser>::parse().out;
-    std::fs::create_dir_all(&out)?;
+    let args = <Args as clap::Parser>::parse();
     plotters::style::register_font(
         "sans-serif",
         plotters::style::FontStyle::Normal,
         include_bytes!("../../../assets/fonts/DejaVuSans.ttf"),
     )
     .map_err(|_| "cannot load the font")?;
+    if let Some(csv) = &args.perf_csv {
+        return perf_chart(csv);
+    }
+    let out = args.out;
+    std::fs::create_dir_all(&out)?;
 
     let problems: Vec<Box<dyn Problem>> = vec![
         Box::new(DampedOscillator {
@@ -275,4 +336,49 @@ fn main() -> Result<()> {
     bar.finish_with_message("done");
     println!("charts written to {}", out.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The step benchmark's CSV becomes a chart with one curve per step variant (memory and
+    /// predictor rows left to the table); a malformed row is refused with its line.
+    #[test]
+    fn the_perf_chart_reads_the_benchmarks_csv() {
+        plotters::style::register_font(
+            "sans-serif",
+            plotters::style::FontStyle::Normal,
+            include_bytes!("../../../assets/fonts/DejaVuSans.ttf"),
+        )
+        .map_err(|_| "font")
+        .unwrap();
+        let dir = std::env::temp_dir().join(format!("perf-chart-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("step.csv");
+        std::fs::write(
+            &csv,
+            "side,masses,links,variant,ns_per_link_step,ratio_to_naive\n\
+             32,1024,3906,\"naive dense, 1 thread\",3.3,1.0\n\
+             32,1024,3906,\"core Vec3A, 1 thread\",4.0,1.2\n\
+             32,1024,3906,\"stability predictor, Gershgorin only\",6.0,1.8\n\
+             128,16384,64770,\"naive dense, 1 thread\",5.2,1.0\n\
+             128,16384,64770,\"core Vec3A, 1 thread\",4.2,0.8\n",
+        )
+        .unwrap();
+        perf_chart(&csv).unwrap();
+        let png = std::fs::read(dir.join("step.png")).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        std::fs::write(
+            &csv,
+            "side,masses,links,variant,ns,ratio\n32,1024,many,\"x\",1,1\n",
+        )
+        .unwrap();
+        let err = perf_chart(&csv).unwrap_err().to_string();
+        assert!(
+            err.ends_with("step.csv:2: expected side,masses,links,\"variant\",ns,ratio"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
