@@ -72,19 +72,21 @@ impl Team {
             sleepers: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
         });
-        let mut helpers = Vec::new();
+        // The team exists before its helpers: if a spawn fails, dropping it stops those
+        // already started.
+        let mut team = Team {
+            busy: AtomicBool::new(false),
+            shared,
+            helpers: Vec::new(),
+        };
         for member in 1..threads.max(1) {
-            let shared = Arc::clone(&shared);
+            let shared = Arc::clone(&team.shared);
             let handle = thread::Builder::new()
                 .name(format!("mass-spring-{member}"))
                 .spawn(move || helper(&shared, member))?;
-            helpers.push((handle.thread().clone(), handle));
+            team.helpers.push((handle.thread().clone(), handle));
         }
-        Ok(Team {
-            busy: AtomicBool::new(false),
-            shared,
-            helpers,
-        })
+        Ok(team)
     }
 
     /// Number of members, the caller included.
