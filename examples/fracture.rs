@@ -41,7 +41,7 @@ fn main() -> AppExit {
             ..default()
         })
         .insert_resource(Contacts {
-            exclude_linked: true,
+            exclude_within_links: 1,
             ..Contacts::new(5000.0, 1.0)
         })
         .insert_resource(Drag::new(0.003))

@@ -14,6 +14,7 @@ mod gravity;
 mod integrators;
 mod macro_links;
 mod momentum;
+mod obstacles;
 mod oscillator;
 mod parameters;
 mod rupture;

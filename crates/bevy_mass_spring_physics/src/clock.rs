@@ -48,6 +48,8 @@ pub struct MassSpringClock {
     behind: bool,
     first_in_run: bool,
     last_in_run: bool,
+    step_in_run: u32,
+    run_length: u32,
     pass: u32,
     passes: u32,
     step_seconds: f64,
@@ -71,6 +73,8 @@ impl MassSpringClock {
             behind: false,
             first_in_run: true,
             last_in_run: true,
+            step_in_run: 0,
+            run_length: 1,
             pass: 0,
             passes: 1,
             step_seconds: 0.0,
@@ -129,6 +133,12 @@ impl MassSpringClock {
     /// True during the first step of a run (edits to the components reach the tables then).
     pub fn is_first_step_of_run(&self) -> bool {
         self.first_in_run
+    }
+
+    /// The current step's place in its run (`0` at the first) and the run's length: moving
+    /// obstacles are swept across the run from where they were to where the game put them.
+    pub fn step_in_run(&self) -> (u32, u32) {
+        (self.step_in_run, self.run_length)
     }
 
     /// True when components are read at this step (`SyncIn` runs): the first step of a run,
@@ -225,9 +235,12 @@ impl MassSpringClock {
         }
     }
 
-    pub(crate) fn begin_step(&mut self, first_in_run: bool, last_in_run: bool) {
-        self.first_in_run = first_in_run;
-        self.last_in_run = last_in_run;
+    /// Begins step `k` of a run of `steps`.
+    pub(crate) fn begin_step(&mut self, k: u32, steps: u32) {
+        self.first_in_run = k == 0;
+        self.last_in_run = k + 1 == steps;
+        self.step_in_run = k;
+        self.run_length = steps;
         self.pass = 0;
         // The worlds ask for their passes when they sync; between syncs the count holds.
         if self.syncs_components() {

@@ -3,7 +3,7 @@
 use bevy::prelude::*;
 use mass_spring_core::BreakCause;
 
-/// What is wrong with a PMat or Link entity. The entity is left out of the simulation, untouched,
+/// What is wrong with a PMat, Link or Obstacle entity. The entity is left out of the simulation, untouched,
 /// until it is fixed; the rest of the model simulates.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ModelErrorKind {
@@ -23,6 +23,8 @@ pub enum ModelErrorKind {
     NoLaw,
     /// A link parameter resolves to a negative, NaN or infinite value.
     InvalidParameter(String),
+    /// An obstacle's shape, law or transform is unusable (it is left out until fixed).
+    InvalidObstacle(String),
 }
 
 /// A model error on one entity, written once when it is found.
@@ -61,6 +63,7 @@ impl core::fmt::Display for ModelError {
             }
             ModelErrorKind::NoLaw => write!(f, "Link {e}: neither stiffness nor damping is set"),
             ModelErrorKind::InvalidParameter(what) => write!(f, "Link {e}: {what}"),
+            ModelErrorKind::InvalidObstacle(what) => write!(f, "Obstacle {e}: {what}"),
         }
     }
 }

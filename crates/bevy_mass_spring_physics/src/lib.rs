@@ -33,6 +33,7 @@ pub mod errors;
 pub mod gravity;
 pub mod link;
 pub mod macro_links;
+pub mod obstacles;
 pub mod plugin;
 pub mod pmat;
 pub mod schedule;
@@ -54,6 +55,7 @@ pub use macro_links::{
 };
 pub use mass_spring_core;
 pub use mass_spring_core::Integrator;
+pub use obstacles::{MeshError, Obstacle, ObstacleReaction, ObstacleTrack, Shape, TriMesh};
 pub use plugin::{MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d};
 pub use pmat::{MacroLinkGroups, MassIndex, PMat};
 pub use schedule::{
@@ -69,9 +71,10 @@ pub mod prelude {
         Gravity, Ground, Gust, Integrator, Link, LinkBroken, LinkIndex, MacroLinkGroups, MassIndex,
         MassSpringClock, MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d,
         MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver, MassSpringSubstepSchedule,
-        MassSpringSubstepSystems, MassSpringSystems, ModelError, ModelErrorKind, OnBreak, PMat,
-        Param, PhysicsVector, Plane, Response, Rupture, SimulationBehind, SimulationDiverged,
-        StabilityWarning, StepMode, StepSimulation, Wind, WindField, WindSurface,
+        MassSpringSubstepSystems, MassSpringSystems, ModelError, ModelErrorKind, Obstacle,
+        ObstacleReaction, OnBreak, PMat, Param, PhysicsVector, Plane, Response, Rupture, Shape,
+        SimulationBehind, SimulationDiverged, StabilityWarning, StepMode, StepSimulation, TriMesh,
+        Wind, WindField, WindSurface,
     };
     pub use mass_spring_core::{BreakCause, StabilityReport, Vector};
 }

@@ -9,8 +9,8 @@ use std::sync::Arc;
 
 use bevy::prelude::*;
 use mass_spring_core::macro_links::{
-    ContactGrid, ContactLaw, PlaneContact, apply_drag, apply_plane_contacts, apply_surface_wind,
-    apply_wind,
+    ContactGrid, ContactLaw, Exclusion, PlaneContact, apply_drag, apply_plane_contacts,
+    apply_surface_wind, apply_wind,
 };
 use mass_spring_core::model::ALL_GROUPS;
 use mass_spring_core::{State, Vector};
@@ -176,8 +176,11 @@ pub struct Contacts {
     pub stiffness: f32,
     /// `z`, N·s/m (more damping, less bounce).
     pub damping: f32,
-    /// Masses joined by a `Link` do not touch.
-    pub exclude_linked: bool,
+    /// Pairs joined by a chain of at most this many links do not touch (0: every pair may;
+    /// 1: not the ends of a link; 2 or 3 for a cloth whose contact radius is its spacing, so that
+    /// it folds onto itself without its neighbours pushing each other apart). Counted on the
+    /// links of the last rebuild of the tables.
+    pub exclude_within_links: u32,
     /// Groups it acts on.
     pub groups: u32,
 }
@@ -188,7 +191,7 @@ impl Contacts {
         Contacts {
             stiffness,
             damping,
-            exclude_linked: false,
+            exclude_within_links: 0,
             groups: ALL_GROUPS,
         }
     }
@@ -283,19 +286,44 @@ pub(crate) fn apply_ground_system<V: PhysicsVector>(
     );
 }
 
+impl Contacts {
+    /// The same contacts, except between masses within `hops` links of each other.
+    pub fn excluding_within_links(mut self, hops: u32) -> Self {
+        self.exclude_within_links = hops;
+        self
+    }
+}
+
 pub(crate) fn apply_contacts_system<V: PhysicsVector>(
     contacts: Res<Contacts>,
     mut solver: ResMut<MassSpringSolver<V>>,
     mut grid: Local<ContactGrid>,
+    // The exclusion table and the (rebuild, hops) it was made for.
+    mut exclusion: Local<Option<(Exclusion, u64, u32)>>,
 ) {
     let law = ContactLaw {
         stiffness: contacts.stiffness,
         damping: contacts.damping,
     };
     let solver = &mut *solver;
-    let (masses, links, incidence) = solver.model.parts_mut();
-    let exclude = contacts.exclude_linked.then_some((incidence, links.ends()));
-    grid.apply(masses, law, contacts.groups, exclude, &solver.par);
+    let hops = contacts.exclude_within_links;
+    let key = (solver.rebuilds, hops);
+    if hops > 0 && exclusion.as_ref().is_none_or(|(_, r, k)| (*r, *k) != key) {
+        let n = solver.model.masses.len();
+        let table = Exclusion::within_links(n, solver.model.links.ends(), hops);
+        *exclusion = Some((table, key.0, key.1));
+    }
+    let exclude = match &*exclusion {
+        Some((table, ..)) if hops > 0 => Some(table),
+        _ => None,
+    };
+    grid.apply(
+        &mut solver.model.masses,
+        law,
+        contacts.groups,
+        exclude,
+        &solver.par,
+    );
 }
 
 pub(crate) fn apply_external_forces<V: PhysicsVector>(

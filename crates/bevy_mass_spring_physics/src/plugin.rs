@@ -18,6 +18,7 @@ use crate::macro_links::{
     Contacts, Drag, ExternalForce, Ground, Wind, apply_contacts_system, apply_drag_system,
     apply_external_forces, apply_ground_system, apply_wind_system,
 };
+use crate::obstacles::{ObstacleTrack, apply_obstacles_system, gather_obstacles, write_reactions};
 use crate::pmat::{MacroLinkGroups, MassIndex, PMat};
 use crate::schedule::{
     MassSpringSchedule, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
@@ -214,6 +215,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
         solver.set_integrator(self.integrator);
         solver.set_substeps(self.substeps);
         app.insert_resource(solver)
+            .init_resource::<ObstacleTrack<V>>()
             .register_type::<PMat<V>>()
             .register_type::<MassIndex>()
             .register_type::<Ground<V>>()
@@ -222,9 +224,14 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             .add_systems(
                 MassSpringSchedule,
                 (
+                    // Before the sync: the predictor then sees this run's contacts.
+                    gather_obstacles::<V>
+                        .in_set(MassSpringSystems::SyncIn)
+                        .before(sync_in::<V>),
                     sync_in::<V>
                         .in_set(MassSpringSystems::SyncIn)
                         .run_if(|clock: Res<MassSpringClock>| clock.syncs_components()),
+                    write_reactions::<V>.in_set(MassSpringSystems::Writeback),
                     writeback::<V>
                         .in_set(MassSpringSystems::Writeback)
                         .run_if(|clock: Res<MassSpringClock>| clock.writes_components()),
@@ -243,6 +250,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
                         apply_wind_system::<V>.run_if(resource_exists::<Wind<V>>),
                         apply_ground_system::<V>.run_if(resource_exists::<Ground<V>>),
                         apply_contacts_system::<V>.run_if(resource_exists::<Contacts>),
+                        apply_obstacles_system::<V>,
                         apply_external_forces::<V>,
                     )
                         .chain()

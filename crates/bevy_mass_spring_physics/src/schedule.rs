@@ -115,7 +115,7 @@ pub fn run_steps(world: &mut World, steps: u32) {
         done += 1;
         let was_paused = {
             let mut clock = world.resource_mut::<MassSpringClock>();
-            clock.begin_step(k == 0, k + 1 == steps);
+            clock.begin_step(k, steps);
             clock.paused
         };
         world.run_schedule(MassSpringSchedule);

@@ -8,12 +8,12 @@
 use bevy::ecs::entity::{EntityHashMap, EntityHashSet};
 use bevy::prelude::*;
 use mass_spring_core::divergence::DivergenceWatch;
+use mass_spring_core::stability::ContactSpring;
 use mass_spring_core::{Integrator, Model, Parallelism, StabilityReport, State};
 
 use crate::dimension::PhysicsVector;
 use crate::link::LinkIndex;
 
-/// The compiled model of one world (one per dimension `V`), read-only for users.
 /// The compiled model of one world (one per dimension `V`), read-only for users.
 #[derive(Resource)]
 pub struct MassSpringSolver<V: PhysicsVector> {
@@ -43,6 +43,8 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     pub(crate) rebuilds: u64,
     pub(crate) revision: u64,
     pub(crate) frozen: bool,
+    /// Contacts that may press on the masses (obstacles, ground), for the predictor.
+    pub(crate) contact_springs: Vec<ContactSpring>,
 }
 
 impl<V: PhysicsVector> MassSpringSolver<V> {
@@ -72,6 +74,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             rebuilds: 0,
             revision: 0,
             frozen: false,
+            contact_springs: Vec::new(),
         }
     }
 
@@ -126,9 +129,29 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.stability.as_ref()
     }
 
-    /// Runs the stability predictor on the model now.
+    /// Runs the stability predictor on the model now, with the contacts of its obstacles and
+    /// ground planes (each mobile mass with a radius as if touching the stiffest one it may).
     pub fn predict_stability(&self) -> StabilityReport {
-        mass_spring_core::stability::predict(&self.model, self.h, self.integrator)
+        mass_spring_core::stability::predict_with_contacts(
+            &self.model,
+            self.h,
+            self.integrator,
+            &self.contact_springs,
+        )
+    }
+
+    /// The contacts with obstacles and ground planes the predictor counts (each a spring and
+    /// damper from a mass with a radius to a wall).
+    pub fn contact_springs(&self) -> &[ContactSpring] {
+        &self.contact_springs
+    }
+
+    /// The contacts the predictor counts; a change re-runs it at this step's sync.
+    pub(crate) fn set_contact_springs(&mut self, springs: Vec<ContactSpring>) {
+        if springs != self.contact_springs {
+            self.contact_springs = springs;
+            self.recheck = true;
+        }
     }
 
     /// Dense index of a PMat entity, if it is simulated.

@@ -208,7 +208,7 @@ fn update_hud<V: PhysicsVector>(
         )
     });
     if let Some(contacts) = contacts {
-        // Contacts are links too, made on the fly (the predictor does not see them): their
+        // Contacts are links too, made on the fly (the predictor does not count them): their
         // Ka, Za against the lightest mobile mass, the stiffest case.
         if lightest.is_finite() {
             family.push_str(&format!(
@@ -218,6 +218,24 @@ fn update_hud<V: PhysicsVector>(
             ));
         }
     }
+    // Obstacles and ground: the stiffest contact against the lightest mobile mass (the
+    // predictor counts them).
+    let walls = solver.contact_springs();
+    if lightest.is_finite() && !walls.is_empty() {
+        let per = |c: &mass_spring_core::stability::ContactSpring| {
+            let m = if c.per_kg { 1.0 } else { lightest };
+            (h * h * c.stiffness / m, h * c.damping / m)
+        };
+        let (ka, za) = walls
+            .iter()
+            .map(per)
+            .fold((0.0_f32, 0.0_f32), |a, b| if b.0 > a.0 { b } else { a });
+        family.push_str(&format!(
+            "  |  obstacles Ka {} Za {} (stiffest)",
+            round3(ka),
+            round3(za)
+        ));
+    }
     let tuned = if tuning.stiffness_scale != 1.0 || tuning.damping_scale != 1.0 {
         format!(
             "  [tuned: k x{:.3}, z x{:.3}]",
@@ -226,17 +244,22 @@ fn update_hud<V: PhysicsVector>(
     } else {
         String::new()
     };
+    let seen = if walls.is_empty() {
+        "links"
+    } else {
+        "links, obstacles"
+    };
     let verdict = solver
         .stability()
         .map_or("predictor: not run yet".to_string(), |r| {
             if r.stable && r.by_gershgorin {
             format!(
-                "predictor (links): stable, highest mode Ka <= {:.4} (Gershgorin bound) < limit {:.3}",
+                "predictor ({seen}): stable, highest mode Ka <= {:.4} (Gershgorin bound) < limit {:.3}",
                 r.highest_mode_ka, r.limit
             )
         } else if r.stable {
             format!(
-                "predictor (links): stable, highest mode Ka {:.4}, Za {:.4} < limit {:.3} (margin {:.1} %)",
+                "predictor ({seen}): stable, highest mode Ka {:.4}, Za {:.4} < limit {:.3} (margin {:.1} %)",
                 r.highest_mode_ka,
                 r.highest_mode_za,
                 r.limit,
@@ -244,7 +267,7 @@ fn update_hud<V: PhysicsVector>(
             )
         } else {
             // Bevy's default font has no '×'.
-            format!("predictor (links): UNSTABLE: {}", r.advice.replace('×', "x"))
+            format!("predictor ({seen}): UNSTABLE: {}", r.advice.replace('×', "x"))
         }
     });
     let ms_step = 1e3 * clock.seconds_per_step();

@@ -5,7 +5,8 @@
 //! them, and builds and tests without them.
 //!
 //! - [`MassSpringRenderPlugin`]: masses and links as two dynamic meshes per world, surfaces
-//!   ([`MassSpringSurface`]) as lit meshes, optional interpolation — for models of any size;
+//!   ([`MassSpringSurface`]) as lit meshes, obstacles without a mesh of their own, optional
+//!   interpolation — for models of any size;
 //! - [`MassSpringGizmosPlugin`]: the same with gizmos, for debugging small models;
 //! - [`MassSpringDragPlugin`]: click a mass and drag it with a spring to the cursor;
 //! - [`MassSpringControlsPlugin`]: pause, single step, reset, live tuning of `Ka`, `Za`, `Fe`
@@ -20,6 +21,7 @@ mod drag;
 mod gizmos;
 mod hud;
 mod model_mesh;
+mod obstacle_mesh;
 mod render_plugin;
 mod screenshot;
 mod style;
@@ -32,6 +34,7 @@ pub use drag::{DragHandle, DragSettings, MassSpringDragPlugin};
 pub use gizmos::MassSpringGizmosPlugin;
 pub use hud::{HudExtra, LinkFamily, MassSpringHudPlugin, main_link_family};
 pub use model_mesh::{DrawnPositions, LinksMesh, MassesMesh};
+pub use obstacle_mesh::{ObstacleMesh, shape_mesh_2d, shape_mesh_3d};
 pub use render_plugin::{MassSpringDraw, MassSpringRenderPlugin};
 pub use screenshot::{ImageStats, ScreenshotPlugin, ScreenshotRequest, image_stats};
 pub use style::{LinkColoring, LinkState, MassColoring, MassSpringStyle, Palette};

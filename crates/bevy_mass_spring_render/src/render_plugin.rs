@@ -9,10 +9,12 @@ use bevy_mass_spring_physics::PhysicsVector;
 use crate::model_mesh::{
     DrawnPositions, interpolate, snapshot, spawn_model_meshes, update_model_meshes,
 };
+use crate::obstacle_mesh::draw_obstacles;
 use crate::style::MassSpringStyle;
 use crate::surface::update_surfaces;
 
-/// Draws the masses and links of the world of dimension `V` as two dynamic meshes.
+/// Draws the masses and links of the world of dimension `V` as two dynamic meshes, and the
+/// obstacles that have no mesh of their own.
 pub struct MassSpringRenderPlugin<V: PhysicsVector>(PhantomData<fn() -> V>);
 
 impl<V: PhysicsVector> Default for MassSpringRenderPlugin<V> {
@@ -36,7 +38,12 @@ impl<V: PhysicsVector> Plugin for MassSpringRenderPlugin<V> {
                 PostUpdate,
                 (
                     interpolate::<V>.in_set(MassSpringDraw::Positions),
-                    (update_model_meshes::<V>, update_surfaces::<V>).in_set(MassSpringDraw::Meshes),
+                    (
+                        update_model_meshes::<V>,
+                        update_surfaces::<V>,
+                        draw_obstacles::<V>,
+                    )
+                        .in_set(MassSpringDraw::Meshes),
                 ),
             );
     }

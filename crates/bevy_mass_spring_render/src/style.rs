@@ -53,6 +53,8 @@ pub struct MassSpringStyle {
     pub fast_color: Color,
     /// Colour of fixed points.
     pub fixed_color: Color,
+    /// Colour of the obstacles the renderer draws (those without a mesh of their own).
+    pub obstacle_color: Color,
     /// What a link's colour says.
     pub link_coloring: LinkColoring,
     /// Link colour at its rest length.
@@ -87,6 +89,7 @@ impl Default for MassSpringStyle {
             particle_color: Color::srgb(0.95, 0.8, 0.3),
             fast_color: Color::srgb(0.95, 0.3, 0.2),
             fixed_color: Color::srgb(0.55, 0.55, 0.6),
+            obstacle_color: Color::srgb(0.42, 0.46, 0.52),
             link_coloring: LinkColoring::Strain,
             rest_color: Color::srgb(0.85, 0.85, 0.85),
             stretched_color: Color::srgb(0.95, 0.3, 0.25),

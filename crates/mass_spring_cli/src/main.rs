@@ -117,6 +117,10 @@ fn refused<V: PhysicsVector>(scene: &mut HeadlessScene<V>, name: &str) -> Result
                     let l = spawned.links.iter().position(|&e| e == error.entity)?;
                     Some(format!("link #{l}"))
                 })
+                .or_else(|| {
+                    let o = spawned.obstacles.iter().position(|&e| e == error.entity)?;
+                    Some(format!("obstacle #{o}"))
+                })
                 .unwrap_or_else(|| format!("{}", error.entity));
             Err(format!("{name}: {what}: {error}"))
         }

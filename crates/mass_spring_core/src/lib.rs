@@ -32,5 +32,5 @@ pub use model::{
     TableError, validate_mass,
 };
 pub use parallel::Parallelism;
-pub use stability::{StabilityReport, predict};
+pub use stability::{ContactSpring, StabilityReport, predict, predict_with_contacts};
 pub use vector::Vector;

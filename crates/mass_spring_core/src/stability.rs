@@ -121,9 +121,49 @@ pub fn ka_limit(integrator: Integrator, za: f32) -> f32 {
     lo
 }
 
+/// A contact that may press on masses (an obstacle, a ground plane): to the predictor, a spring
+/// and damper from each mobile mass with a radius in `groups` to a fixed wall — the stiffest such
+/// contact of each mass, as if every one were touching.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactSpring {
+    /// `k`, N/m (with `per_kg`, N/(m·kg): `Ka / h²`).
+    pub stiffness: f32,
+    /// `z`, N·s/m (with `per_kg`, `Za / h`).
+    pub damping: f32,
+    /// Stiffness and damping are per kilogram of the touching mass.
+    pub per_kg: bool,
+    /// The groups of masses it touches.
+    pub groups: u32,
+}
+
+/// Per mass, the `(k, z)` of its stiffest contact (zero for a mass that touches none).
+fn contact_diagonal<V: Vector>(model: &Model<V>, contacts: &[ContactSpring]) -> Vec<(f32, f32)> {
+    let m = &model.masses;
+    (0..m.len())
+        .map(|i| {
+            let mut best = (0.0_f32, 0.0_f32);
+            if m.inv_mass[i] > 0.0 && m.radius[i] > 0.0 {
+                for c in contacts.iter().filter(|c| c.groups & m.groups[i] != 0) {
+                    let scale = if c.per_kg { m.mass[i] } else { 1.0 };
+                    let (k, z) = (c.stiffness.abs() * scale, c.damping.abs() * scale);
+                    if k > best.0 || (k == best.0 && z > best.1) {
+                        best = (k, z);
+                    }
+                }
+            }
+            best
+        })
+        .collect()
+}
+
 /// The Gershgorin bounds on `λ_max(M⁻¹K)` and `λ_max(M⁻¹D)`: per mobile mass, twice the sum of
 /// its links' stiffness (damping) over its mass.
 pub fn gershgorin<V: Vector>(model: &Model<V>) -> (f32, f32) {
+    gershgorin_with(model, &vec![(0.0, 0.0); model.masses.len()])
+}
+
+/// The Gershgorin bounds with a wall spring `diagonal[i]` on each mass (a diagonal term only).
+fn gershgorin_with<V: Vector>(model: &Model<V>, diagonal: &[(f32, f32)]) -> (f32, f32) {
     let n = model.masses.len();
     let (mut k, mut z) = (vec![0.0_f32; n], vec![0.0_f32; n]);
     for (l, &[a, b]) in model.links.ends.iter().enumerate() {
@@ -138,15 +178,22 @@ pub fn gershgorin<V: Vector>(model: &Model<V>) -> (f32, f32) {
     for i in 0..n {
         let w = model.masses.inv_mass[i];
         if w > 0.0 {
-            bound.0 = bound.0.max(2.0 * k[i] * w);
-            bound.1 = bound.1.max(2.0 * z[i] * w);
+            bound.0 = bound.0.max((2.0 * k[i] + diagonal[i].0) * w);
+            bound.1 = bound.1.max((2.0 * z[i] + diagonal[i].1) * w);
         }
     }
     bound
 }
 
 /// `y = M^{-1/2} K M^{-1/2} x` (or the damping operator with `damping`), mobile masses only.
-fn apply_operator<V: Vector>(model: &Model<V>, damping: bool, scale: &[f32], x: &[V], y: &mut [V]) {
+fn apply_operator<V: Vector>(
+    model: &Model<V>,
+    damping: bool,
+    scale: &[f32],
+    diagonal: &[(f32, f32)],
+    x: &[V],
+    y: &mut [V],
+) {
     let masses = &model.masses;
     y.iter_mut().for_each(|v| *v = V::ZERO);
     for (l, &[a, b]) in model.links.ends.iter().enumerate() {
@@ -163,11 +210,23 @@ fn apply_operator<V: Vector>(model: &Model<V>, damping: bool, scale: &[f32], x: 
         y[a] -= f * scale[a];
         y[b] += f * scale[b];
     }
+    // Wall springs: `k_i / m_i` on the diagonal.
+    for (i, &(k, z)) in diagonal.iter().enumerate() {
+        let c = if damping { z } else { k };
+        if c > 0.0 {
+            y[i] += x[i] * (c * scale[i] * scale[i]);
+        }
+    }
 }
 
 /// Largest eigenvalue of the symmetric operator by `iterations` Lanczos steps from a fixed
 /// pseudo-random start (deterministic), then bisection on the tridiagonal matrix.
-fn largest_eigenvalue<V: Vector>(model: &Model<V>, damping: bool, iterations: usize) -> f32 {
+fn largest_eigenvalue<V: Vector>(
+    model: &Model<V>,
+    damping: bool,
+    diagonal: &[(f32, f32)],
+    iterations: usize,
+) -> f32 {
     let n = model.masses.len();
     let mobile: Vec<bool> = model.masses.inv_mass.iter().map(|&w| w > 0.0).collect();
     let scale: Vec<f32> = model.masses.inv_mass.iter().map(|w| w.sqrt()).collect();
@@ -199,7 +258,7 @@ fn largest_eigenvalue<V: Vector>(model: &Model<V>, damping: bool, iterations: us
     let (mut alpha, mut beta) = (Vec::new(), Vec::new());
     let mut b_prev = 0.0_f64;
     for _ in 0..iterations.min(3 * n) {
-        apply_operator(model, damping, &scale, &q, &mut w);
+        apply_operator(model, damping, &scale, diagonal, &q, &mut w);
         let a = dot(&w, &q);
         for i in 0..n {
             w[i] = w[i] - q[i] * a as f32 - q_prev[i] * b_prev as f32;
@@ -264,14 +323,26 @@ fn tridiagonal_max(a: &[f64], b: &[f64]) -> f64 {
 
 /// Predicts the stability of `model` at step `h` under `integrator`.
 pub fn predict<V: Vector>(model: &Model<V>, h: f32, integrator: Integrator) -> StabilityReport {
-    let (gk, gz) = gershgorin(model);
+    predict_with_contacts(model, h, integrator, &[])
+}
+
+/// [`predict`] with the contacts that may press on the masses: a too-stiff obstacle or ground
+/// is then predicted as a too-stiff link is.
+pub fn predict_with_contacts<V: Vector>(
+    model: &Model<V>,
+    h: f32,
+    integrator: Integrator,
+    contacts: &[ContactSpring],
+) -> StabilityReport {
+    let diagonal = contact_diagonal(model, contacts);
+    let (gk, gz) = gershgorin_with(model, &diagonal);
     let (gka, gza) = (h * h * gk, h * gz);
     let (ka, za, by_gershgorin) = if oscillator_stable(integrator, gka, gza) {
         (gka, gza, true)
     } else {
         let iterations = 80;
-        let lk = largest_eigenvalue(model, false, iterations);
-        let lz = largest_eigenvalue(model, true, iterations);
+        let lk = largest_eigenvalue(model, false, &diagonal, iterations);
+        let lz = largest_eigenvalue(model, true, &diagonal, iterations);
         (h * h * lk.max(0.0), h * lz.max(0.0), false)
     };
     let limit = ka_limit(integrator, za);
@@ -366,5 +437,55 @@ mod tests {
         let b = [-1.0; 4];
         let expected = 2.0 - 2.0 * (5.0 * std::f64::consts::PI / 6.0).cos();
         assert!((tridiagonal_max(&a, &b) - expected).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_too_stiff_contact_is_predicted_as_a_too_stiff_link() {
+        use crate::{LinkLaw, Model};
+        // One 2 kg mass of radius 0.1 hanging from a fixed point on a spring of Ka = 1, over
+        // an obstacle of stiffness k_c: the highest mode is exactly (k + k_c) / m.
+        let h = 1e-3_f32;
+        let mut m = Model::<glam::Vec3>::new();
+        let top = m.add_fixed(glam::Vec3::Y).unwrap();
+        let bob = m
+            .add_particle(2.0, glam::Vec3::ZERO, glam::Vec3::ZERO)
+            .unwrap();
+        m.masses.radius[bob as usize] = 0.1;
+        let k = 1.0 * 2.0 / (h * h);
+        m.add_link(top, bob, LinkLaw::spring(k, 1.0)).unwrap();
+        let alone = predict(&m, h, Integrator::LeapFrog);
+        assert!(alone.stable);
+        let contact = |ka: f32| ContactSpring {
+            stiffness: ka * 2.0 / (h * h),
+            damping: 0.0,
+            per_kg: false,
+            groups: u32::MAX,
+        };
+        // Ka 1 + 2.5 = 3.5 < 4: stable, and the mode found is the sum.
+        let r = predict_with_contacts(&m, h, Integrator::LeapFrog, &[contact(2.5)]);
+        assert!(r.stable, "{r:?}");
+        assert!(
+            (r.highest_mode_ka - 3.5).abs() < 0.02 || r.by_gershgorin,
+            "{r:?}"
+        );
+        // Ka 1 + 3.5 = 4.5 > 4: unstable, though the link alone is not.
+        let r = predict_with_contacts(&m, h, Integrator::LeapFrog, &[contact(3.5)]);
+        assert!(!r.stable && (r.highest_mode_ka - 4.5).abs() < 0.02, "{r:?}");
+        // Per kilogram: Ka / h² whatever the mass; a contact of other groups does not count.
+        let per_kg = ContactSpring {
+            stiffness: 3.5 / (h * h),
+            damping: 0.0,
+            per_kg: true,
+            groups: u32::MAX,
+        };
+        assert!(!predict_with_contacts(&m, h, Integrator::LeapFrog, &[per_kg]).stable);
+        let elsewhere = ContactSpring {
+            groups: 0,
+            ..per_kg
+        };
+        assert!(predict_with_contacts(&m, h, Integrator::LeapFrog, &[elsewhere]).stable);
+        // A point mass (radius 0) touches nothing.
+        m.masses.radius[bob as usize] = 0.0;
+        assert!(predict_with_contacts(&m, h, Integrator::LeapFrog, &[contact(3.5)]).stable);
     }
 }

@@ -51,6 +51,9 @@ pub struct SceneFile {
     /// The plane `y = height` (`x` in 1D).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground: Option<GroundEntry>,
+    /// Solid shapes the masses with a radius collide with.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<ObstacleEntry>,
 }
 
 impl SceneFile {
@@ -72,6 +75,7 @@ impl SceneFile {
             wind: None,
             contacts: None,
             ground: None,
+            obstacles: Vec::new(),
         }
     }
 }
@@ -248,6 +252,10 @@ pub struct ContactsEntry {
     /// `z`, N·s/m.
     #[serde(default)]
     pub damping: f32,
+    /// Masses joined by a chain of at most this many links do not touch (default 0: every
+    /// pair may); a self-colliding cloth uses 2 or 3.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exclude_within_links: Option<u32>,
     /// The groups it acts on (default: all).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub groups: Option<u32>,
@@ -274,6 +282,70 @@ pub struct GroundEntry {
     /// The groups it acts on (default: all).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub groups: Option<u32>,
+}
+
+/// A solid shape of the scene (see `docs/scene-format.md`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleEntry {
+    /// Name of its entity (default `obstacle/k`, `k` its place in the list).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// The shape, in its own frame.
+    pub shape: ShapeEntry,
+    /// Where its frame's origin is (default: the origin).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<Coords>,
+    /// How its frame is turned: a quaternion `(x, y, z, w)` in 3D, an angle in radians in 2D.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<Coords>,
+    /// `k`, N/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f32>,
+    /// `z`, N·s/m (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f32>,
+    /// Instead of `stiffness`: the contact `Ka` of every mass that touches it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ka: Option<f32>,
+    /// Instead of `damping`: the contact `Za`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub za: Option<f32>,
+    /// Coulomb friction coefficient `μ` (default 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub friction: f32,
+    /// The groups of masses it touches (default: all).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<u32>,
+}
+
+/// An obstacle's shape: `Sphere(radius: r)`, `Box(half_extents: (x, y, z))`,
+/// `Capsule(radius: r, half_height: h)` (axis along its own `y`), `Plane(normal: (x, y, z))`
+/// (through the obstacle's position; free space on the normal's side).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ShapeEntry {
+    /// A ball (a disc in 2D).
+    Sphere {
+        /// Radius.
+        radius: f32,
+    },
+    /// A box (a rectangle in 2D), as many half-extents as the dimension.
+    Box {
+        /// Half the size along each axis.
+        half_extents: Coords,
+    },
+    /// A segment of half-length `half_height` along `y`, thickened by `radius`.
+    Capsule {
+        /// Radius.
+        radius: f32,
+        /// Half the length of the axis.
+        half_height: f32,
+    },
+    /// A half-space.
+    Plane {
+        /// The outward normal, as many numbers as the dimension.
+        normal: Coords,
+    },
 }
 
 fn is_zero(v: &f32) -> bool {

@@ -36,7 +36,7 @@ pub use coords::Coords;
 pub use error::SceneError;
 pub use format::{
     AttractorEntry, Builder, ContactsEntry, GroundEntry, GustEntry, LawEntry, LinkEntry, MassEntry,
-    PiecewiseEntry, Pin, PlaneEntry, SceneFile, WindEntry,
+    ObstacleEntry, PiecewiseEntry, Pin, PlaneEntry, SceneFile, ShapeEntry, WindEntry,
 };
 pub use headless::HeadlessScene;
 pub use spawn::SpawnedScene;

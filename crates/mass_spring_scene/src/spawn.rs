@@ -12,7 +12,7 @@ use bevy_mass_spring_physics::{
 use crate::SceneError;
 use crate::coords::Coords;
 use crate::format::{AttractorEntry, Builder, LinkEntry, MassEntry, PiecewiseEntry, SceneFile};
-use crate::validate::WorldSettings;
+use crate::validate::{Checker, WorldSettings};
 
 /// What [`SceneFile::spawn`] made, in file order (builders expanded after the plain masses and
 /// links, as [`SceneFile::expanded`] lists them).
@@ -24,6 +24,8 @@ pub struct SpawnedScene {
     pub names: Vec<String>,
     /// The Link entity of each link.
     pub links: Vec<Entity>,
+    /// The entity of each obstacle (named after its entry, or `obstacle/k`).
+    pub obstacles: Vec<Entity>,
 }
 
 impl SpawnedScene {
@@ -283,10 +285,24 @@ impl SceneFile {
                 Some(commands.spawn((link, extra.clone())).id())
             })
             .collect();
+        let check = Checker::new("");
+        let obstacles = (self.obstacles.iter().enumerate())
+            .filter_map(|(k, o)| {
+                // Validated: the conversion succeeds.
+                let (obstacle, transform) = check.obstacle::<V>(k, o).ok()?;
+                let name = o.name.clone().unwrap_or_else(|| format!("obstacle/{k}"));
+                Some(
+                    commands
+                        .spawn((obstacle, transform, Name::new(name), extra.clone()))
+                        .id(),
+                )
+            })
+            .collect();
         SpawnedScene {
             masses,
             names: file.masses.into_iter().map(|m| m.name).collect(),
             links,
+            obstacles,
         }
     }
 }

@@ -6,13 +6,15 @@
 
 use std::collections::HashMap;
 
+use bevy::prelude::{Quat, Transform, Vec3};
 use bevy_mass_spring_physics::{
-    Contacts, Drag, Gravity, Ground, Gust, Integrator, PhysicsVector, Plane, Wind,
+    Contacts, Drag, Gravity, Ground, Gust, Integrator, Obstacle, Param, PhysicsVector, Plane,
+    Shape, Wind,
 };
 
 use crate::coords::Coords;
 use crate::error::SceneError;
-use crate::format::{LinkEntry, MassEntry, SceneFile};
+use crate::format::{LinkEntry, MassEntry, ObstacleEntry, SceneFile, ShapeEntry};
 
 /// What a scene gives the world of its dimension besides its entities.
 #[derive(Clone)]
@@ -36,11 +38,15 @@ pub struct WorldSettings<V: PhysicsVector> {
 }
 
 /// Checks one file, naming it in every error.
-struct Checker<'a> {
+pub(crate) struct Checker<'a> {
     file: &'a str,
 }
 
 impl Checker<'_> {
+    pub(crate) fn new(file: &str) -> Checker<'_> {
+        Checker { file }
+    }
+
     fn error(&self, message: impl Into<String>) -> SceneError {
         SceneError::at(self.file, message)
     }
@@ -108,6 +114,127 @@ impl Checker<'_> {
         }
         self.link_law(&what, l)?;
         self.link_values(&what, l)
+    }
+
+    /// The obstacle entry `k` as the components it spawns (its `Obstacle` and `Transform`).
+    pub(crate) fn obstacle<V: PhysicsVector>(
+        &self,
+        k: usize,
+        o: &ObstacleEntry,
+    ) -> Result<(Obstacle, Transform), SceneError> {
+        let what = match &o.name {
+            Some(name) => format!("obstacle \"{name}\" (#{k})"),
+            None => format!("obstacle #{k}"),
+        };
+        let size = |name: &str, v: f32| self.non_negative(&format!("{what} {name}"), Some(v));
+        let shape = match &o.shape {
+            ShapeEntry::Plane { normal } => {
+                let n: V = self.vector(&format!("{what} normal"), normal)?;
+                if n.length() == 0.0 {
+                    return Err(self.error(format!("{what}: the normal is zero")));
+                }
+                Shape::Plane {
+                    normal: n.to_vec3(),
+                }
+            }
+            _ if V::DIM == 1 => {
+                return Err(self.error(format!("{what}: a 1D scene has planes only")));
+            }
+            ShapeEntry::Sphere { radius } => {
+                size("radius", *radius)?;
+                Shape::Sphere { radius: *radius }
+            }
+            ShapeEntry::Box { half_extents } => {
+                let e: V = self.vector(&format!("{what} half_extents"), half_extents)?;
+                let e = e.to_vec3();
+                if e.min_element() < 0.0 {
+                    return Err(self.error(format!(
+                        "{what} half_extents {:?}: must be >= 0",
+                        half_extents.0
+                    )));
+                }
+                Shape::Box { half_extents: e }
+            }
+            ShapeEntry::Capsule {
+                radius,
+                half_height,
+            } => {
+                size("radius", *radius)?;
+                size("half_height", *half_height)?;
+                Shape::Capsule {
+                    radius: *radius,
+                    half_height: *half_height,
+                }
+            }
+        };
+        let position: V = match &o.position {
+            Some(p) => self.vector(&format!("{what} position"), p)?,
+            None => V::ZERO,
+        };
+        let rotation = match (&o.rotation, V::DIM) {
+            (None, _) => Quat::IDENTITY,
+            (Some(_), 1) => {
+                return Err(self.error(format!("{what}: a 1D scene has no rotation")));
+            }
+            (Some(r), dim) => {
+                let (want, form) = if dim == 2 {
+                    (1, "an angle in radians")
+                } else {
+                    (4, "a quaternion (x, y, z, w)")
+                };
+                if r.0.len() != want || r.0.iter().any(|v| !v.is_finite()) {
+                    return Err(self.error(format!("{what} rotation {:?}: must be {form}", r.0)));
+                }
+                if dim == 2 {
+                    Quat::from_rotation_z(r.0[0])
+                } else {
+                    let q = Quat::from_xyzw(r.0[0], r.0[1], r.0[2], r.0[3]);
+                    if q.length() == 0.0 {
+                        return Err(self.error(format!("{what} rotation: the quaternion is zero")));
+                    }
+                    q.normalize()
+                }
+            }
+        };
+        let physical = o.stiffness.is_some() || o.damping.is_some();
+        let algorithmic = o.ka.is_some() || o.za.is_some();
+        let (stiffness, damping) = match (physical, algorithmic) {
+            (true, true) => {
+                return Err(self.error(format!(
+                    "{what}: give stiffness and damping (k, z) or ka and za, not both kinds"
+                )));
+            }
+            (_, true) => (
+                o.ka.map(Param::Algorithmic),
+                Param::Algorithmic(o.za.unwrap_or(0.0)),
+            ),
+            _ => (
+                o.stiffness.map(Param::Physical),
+                Param::Physical(o.damping.unwrap_or(0.0)),
+            ),
+        };
+        let Some(stiffness) = stiffness else {
+            return Err(self.error(format!("{what}: no stiffness (give stiffness or ka)")));
+        };
+        for (name, v) in [
+            ("stiffness", o.stiffness),
+            ("damping", o.damping),
+            ("ka", o.ka),
+            ("za", o.za),
+            ("friction", Some(o.friction)),
+        ] {
+            self.non_negative(&format!("{what} {name}"), v)?;
+        }
+        let mut obstacle = Obstacle::new(shape, 0.0, 0.0).with_friction(o.friction);
+        obstacle.stiffness = stiffness;
+        obstacle.damping = damping;
+        obstacle.groups = o.groups.unwrap_or(u32::MAX);
+        let mut translation = Vec3::ZERO;
+        position.write_into(&mut translation);
+        Ok((
+            obstacle,
+            Transform::from_translation(translation).with_rotation(rotation),
+        ))
     }
 
     /// At most one form of each parameter, one law, one condition; something that acts.
@@ -276,7 +403,8 @@ impl SceneFile {
             Some(c) => {
                 check.non_negative("contacts stiffness", Some(c.stiffness))?;
                 check.non_negative("contacts damping", Some(c.damping))?;
-                let mut contacts = Contacts::new(c.stiffness, c.damping);
+                let mut contacts = Contacts::new(c.stiffness, c.damping)
+                    .excluding_within_links(c.exclude_within_links.unwrap_or(0));
                 contacts.groups = groups(c.groups);
                 Some(contacts)
             }
@@ -307,6 +435,9 @@ impl SceneFile {
             }
             None => None,
         };
+        for (k, o) in self.obstacles.iter().enumerate() {
+            check.obstacle::<V>(k, o)?;
+        }
         Ok(WorldSettings {
             sample_rate: self.sample_rate,
             integrator,

@@ -522,3 +522,115 @@ fn a_lattice_links_every_pair_within_its_span_in_pair_order() {
     let got: Vec<(String, String)> = links.into_iter().map(|l| (l.a, l.b)).collect();
     assert_eq!(got, expected);
 }
+
+#[test]
+fn obstacles_in_a_file_become_components_that_hold_masses() {
+    // The issue's form, in 3D: a ball resting on a sphere sinks by m g / k.
+    let text = r#"(dimension: 3, sample_rate: 1000.0,
+        masses: [(name: "ball", mass: 0.5, position: (0.0, 1.62, 0.0), radius: 0.1)],
+        gravity: (0.0, -9.81, 0.0), drag: 0.5,
+        obstacles: [
+            (shape: Sphere(radius: 0.5), position: (0.0, 1.0, 0.0), stiffness: 1e4,
+             damping: 5.0, friction: 0.3),
+            (name: "wall", shape: Box(half_extents: (0.1, 2.0, 2.0)), position: (3.0, 0.0, 0.0),
+             rotation: (0.0, 0.0, 0.3826834, 0.9238795), ka: 0.1, za: 0.01, groups: 2),
+            (shape: Capsule(radius: 0.2, half_height: 0.5), position: (-3.0, 0.0, 0.0), stiffness: 1e3),
+            (shape: Plane(normal: (0.0, 1.0, 0.0)), position: (0.0, -5.0, 0.0), stiffness: 1e3),
+        ],
+    )"#;
+    let mut s = compiled::<Vec3>(text, "obstacles.ron");
+    let spawned = s.spawned().clone();
+    assert_eq!(spawned.obstacles.len(), 4);
+    let w = s.world();
+    let wall = spawned.obstacles[1];
+    assert_eq!(w.get::<Name>(wall).unwrap().as_str(), "wall");
+    assert_eq!(
+        w.get::<Name>(spawned.obstacles[0]).unwrap().as_str(),
+        "obstacle/0"
+    );
+    let o = w.get::<Obstacle>(wall).unwrap();
+    assert_eq!(
+        (o.stiffness, o.damping, o.groups),
+        (Param::Algorithmic(0.1), Param::Algorithmic(0.01), 2)
+    );
+    let t = w.get::<Transform>(wall).unwrap();
+    assert!((t.rotation.to_axis_angle().1 - core::f32::consts::FRAC_PI_4).abs() < 1e-5);
+    let sphere = w.get::<Obstacle>(spawned.obstacles[0]).unwrap();
+    assert_eq!(sphere.shape, Shape::Sphere { radius: 0.5 });
+    assert_eq!(sphere.friction, 0.3);
+    s.run(5000);
+    let y = s.states().next().unwrap().unwrap().position.y;
+    let expected = 1.0 + 0.5 + 0.1 - 0.5 * 9.81 / 1e4;
+    assert!((y - expected).abs() < 1e-5, "{y} vs {expected}");
+}
+
+#[test]
+fn obstacles_in_2d_and_1d_files() {
+    // 2D: a box turned by an angle in radians; 1D: a plane only.
+    let two = r#"(dimension: 2, sample_rate: 1000.0,
+        masses: [(name: "a", position: (0.0, 0.3), radius: 0.05)],
+        gravity: (0.0, -9.81), drag: 1.0,
+        obstacles: [(shape: Box(half_extents: (1.0, 0.1)), rotation: 0.0, stiffness: 1e4, damping: 10.0)],
+    )"#;
+    let mut s = compiled::<Vec2>(two, "two.ron");
+    s.run(3000);
+    let y = s.states().next().unwrap().unwrap().position.y;
+    assert!((y - (0.15 - 9.81 / 1e4)).abs() < 1e-5, "{y}");
+    let one = r#"(dimension: 1, sample_rate: 1000.0,
+        masses: [(name: "a", position: (1.0), radius: 0.05)],
+        gravity: (-9.81), drag: 1.0,
+        obstacles: [(shape: Plane(normal: (1.0)), position: (0.5), stiffness: 1e4, damping: 10.0)],
+    )"#;
+    let mut s = compiled::<f32>(one, "one.ron");
+    s.run(6000);
+    let x = s.states().next().unwrap().unwrap().position;
+    assert!((x - (0.55 - 9.81 / 1e4)).abs() < 1e-5, "{x}");
+}
+
+#[test]
+fn bad_obstacles_are_named_in_the_error() {
+    let obstacle = |o: &str| format!("(dimension: 2, sample_rate: 1000.0, obstacles: [{o}])");
+    let cases = [
+        (
+            "(shape: Sphere(radius: -1.0), stiffness: 1.0)",
+            "obstacle #0 radius = -1",
+        ),
+        ("(shape: Sphere(radius: 1.0))", "no stiffness"),
+        (
+            "(shape: Sphere(radius: 1.0), stiffness: 1.0, za: 0.1)",
+            "not both kinds",
+        ),
+        (
+            "(shape: Box(half_extents: (1.0, 2.0, 3.0)), stiffness: 1.0)",
+            "half_extents: 3 numbers",
+        ),
+        (
+            "(shape: Plane(normal: (0.0, 0.0)), stiffness: 1.0)",
+            "the normal is zero",
+        ),
+        (
+            "(shape: Sphere(radius: 1.0), stiffness: 1.0, rotation: (0.0, 0.0, 0.0, 1.0))",
+            "an angle in radians",
+        ),
+        (
+            "(name: \"lid\", shape: Sphere(radius: 1.0), stiffness: 1.0, friction: -0.5)",
+            "obstacle \"lid\" (#0) friction",
+        ),
+        ("(shape: Cone(radius: 1.0), stiffness: 1.0)", "bad.ron:1:"),
+    ];
+    for (o, expected) in cases {
+        let message = error(&obstacle(o));
+        assert!(
+            message.contains(expected),
+            "expected {expected:?} in: {message}"
+        );
+    }
+    // 1D: planes only.
+    let one = "(dimension: 1, sample_rate: 1000.0, obstacles: [(shape: Sphere(radius: 1.0), stiffness: 1.0)])";
+    let e = parse(one, "one.ron")
+        .unwrap()
+        .validate::<f32>("one.ron")
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("planes only"), "{e}");
+}

@@ -7,7 +7,8 @@
 //! its own and neighbouring cells, in a fixed order: the result does not depend on the thread
 //! count, and equals the brute-force `O(n²)` sum up to float reassociation.
 
-use crate::model::{Incidence, MassTable};
+use crate::macro_links::exclusion::Exclusion;
+use crate::model::MassTable;
 use crate::parallel::Parallelism;
 use crate::vector::Vector;
 
@@ -44,15 +45,6 @@ impl ContactLaw {
 #[inline]
 fn takes_part<V: Vector>(masses: &MassTable<V>, i: usize, mask: u32) -> bool {
     masses.radius[i] > 0.0 && masses.groups[i] & mask != 0
-}
-
-/// True when masses `i` and `j` are joined by a link.
-#[inline]
-fn linked(incidence: &Incidence, ends: &[[u32; 2]], i: usize, j: u32) -> bool {
-    incidence.of(i).iter().any(|&e| {
-        let [a, b] = ends[(e >> 1) as usize];
-        if e & 1 == 0 { b == j } else { a == j }
-    })
 }
 
 /// The contact grid, kept between steps so that its tables are reused.
@@ -115,14 +107,15 @@ impl ContactGrid {
         Self::default()
     }
 
-    /// Adds the contact forces to every mobile mass with a radius in `mask`. With `exclude`
-    /// (the model's incidence and link ends), masses joined by a link do not touch.
+    /// Adds the contact forces to every mobile mass with a radius in `mask`. With `exclude`,
+    /// the pairs it lists do not touch (masses joined by a link, or by a chain of `k` links:
+    /// [`Exclusion::within_links`]).
     pub fn apply<V: Vector>(
         &mut self,
         masses: &mut MassTable<V>,
         law: ContactLaw,
         mask: u32,
-        exclude: Option<(&Incidence, &[[u32; 2]])>,
+        exclude: Option<&Exclusion>,
         par: &Parallelism,
     ) {
         let n = masses.len();
@@ -247,8 +240,8 @@ impl ContactGrid {
                     let Some(f) = law.force(xi, vi, ri, vec(pos[m]), vec(vel[m]), rad[m]) else {
                         continue;
                     };
-                    if let Some((incidence, ends)) = exclude
-                        && linked(incidence, ends, i as usize, sorted[m])
+                    if let Some(exclusion) = exclude
+                        && exclusion.excludes(i as usize, sorted[m])
                     {
                         continue;
                     }
@@ -289,7 +282,7 @@ pub fn brute_force_contacts<V: Vector>(
     masses: &mut MassTable<V>,
     law: ContactLaw,
     mask: u32,
-    exclude: Option<(&Incidence, &[[u32; 2]])>,
+    exclude: Option<&Exclusion>,
     par: &Parallelism,
 ) {
     let n = masses.len();
@@ -316,7 +309,7 @@ pub fn brute_force_contacts<V: Vector>(
                 sj.position,
                 sj.velocity,
                 radius[ju],
-            ) && !exclude.is_some_and(|(inc, ends)| linked(inc, ends, i, j))
+            ) && !exclude.is_some_and(|x| x.excludes(i, j))
             {
                 acc += fij;
             }
@@ -438,14 +431,13 @@ mod tests {
             .unwrap();
         m.masses.radius = vec![0.04, 0.04];
         m.add_link(a, b, crate::LinkLaw::damper(0.0)).unwrap();
-        let ends = m.links.ends().to_vec();
-        let inc = m.incidence().clone();
+        let exclusion = Exclusion::within_links(2, m.links.ends(), 1);
         let mut grid = ContactGrid::new();
         grid.apply(
             &mut m.masses,
             law,
             u32::MAX,
-            Some((&inc, &ends)),
+            Some(&exclusion),
             &Parallelism::Sequential,
         );
         assert_eq!(m.masses.force, vec![Vec2::ZERO; 2]);

@@ -5,13 +5,20 @@
 
 mod contacts;
 mod drag;
+mod exclusion;
 mod gravity;
+mod obstacles;
 mod plane;
 mod wind;
 
 pub use contacts::{ContactGrid, ContactLaw, brute_force_contacts};
 pub use drag::apply_drag;
+pub use exclusion::Exclusion;
 pub use gravity::apply_gravity;
+pub use obstacles::{
+    MeshError, Obstacle, ObstacleGrid, ObstacleLaw, Reaction, Shape, Surface, TriMesh,
+    apply_obstacles,
+};
 pub use plane::{HalfSpace, PlaneContact, apply_plane_contacts};
 pub use wind::{apply_surface_wind, apply_wind, triangle_normal};
 

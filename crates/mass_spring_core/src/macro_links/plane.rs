@@ -51,21 +51,28 @@ pub fn apply_plane_contacts<V: Vector>(
         let s = state[i];
         for plane in planes {
             let depth = radius[i] - (plane.normal.dot(s.position) - plane.offset);
-            if depth <= 0.0 {
-                continue;
-            }
-            let vn = plane.normal.dot(s.velocity);
-            // One-sided: the contact pushes, never pulls.
-            let normal_force = (law.stiffness * depth - law.damping * vn).max(0.0);
-            *f += plane.normal * normal_force;
-            if law.friction > 0.0 {
-                let slip = s.velocity - plane.normal * vn;
-                let speed = slip.length();
-                if speed > 0.0 {
-                    let scale = law.friction * normal_force / speed.max(STICK_SPEED);
-                    *f -= slip * scale;
-                }
+            if depth > 0.0 {
+                *f += contact_force(plane.normal, depth, s.velocity, law);
             }
         }
     });
+}
+
+/// The force of a contact of penetration `depth > 0` along the unit `normal`, at the relative
+/// velocity `v_rel` (the mass's minus the surface's): a one-sided spring-damper along the normal
+/// (it pushes, never pulls) and Coulomb friction against the slip, up to `μ` times the normal
+/// force. Planes and obstacles share it.
+#[inline]
+pub(crate) fn contact_force<V: Vector>(normal: V, depth: f32, v_rel: V, law: PlaneContact) -> V {
+    let vn = normal.dot(v_rel);
+    let normal_force = (law.stiffness * depth - law.damping * vn).max(0.0);
+    let mut f = normal * normal_force;
+    if law.friction > 0.0 {
+        let slip = v_rel - normal * vn;
+        let speed = slip.length();
+        if speed > 0.0 {
+            f -= slip * (law.friction * normal_force / speed.max(STICK_SPEED));
+        }
+    }
+    f
 }

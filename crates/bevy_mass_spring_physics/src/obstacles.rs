@@ -1,0 +1,431 @@
+//! Obstacles: the game's solid shapes — an [`Obstacle`] component on any entity with a
+//! `Transform`, static or moved by the game — that PMats with a radius touch through a one-sided
+//! spring-damper with Coulomb friction, against the obstacle's own velocity.
+//!
+//! At the first step of each run of steps, every obstacle's pose is read (its `Transform`, or
+//! its `GlobalTransform` under a parent); across the run it is swept from the pose of the last run
+//! to this one, so a paddle the game moves once a frame pushes the masses at every step. Its
+//! velocity — what contact damping and friction measure slip against — is the game's: the
+//! motion over the game time between the two reads (`Time<Virtual>`; the run's simulated time
+//! when there is none, as in the `mass-spring` command). An [`ObstacleReaction`] on the
+//! obstacle receives what the masses put on it (for a game's own rigid bodies, or a sensor).
+//! The contacts also enter the stability predictor: a too-stiff obstacle is predicted as a
+//! too-stiff link is.
+
+use core::marker::PhantomData;
+
+use bevy::ecs::entity::{EntityHashMap, EntityHashSet};
+use bevy::prelude::*;
+use mass_spring_core::macro_links::{
+    Obstacle as Placed, ObstacleGrid, ObstacleLaw, Reaction, apply_obstacles,
+};
+use mass_spring_core::model::ALL_GROUPS;
+use mass_spring_core::stability::ContactSpring;
+
+pub use mass_spring_core::macro_links::{MeshError, Shape, TriMesh};
+
+use crate::clock::MassSpringClock;
+use crate::dimension::PhysicsVector;
+use crate::errors::{ModelError, ModelErrorKind};
+use crate::link::Param;
+use crate::macro_links::Ground;
+use crate::solver::MassSpringSolver;
+
+/// A solid shape PMats with a radius collide with, placed by its entity's `Transform` (scale
+/// is not applied: sizes are the shape's). In a 2D world the shape is cut by the model's plane
+/// (`z` of the position, and turns about any axis but `z`, are ignored); in 1D only `x` counts.
+///
+/// ```
+/// # use bevy::prelude::*;
+/// # use bevy_mass_spring_physics::prelude::*;
+/// fn setup(mut commands: Commands) {
+///     commands.spawn((
+///         Obstacle::new(Shape::Sphere { radius: 0.5 }, 1e4, 5.0).with_friction(0.3),
+///         Transform::from_xyz(0.0, 1.0, 0.0),
+///     ));
+/// }
+/// ```
+#[derive(Component, Clone, Debug, PartialEq)]
+#[require(Transform)]
+pub struct Obstacle {
+    /// The shape, in the entity's frame.
+    pub shape: Shape,
+    /// `k` (N/m) or `Ka` (every touching mass then has that `Ka`, whatever its mass).
+    pub stiffness: Param,
+    /// `z` (N·s/m) or `Za`, in the same kind of unit as `stiffness`.
+    pub damping: Param,
+    /// Coulomb friction coefficient `μ` (0: frictionless).
+    pub friction: f32,
+    /// The PMat groups it touches ([`MacroLinkGroups`](crate::MacroLinkGroups); default all).
+    pub groups: u32,
+}
+
+impl Obstacle {
+    /// An obstacle of stiffness `k` (N/m) and damping `z` (N·s/m), frictionless.
+    pub fn new(shape: Shape, stiffness: f32, damping: f32) -> Obstacle {
+        Obstacle {
+            shape,
+            stiffness: Param::Physical(stiffness),
+            damping: Param::Physical(damping),
+            friction: 0.0,
+            groups: ALL_GROUPS,
+        }
+    }
+
+    /// An obstacle of contact `Ka` and `Za` (the same for every mass that touches it).
+    pub fn algorithmic(shape: Shape, ka: f32, za: f32) -> Obstacle {
+        Obstacle {
+            stiffness: Param::Algorithmic(ka),
+            damping: Param::Algorithmic(za),
+            ..Obstacle::new(shape, 0.0, 0.0)
+        }
+    }
+
+    /// The same obstacle with Coulomb friction `μ`.
+    pub fn with_friction(mut self, friction: f32) -> Obstacle {
+        self.friction = friction;
+        self
+    }
+
+    /// The same obstacle touching only the PMats of `groups`.
+    pub fn with_groups(mut self, groups: u32) -> Obstacle {
+        self.groups = groups;
+        self
+    }
+
+    /// The core law at step `h`, or what is wrong with the parameters.
+    fn law(&self, h: f32) -> Result<ObstacleLaw, String> {
+        let (stiffness, damping, per_kg) = match (self.stiffness, self.damping) {
+            (Param::Physical(k), Param::Physical(z)) => (k, z, false),
+            (Param::Algorithmic(ka), Param::Algorithmic(za)) => (ka / (h * h), za / h, true),
+            (s, d) => {
+                return Err(format!(
+                    "stiffness {s:?} and damping {d:?}: give both physical (k, z) or both algorithmic (Ka, Za)"
+                ));
+            }
+        };
+        for (what, v) in [
+            ("stiffness", stiffness),
+            ("damping", damping),
+            ("friction", self.friction),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{what} {v} is invalid (must be finite and >= 0)"));
+            }
+        }
+        if !self.shape.is_valid() {
+            return Err(format!(
+                "shape {:?} is invalid (sizes finite and >= 0, a plane's normal not zero)",
+                self.shape
+            ));
+        }
+        Ok(ObstacleLaw {
+            stiffness,
+            damping,
+            friction: self.friction,
+            per_kg,
+        })
+    }
+}
+
+/// What the masses' contacts put on this obstacle over the last run of steps (add the
+/// component to an obstacle to have it filled; without it, nothing is summed).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObstacleReaction {
+    /// Mean force on the obstacle over the run, N.
+    pub force: Vec3,
+    /// Mean torque about its origin, N·m.
+    pub torque: Vec3,
+    /// Impulse over the run, `Σ F h`, N·s: what a rigid body should receive.
+    pub impulse: Vec3,
+    /// Angular impulse about its origin, N·m·s.
+    pub angular_impulse: Vec3,
+    /// Masses touching it at the run's last step.
+    pub contacts: u32,
+    /// Simulated seconds the run covered.
+    pub seconds: f32,
+}
+
+/// One obstacle over the current run: its law and its sweep.
+#[derive(Clone, Debug)]
+struct Swept {
+    entity: Entity,
+    placed: Placed,
+    from: (Vec3, Quat),
+    to: (Vec3, Quat),
+    /// The game's velocity and angular velocity of the obstacle.
+    velocity: Vec3,
+    angular_velocity: Vec3,
+    wants_reaction: bool,
+    impulse: Vec3,
+    angular_impulse: Vec3,
+    contacts: u32,
+}
+
+/// The obstacles of one world's current run.
+#[derive(Resource)]
+pub struct ObstacleTrack<V: PhysicsVector> {
+    /// Each obstacle's last pose and velocities.
+    previous: EntityHashMap<Sample>,
+    /// Game time of the last read.
+    read_at: Option<f64>,
+    swept: Vec<Swept>,
+    grid: ObstacleGrid,
+    placed: Vec<Placed>,
+    reactions: Vec<Reaction>,
+    reported: EntityHashSet,
+    seconds: f32,
+    _dimension: PhantomData<fn() -> V>,
+}
+
+impl<V: PhysicsVector> Default for ObstacleTrack<V> {
+    fn default() -> Self {
+        ObstacleTrack {
+            previous: EntityHashMap::default(),
+            read_at: None,
+            swept: Vec::new(),
+            grid: ObstacleGrid::new(),
+            placed: Vec::new(),
+            reactions: Vec::new(),
+            reported: EntityHashSet::default(),
+            seconds: 0.0,
+            _dimension: PhantomData,
+        }
+    }
+}
+
+impl<V: PhysicsVector> ObstacleTrack<V> {
+    /// Obstacles acting in the current run.
+    pub fn len(&self) -> usize {
+        self.swept.len()
+    }
+
+    /// True when no obstacle acts.
+    pub fn is_empty(&self) -> bool {
+        self.swept.is_empty()
+    }
+}
+
+/// An obstacle's pose when last read, and the velocities it had then.
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    pose: (Vec3, Quat),
+    velocity: Vec3,
+    angular_velocity: Vec3,
+}
+
+/// The velocity and angular velocity that take `from` to `to` in `seconds`.
+fn velocities(from: (Vec3, Quat), to: (Vec3, Quat), seconds: f32) -> (Vec3, Vec3) {
+    let velocity = (to.0 - from.0) / seconds;
+    let (axis, angle) = (to.1 * from.1.inverse()).to_axis_angle();
+    // The short way round.
+    let angle = if angle > core::f32::consts::PI {
+        angle - core::f32::consts::TAU
+    } else {
+        angle
+    };
+    let angular = axis * (angle / seconds);
+    let finite = |v: Vec3| if v.is_finite() { v } else { Vec3::ZERO };
+    (finite(velocity), finite(angular))
+}
+
+/// The obstacle entities, with what places them.
+type ObstacleRow<'a> = (
+    Entity,
+    &'a Obstacle,
+    &'a Transform,
+    Option<&'a GlobalTransform>,
+    Has<ChildOf>,
+    Has<ObstacleReaction>,
+);
+
+/// At the first step of a run: reads every obstacle's pose and law, sets up its sweep from its
+/// last pose, and gives the stability predictor the contacts (obstacles and ground).
+pub(crate) fn gather_obstacles<V: PhysicsVector>(
+    clock: Res<MassSpringClock>,
+    mut track: ResMut<ObstacleTrack<V>>,
+    mut solver: ResMut<MassSpringSolver<V>>,
+    ground: Option<Res<Ground<V>>>,
+    game_time: Option<Res<Time<Virtual>>>,
+    obstacles: Query<ObstacleRow>,
+    mut errors: MessageWriter<ModelError>,
+) {
+    if !clock.is_first_step_of_run() {
+        return;
+    }
+    let track = &mut *track;
+    let h = clock.h() / solver.substeps() as f32;
+    let (_, steps) = clock.step_in_run();
+    track.seconds = clock.h() * steps as f32;
+    // Game time since the last read: what the game moved the obstacles over (0 when this run
+    // follows another in the same frame: the poses cannot have changed, the velocities hold).
+    let now = game_time.map(|t| t.elapsed_secs_f64());
+    let elapsed = match (now, track.read_at) {
+        (Some(now), Some(then)) => (now - then) as f32,
+        _ => track.seconds,
+    };
+    track.read_at = now;
+    track.swept.clear();
+    let mut springs = Vec::new();
+    for (entity, obstacle, transform, global, child, wants_reaction) in &obstacles {
+        let pose = match (child, global) {
+            (true, Some(g)) => {
+                let (_, rotation, translation) = g.to_scale_rotation_translation();
+                (translation, rotation)
+            }
+            _ => (transform.translation, transform.rotation),
+        };
+        let checked = obstacle.law(h).and_then(|law| {
+            if pose.0.is_finite() && pose.1.is_finite() && pose.1.length_squared() > 0.0 {
+                Ok(law)
+            } else {
+                Err(format!("its transform is not finite ({pose:?})"))
+            }
+        });
+        let law = match checked {
+            Ok(law) => {
+                track.reported.remove(&entity);
+                law
+            }
+            Err(what) => {
+                if track.reported.insert(entity) {
+                    let error = ModelError {
+                        entity,
+                        kind: ModelErrorKind::InvalidObstacle(what),
+                    };
+                    error!("mass-spring: {error}");
+                    errors.write(error);
+                }
+                continue;
+            }
+        };
+        springs.push(ContactSpring {
+            stiffness: law.stiffness,
+            damping: law.damping,
+            per_kg: law.per_kg,
+            groups: obstacle.groups,
+        });
+        let (from, (velocity, angular_velocity)) = match track.previous.get(&entity) {
+            None => (pose, (Vec3::ZERO, Vec3::ZERO)),
+            Some(last) if elapsed > 0.0 => (last.pose, velocities(last.pose, pose, elapsed)),
+            Some(last) => (last.pose, (last.velocity, last.angular_velocity)),
+        };
+        track.previous.insert(
+            entity,
+            Sample {
+                pose,
+                velocity,
+                angular_velocity,
+            },
+        );
+        let mut placed = Placed::at_rest(obstacle.shape.clone(), pose.0, law);
+        placed.groups = obstacle.groups;
+        placed.velocity = velocity;
+        placed.angular_velocity = angular_velocity;
+        track.swept.push(Swept {
+            entity,
+            placed,
+            from,
+            to: pose,
+            velocity,
+            angular_velocity,
+            wants_reaction,
+            impulse: Vec3::ZERO,
+            angular_impulse: Vec3::ZERO,
+            contacts: 0,
+        });
+    }
+    // Forget the obstacles that are gone.
+    if track.previous.len() > track.swept.len() {
+        let live: EntityHashSet = track.swept.iter().map(|s| s.entity).collect();
+        track.previous.retain(|e, _| live.contains(e));
+    }
+    if let Some(g) = ground {
+        springs.push(ContactSpring {
+            stiffness: g.stiffness,
+            damping: g.damping,
+            per_kg: false,
+            groups: g.groups,
+        });
+    }
+    solver.set_contact_springs(springs);
+}
+
+/// `MacroLinks`: the obstacles' contact forces at this pass, each obstacle where its sweep has
+/// it at this point of the run.
+pub(crate) fn apply_obstacles_system<V: PhysicsVector>(
+    clock: Res<MassSpringClock>,
+    mut track: ResMut<ObstacleTrack<V>>,
+    mut solver: ResMut<MassSpringSolver<V>>,
+) {
+    let track = &mut *track;
+    if track.swept.is_empty() {
+        return;
+    }
+    let (k, steps) = clock.step_in_run();
+    let per_substep = solver.integrator().passes().max(1);
+    let substeps = solver.substeps().max(1);
+    let substep = (clock.pass() / per_substep).min(substeps - 1);
+    // The end of this substep, as a fraction of the run.
+    let alpha = (k as f32 + (substep + 1) as f32 / substeps as f32) / steps.max(1) as f32;
+    track.placed.clear();
+    for s in &track.swept {
+        let mut placed = s.placed.clone();
+        placed.position = s.from.0.lerp(s.to.0, alpha);
+        placed.rotation = s.from.1.slerp(s.to.1, alpha);
+        placed.velocity = s.velocity;
+        placed.angular_velocity = s.angular_velocity;
+        track.placed.push(placed);
+    }
+    let wants = track.swept.iter().any(|s| s.wants_reaction);
+    let solver = &mut *solver;
+    track
+        .reactions
+        .resize(track.placed.len(), Reaction::default());
+    apply_obstacles(
+        &mut track.grid,
+        &mut solver.model.masses,
+        &track.placed,
+        wants.then_some(&mut track.reactions[..]),
+        &solver.par,
+    );
+    if wants {
+        // Each pass stands for an equal share of its substep.
+        let dt = solver.h() / per_substep as f32;
+        let last_pass = clock.pass() + 1 == solver.passes();
+        for (s, r) in track.swept.iter_mut().zip(&track.reactions) {
+            s.impulse += r.force * dt;
+            s.angular_impulse += r.torque * dt;
+            if last_pass && k + 1 == steps {
+                s.contacts = r.contacts;
+            }
+        }
+    }
+}
+
+/// `Writeback`: at the last step of a run, the reactions reach their [`ObstacleReaction`]s.
+pub(crate) fn write_reactions<V: PhysicsVector>(
+    clock: Res<MassSpringClock>,
+    mut track: ResMut<ObstacleTrack<V>>,
+    mut reactions: Query<&mut ObstacleReaction>,
+) {
+    if !clock.is_last_step_of_run() {
+        return;
+    }
+    let seconds = track.seconds;
+    for s in track.swept.iter_mut().filter(|s| s.wants_reaction) {
+        if let Ok(mut r) = reactions.get_mut(s.entity) {
+            let mean = if seconds > 0.0 { 1.0 / seconds } else { 0.0 };
+            *r = ObstacleReaction {
+                force: s.impulse * mean,
+                torque: s.angular_impulse * mean,
+                impulse: s.impulse,
+                angular_impulse: s.angular_impulse,
+                contacts: s.contacts,
+                seconds,
+            };
+        }
+        s.impulse = Vec3::ZERO;
+        s.angular_impulse = Vec3::ZERO;
+    }
+}
