@@ -52,7 +52,7 @@ fn setup(
 ) {
     commands.spawn((
         Camera3d::default(),
-        Transform::from_xyz(1.6, 1.5, 2.2).looking_at(Vec3::new(0.0, 0.2, 0.0), Vec3::Y),
+        Transform::from_xyz(1.7, 1.2, 2.1).looking_at(Vec3::new(0.0, 0.25, 0.0), Vec3::Y),
     ));
     commands.spawn((
         DirectionalLight {

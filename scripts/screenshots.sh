@@ -47,6 +47,7 @@ shot flag        256 flag
 shot particles   256 particles
 shot fracture     40 fracture
 shot jelly        28 jelly
+shot drape       300 drape
 shot stability    90 stability
 shot stability_fe 90 stability --two-fe
 shot integration 120 integration

@@ -404,3 +404,22 @@ fn a_cloth_folded_onto_itself_lies_on_top_of_itself() {
     assert!(over >= 16);
     assert!(lowest < 0.5 * s + 0.2 * s, "y = {lowest}");
 }
+
+#[test]
+fn a_child_obstacle_is_placed_by_its_parents_at_once() {
+    // A sphere at (0, 0.5, 0) under a parent at (2, 0, 0): its top at x = 2 holds the mass
+    // from the first step (no frame of Bevy's transform propagation needed).
+    let (m, r, k) = (0.5_f32, 0.05_f32, 1e4_f32);
+    let mut app = headless_app::<Vec3>(1000.0, 1);
+    let ball = dropped(&mut app, m, r, Vec3::new(2.0, 0.5 + 0.3 + r, 0.0));
+    let parent = spawn(&mut app, Transform::from_xyz(2.0, 0.0, 0.0));
+    app.world_mut().spawn((
+        Obstacle::new(Shape::Sphere { radius: 0.3 }, k, 10.0),
+        Transform::from_xyz(0.0, 0.5, 0.0),
+        ChildOf(parent),
+    ));
+    run_until(&mut app, 3000);
+    let y = position(&app, ball).y;
+    let expected = 0.5 + 0.3 + r - m * G / k;
+    assert!((y - expected).abs() < 1e-5, "{y} vs {expected}");
+}

@@ -72,8 +72,10 @@ impl AssetLoader for SceneLoader {
     }
 }
 
-/// Put on an entity: the scene whose model it holds (as its children).
+/// Put on an entity: the scene whose model it holds (as its children, placed by its
+/// `Transform`: the scene's obstacles move with it).
 #[derive(Component, Clone, Debug)]
+#[require(Transform, Visibility)]
 pub struct MassSpringScene(pub Handle<SceneAsset>);
 
 /// Marks the entities a scene spawned.

@@ -2,8 +2,9 @@
 //! `Transform`, static or moved by the game — that PMats with a radius touch through a one-sided
 //! spring-damper with Coulomb friction, against the obstacle's own velocity.
 //!
-//! At the first step of each run of steps, every obstacle's pose is read (its `Transform`, or
-//! its `GlobalTransform` under a parent); across the run it is swept from the pose of the last run
+//! At the first step of each run of steps, every obstacle's pose is read (its `Transform`,
+//! composed with its parents' under a parent: always current, even before Bevy propagates the
+//! `GlobalTransform`s of a frame); across the run it is swept from the pose of the last run
 //! to this one, so a paddle the game moves once a frame pushes the masses at every step. Its
 //! velocity — what contact damping and friction measure slip against — is the game's: the
 //! motion over the game time between the two reads (`Time<Virtual>`; the run's simulated time
@@ -234,10 +235,30 @@ type ObstacleRow<'a> = (
     Entity,
     &'a Obstacle,
     &'a Transform,
-    Option<&'a GlobalTransform>,
-    Has<ChildOf>,
+    Option<&'a ChildOf>,
     Has<ObstacleReaction>,
 );
+
+/// Ancestors deeper than this are ignored (a cycle cannot be built with `ChildOf`, but a bound
+/// costs nothing).
+const MAX_DEPTH: usize = 64;
+
+/// The world pose of an entity whose own transform is `local`, under `parent`.
+fn world_pose(
+    local: &Transform,
+    mut parent: Option<Entity>,
+    ancestors: &Query<(&Transform, Option<&ChildOf>)>,
+) -> (Vec3, Quat) {
+    let mut pose = *local;
+    for _ in 0..MAX_DEPTH {
+        let Some(Ok((up, next))) = parent.map(|p| ancestors.get(p)) else {
+            break;
+        };
+        pose = up.mul_transform(pose);
+        parent = next.map(ChildOf::parent);
+    }
+    (pose.translation, pose.rotation)
+}
 
 /// At the first step of a run: reads every obstacle's pose and law, sets up its sweep from its
 /// last pose, and gives the stability predictor the contacts (obstacles and ground).
@@ -248,6 +269,7 @@ pub(crate) fn gather_obstacles<V: PhysicsVector>(
     ground: Option<Res<Ground<V>>>,
     game_time: Option<Res<Time<Virtual>>>,
     obstacles: Query<ObstacleRow>,
+    ancestors: Query<(&Transform, Option<&ChildOf>)>,
     mut errors: MessageWriter<ModelError>,
 ) {
     if !clock.is_first_step_of_run() {
@@ -267,14 +289,8 @@ pub(crate) fn gather_obstacles<V: PhysicsVector>(
     track.read_at = now;
     track.swept.clear();
     let mut springs = Vec::new();
-    for (entity, obstacle, transform, global, child, wants_reaction) in &obstacles {
-        let pose = match (child, global) {
-            (true, Some(g)) => {
-                let (_, rotation, translation) = g.to_scale_rotation_translation();
-                (translation, rotation)
-            }
-            _ => (transform.translation, transform.rotation),
-        };
+    for (entity, obstacle, transform, parent, wants_reaction) in &obstacles {
+        let pose = world_pose(transform, parent.map(ChildOf::parent), &ancestors);
         let checked = obstacle.law(h).and_then(|law| {
             if pose.0.is_finite() && pose.1.is_finite() && pose.1.length_squared() > 0.0 {
                 Ok(law)
