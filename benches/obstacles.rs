@@ -1,7 +1,9 @@
 //! Obstacle contacts in 3D: the cost of one obstacle pass (grid build + every mass's tests) per
 //! mass, from 1,000 to 1,000,000 masses against 1 to 1,000 obstacles (spheres, turned boxes and
-//! capsules scattered among the masses, a floor plane, and with 1,000 obstacles a 2,048-triangle
-//! mesh), in one run. The cost per mass should stay flat along both axes.
+//! capsules scattered among the masses, filling the same fraction of the volume whatever their
+//! number), then the same with a floor plane (tested by every mass) and with a 2,048-triangle
+//! terrain mesh across the whole volume, in one run. The cost per mass should stay flat along
+//! both axes.
 //!
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench obstacles`
 
@@ -35,9 +37,17 @@ fn masses(n: usize, side: f32) -> Model<Vec3> {
     m
 }
 
-/// `count` obstacles in the same cube, each about a tenth of its side over the cube root of
-/// the count (the obstacles fill the same fraction of the volume whatever their number).
-fn obstacles(count: usize, side: f32) -> Vec<Obstacle> {
+/// What is added to the scattered shapes.
+#[derive(Clone, Copy, PartialEq)]
+enum Extra {
+    None,
+    Floor,
+    Terrain,
+}
+
+/// `count` obstacles in the same cube, each a quarter of its side over the cube root of the
+/// count (they fill the same fraction of the volume whatever their number), and `extra`.
+fn obstacles(count: usize, side: f32, extra: Extra) -> Vec<Obstacle> {
     let law = ObstacleLaw {
         stiffness: 1e3,
         damping: 1.0,
@@ -46,12 +56,15 @@ fn obstacles(count: usize, side: f32) -> Vec<Obstacle> {
     };
     let size = 0.25 * side / (count as f32).cbrt();
     let mut s = 7;
-    let mut out = vec![Obstacle::at_rest(
-        Shape::Plane { normal: Vec3::Y },
-        Vec3::ZERO,
-        law,
-    )];
-    for k in 1..count {
+    let mut out = Vec::new();
+    if extra == Extra::Floor {
+        out.push(Obstacle::at_rest(
+            Shape::Plane { normal: Vec3::Y },
+            Vec3::ZERO,
+            law,
+        ));
+    }
+    for k in 0..count {
         let shape = match k % 3 {
             0 => Shape::Sphere { radius: size },
             1 => Shape::Box {
@@ -67,7 +80,7 @@ fn obstacles(count: usize, side: f32) -> Vec<Obstacle> {
         o.rotation = Quat::from_euler(glam::EulerRot::XYZ, lcg(&mut s), lcg(&mut s), 0.0);
         out.push(o);
     }
-    if count >= 1000 {
+    if extra == Extra::Terrain {
         out.push(Obstacle::at_rest(
             Shape::Mesh(Arc::new(terrain(32, side))),
             Vec3::new(0.0, 0.2 * side, 0.0),
@@ -106,12 +119,25 @@ fn median(mut f: impl FnMut() -> f64, reps: usize) -> f64 {
 
 fn main() {
     println!("| masses | obstacles | threads | ms/pass | ns/mass | touching |");
-    println!("| ---: | ---: | ---: | ---: | ---: | ---: |");
+    println!("| ---: | --- | ---: | ---: | ---: | ---: |");
+    let cases = [
+        (1usize, Extra::None),
+        (10, Extra::None),
+        (100, Extra::None),
+        (1000, Extra::None),
+        (100, Extra::Floor),
+        (100, Extra::Terrain),
+    ];
     for n in [1_000usize, 10_000, 100_000, 1_000_000] {
         // 2 cm apart on average: the cube's side grows with the cube root of the count.
         let side = 0.02 * (n as f32).cbrt();
-        for count in [1usize, 10, 100, 1000] {
-            let obstacles = obstacles(count, side);
+        for (count, extra) in cases {
+            let obstacles = obstacles(count, side, extra);
+            let what = match extra {
+                Extra::None => format!("{count}"),
+                Extra::Floor => format!("{count} + floor plane"),
+                Extra::Terrain => format!("{count} + terrain mesh"),
+            };
             for threads in [1usize, 2] {
                 if threads == 2 && n < 100_000 {
                     continue;
@@ -132,8 +158,7 @@ fn main() {
                 apply_obstacles(&mut grid, &mut m.masses, &obstacles, None, &par);
                 let touching = m.masses.force.iter().filter(|f| **f != Vec3::ZERO).count();
                 println!(
-                    "| {n} | {} | {threads} | {:.3} | {:.1} | {:.1} % |",
-                    obstacles.len(),
+                    "| {n} | {what} | {threads} | {:.3} | {:.1} | {:.1} % |",
                     t * 1e3,
                     t * 1e9 / n as f64,
                     100.0 * touching as f64 / n as f64

@@ -32,6 +32,10 @@ pub use bevy_mass_spring_assets as assets;
 #[cfg(feature = "scene")]
 pub use mass_spring_scene as scene;
 
+/// Two-way coupling with avian3d rigid bodies (feature `avian`).
+#[cfg(feature = "avian")]
+pub use bevy_mass_spring_avian as avian;
+
 /// Renderer systems: they read PMat state and link topology, never write physics.
 #[cfg(feature = "render")]
 pub use bevy_mass_spring_render as render;

@@ -55,7 +55,9 @@ pub use macro_links::{
 };
 pub use mass_spring_core;
 pub use mass_spring_core::Integrator;
-pub use obstacles::{MeshError, Obstacle, ObstacleReaction, ObstacleTrack, Shape, TriMesh};
+pub use obstacles::{
+    MeshError, Obstacle, ObstacleReaction, ObstacleTrack, ObstacleVelocity, Shape, TriMesh,
+};
 pub use plugin::{MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d};
 pub use pmat::{MacroLinkGroups, MassIndex, PMat};
 pub use schedule::{
@@ -72,9 +74,9 @@ pub mod prelude {
         MassSpringClock, MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d,
         MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver, MassSpringSubstepSchedule,
         MassSpringSubstepSystems, MassSpringSystems, ModelError, ModelErrorKind, Obstacle,
-        ObstacleReaction, OnBreak, PMat, Param, PhysicsVector, Plane, Response, Rupture, Shape,
-        SimulationBehind, SimulationDiverged, StabilityWarning, StepMode, StepSimulation, TriMesh,
-        Wind, WindField, WindSurface,
+        ObstacleReaction, ObstacleVelocity, OnBreak, PMat, Param, PhysicsVector, Plane, Response,
+        Rupture, Shape, SimulationBehind, SimulationDiverged, StabilityWarning, StepMode,
+        StepSimulation, TriMesh, Wind, WindField, WindSurface,
     };
     pub use mass_spring_core::{BreakCause, StabilityReport, Vector};
 }

@@ -129,6 +129,17 @@ impl Obstacle {
     }
 }
 
+/// Drives an obstacle by its velocity instead of sweeping it between reads: across each run of
+/// steps it moves from where its `Transform` is at the run's first step, at this velocity (a
+/// rigid body of another engine, whose velocity is known; `bevy_mass_spring_avian` sets it).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObstacleVelocity {
+    /// Velocity of the obstacle's origin, m/s.
+    pub linear: Vec3,
+    /// Angular velocity about its origin, rad/s.
+    pub angular: Vec3,
+}
+
 /// What the masses' contacts put on this obstacle over the last run of steps (add the
 /// component to an obstacle to have it filled; without it, nothing is summed).
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
@@ -145,6 +156,8 @@ pub struct ObstacleReaction {
     pub contacts: u32,
     /// Simulated seconds the run covered.
     pub seconds: f32,
+    /// The clock's step count at the end of that run (a reaction is new when this changes).
+    pub at_step: u64,
 }
 
 /// One obstacle over the current run: its law and its sweep.
@@ -157,6 +170,8 @@ struct Swept {
     /// The game's velocity and angular velocity of the obstacle.
     velocity: Vec3,
     angular_velocity: Vec3,
+    /// Moved by its velocity from `to` (an [`ObstacleVelocity`]) instead of swept `from` → `to`.
+    driven: bool,
     wants_reaction: bool,
     impulse: Vec3,
     angular_impulse: Vec3,
@@ -237,6 +252,7 @@ type ObstacleRow<'a> = (
     &'a Transform,
     Option<&'a ChildOf>,
     Has<ObstacleReaction>,
+    Option<&'a ObstacleVelocity>,
 );
 
 /// Ancestors deeper than this are ignored (a cycle cannot be built with `ChildOf`, but a bound
@@ -262,6 +278,7 @@ fn world_pose(
 
 /// At the first step of a run: reads every obstacle's pose and law, sets up its sweep from its
 /// last pose, and gives the stability predictor the contacts (obstacles and ground).
+#[allow(clippy::too_many_arguments)] // a system's parameters: what it reads and writes
 pub(crate) fn gather_obstacles<V: PhysicsVector>(
     clock: Res<MassSpringClock>,
     mut track: ResMut<ObstacleTrack<V>>,
@@ -289,7 +306,7 @@ pub(crate) fn gather_obstacles<V: PhysicsVector>(
     track.read_at = now;
     track.swept.clear();
     let mut springs = Vec::new();
-    for (entity, obstacle, transform, parent, wants_reaction) in &obstacles {
+    for (entity, obstacle, transform, parent, wants_reaction, driven) in &obstacles {
         let pose = world_pose(transform, parent.map(ChildOf::parent), &ancestors);
         let checked = obstacle.law(h).and_then(|law| {
             if pose.0.is_finite() && pose.1.is_finite() && pose.1.length_squared() > 0.0 {
@@ -321,10 +338,13 @@ pub(crate) fn gather_obstacles<V: PhysicsVector>(
             per_kg: law.per_kg,
             groups: obstacle.groups,
         });
-        let (from, (velocity, angular_velocity)) = match track.previous.get(&entity) {
-            None => (pose, (Vec3::ZERO, Vec3::ZERO)),
-            Some(last) if elapsed > 0.0 => (last.pose, velocities(last.pose, pose, elapsed)),
-            Some(last) => (last.pose, (last.velocity, last.angular_velocity)),
+        let (from, (velocity, angular_velocity)) = match (driven, track.previous.get(&entity)) {
+            (Some(d), _) if d.linear.is_finite() && d.angular.is_finite() => {
+                (pose, (d.linear, d.angular))
+            }
+            (_, None) => (pose, (Vec3::ZERO, Vec3::ZERO)),
+            (_, Some(last)) if elapsed > 0.0 => (last.pose, velocities(last.pose, pose, elapsed)),
+            (_, Some(last)) => (last.pose, (last.velocity, last.angular_velocity)),
         };
         track.previous.insert(
             entity,
@@ -345,6 +365,7 @@ pub(crate) fn gather_obstacles<V: PhysicsVector>(
             to: pose,
             velocity,
             angular_velocity,
+            driven: driven.is_some(),
             wants_reaction,
             impulse: Vec3::ZERO,
             angular_impulse: Vec3::ZERO,
@@ -382,13 +403,20 @@ pub(crate) fn apply_obstacles_system<V: PhysicsVector>(
     let per_substep = solver.integrator().passes().max(1);
     let substeps = solver.substeps().max(1);
     let substep = (clock.pass() / per_substep).min(substeps - 1);
-    // The end of this substep, as a fraction of the run.
-    let alpha = (k as f32 + (substep + 1) as f32 / substeps as f32) / steps.max(1) as f32;
+    // The start of this substep (where the masses are when their forces are taken), as a
+    // fraction of the run and in seconds from its start.
+    let alpha = (k as f32 + substep as f32 / substeps as f32) / steps.max(1) as f32;
+    let t = alpha * track.seconds;
     track.placed.clear();
     for s in &track.swept {
         let mut placed = s.placed.clone();
-        placed.position = s.from.0.lerp(s.to.0, alpha);
-        placed.rotation = s.from.1.slerp(s.to.1, alpha);
+        if s.driven {
+            placed.position = s.to.0 + s.velocity * t;
+            placed.rotation = Quat::from_scaled_axis(s.angular_velocity * t) * s.to.1;
+        } else {
+            placed.position = s.from.0.lerp(s.to.0, alpha);
+            placed.rotation = s.from.1.slerp(s.to.1, alpha);
+        }
         placed.velocity = s.velocity;
         placed.angular_velocity = s.angular_velocity;
         track.placed.push(placed);
@@ -429,6 +457,8 @@ pub(crate) fn write_reactions<V: PhysicsVector>(
         return;
     }
     let seconds = track.seconds;
+    // This step is counted when it ends: the run then ends at `steps() + 1`.
+    let at_step = clock.steps() + 1;
     for s in track.swept.iter_mut().filter(|s| s.wants_reaction) {
         if let Ok(mut r) = reactions.get_mut(s.entity) {
             let mean = if seconds > 0.0 { 1.0 / seconds } else { 0.0 };
@@ -439,6 +469,7 @@ pub(crate) fn write_reactions<V: PhysicsVector>(
                 angular_impulse: s.angular_impulse,
                 contacts: s.contacts,
                 seconds,
+                at_step,
             };
         }
         s.impulse = Vec3::ZERO;

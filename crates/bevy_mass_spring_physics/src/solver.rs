@@ -179,6 +179,26 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         })
     }
 
+    /// Moves a mass in the solver's tables now, within a run of steps (its `PMat` follows at
+    /// write-back): a fixed point driven by the game or by another engine's body, from a system
+    /// in [`MassSpringSubstepSchedule`](crate::MassSpringSubstepSchedule) before
+    /// [`Links`](crate::MassSpringSubstepSystems::Links), so that its links feel it where it is
+    /// and as fast as it goes. A mobile mass is moved too (its integrator goes on from there).
+    /// False for an entity the solver does not simulate, or a non-finite state.
+    pub fn drive(&mut self, entity: Entity, position: V, velocity: V) -> bool {
+        let Some(i) = self.index_of(entity) else {
+            return false;
+        };
+        if !(position.is_finite() && velocity.is_finite()) {
+            return false;
+        }
+        self.model.masses.state[i] = State {
+            position: position.to_dense(),
+            velocity: velocity.to_dense(),
+        };
+        true
+    }
+
     /// Force accumulated on a PMat entity so far in this step.
     pub fn force(&self, entity: Entity) -> Option<V> {
         Some(V::from_dense(
