@@ -20,6 +20,8 @@ for tool in xvfb-run python3; do
 done
 
 cargo build --examples --quiet
+# The examples of the `avian` feature.
+cargo build --example trampoline --features avian --quiet
 
 failed=0
 # shot FILE FRAMES EXAMPLE [ARGS...]: frames are fixed steps of 1/64 s of simulated time.
@@ -48,6 +50,7 @@ shot particles   256 particles
 shot fracture     40 fracture
 shot jelly        28 jelly
 shot drape       300 drape
+shot trampoline  200 trampoline
 shot stability    90 stability
 shot stability_fe 90 stability --two-fe
 shot integration 120 integration

@@ -20,6 +20,9 @@
 //! next step. The coupling is explicit: stable while a body's contact or rope frequency `ω`
 //! keeps `ω Δt < 2` at avian's step `Δt` (raise `Time<Fixed>`'s rate for stiff couplings).
 
+/// The avian3d this crate couples with (its prelude for the examples and games).
+pub use avian3d;
+
 pub mod attach;
 pub mod colliders;
 pub mod reactions;
