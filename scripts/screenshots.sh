@@ -21,7 +21,7 @@ done
 
 cargo build --examples --quiet
 # The examples of the `avian` feature.
-cargo build --example trampoline --features avian --quiet
+cargo build --example trampoline --example crane --features avian --quiet
 
 failed=0
 # shot FILE FRAMES EXAMPLE [ARGS...]: frames are fixed steps of 1/64 s of simulated time.
@@ -51,6 +51,7 @@ shot fracture     40 fracture
 shot jelly        28 jelly
 shot drape       300 drape
 shot trampoline  200 trampoline
+shot crane       200 crane
 shot stability    90 stability
 shot stability_fe 90 stability --two-fe
 shot integration 120 integration
