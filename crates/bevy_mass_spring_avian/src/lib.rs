@@ -14,17 +14,22 @@
 //!   of a body (its links feel the body move) and the force of its links goes back to the body
 //!   at that point.
 //!
+//! [`d2`] does the same in 2D with avian2d ([`MassSpringAvian2dPlugin`], [`AttachedToBody2d`]).
+//!
 //! Timing: avian steps in `FixedPostUpdate`, the mass-spring world in `FixedUpdate` at its own
 //! `Fe` (many steps per avian step). Each run of mass-spring steps sees the bodies as avian left
 //! them, moving at their velocities; the impulses of the run reach the bodies before avian's
 //! next step. The coupling is explicit: stable while a body's contact or rope frequency `ω`
 //! keeps `ω Δt < 2` at avian's step `Δt` (raise `Time<Fixed>`'s rate for stiff couplings).
 
+/// The avian2d of the 2D coupling ([`d2`]).
+pub use avian2d;
 /// The avian3d this crate couples with (its prelude for the examples and games).
 pub use avian3d;
 
 pub mod attach;
 pub mod colliders;
+pub mod d2;
 pub mod reactions;
 
 use avian3d::prelude::PhysicsSystems;
@@ -35,6 +40,7 @@ use bevy_mass_spring_physics::{
 
 pub use attach::AttachedToBody;
 pub use colliders::{FromCollider, shape_of};
+pub use d2::{AttachedToBody2d, FromCollider2d, MassSpringAvian2dPlugin, shape_of_2d};
 
 /// The contact law given to the obstacles made from colliders.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
@@ -80,8 +86,10 @@ pub struct MassSpringAvianPlugin {
 
 impl Plugin for MassSpringAvianPlugin {
     fn build(&self, app: &mut App) {
-        app.insert_resource(self.contact)
-            .init_resource::<reactions::AppliedReactions>()
+        if !app.world().contains_resource::<ColliderContact>() {
+            app.insert_resource(self.contact);
+        }
+        app.init_resource::<reactions::AppliedReactions>()
             .add_systems(
                 FixedUpdate,
                 (colliders::make_obstacles, colliders::follow_bodies)

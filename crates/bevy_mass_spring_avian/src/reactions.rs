@@ -15,6 +15,13 @@ use crate::colliders::FromCollider;
 #[derive(Resource, Default)]
 pub struct AppliedReactions(EntityHashMap<u64>);
 
+impl AppliedReactions {
+    /// Records that `entity`'s reaction of step `at_step` is applied; the step applied before.
+    pub(crate) fn record(&mut self, entity: Entity, at_step: u64) -> Option<u64> {
+        self.0.insert(entity, at_step)
+    }
+}
+
 /// Applies every collider's new reaction to its body.
 pub(crate) fn apply_reactions(
     time: Res<Time>,
@@ -31,7 +38,7 @@ pub(crate) fn apply_reactions(
         return;
     }
     for (entity, reaction, transform, of) in &colliders {
-        let last = applied.0.insert(entity, reaction.at_step);
+        let last = applied.record(entity, reaction.at_step);
         if last == Some(reaction.at_step) || reaction.at_step == 0 {
             continue;
         }
