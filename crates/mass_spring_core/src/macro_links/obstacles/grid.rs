@@ -31,6 +31,10 @@ pub struct ObstacleGrid {
     listed: Vec<u32>,
     /// Cell range of each bounded obstacle (scratch).
     ranges: Vec<Option<([usize; 3], [usize; 3])>>,
+    /// Size of each bounded obstacle, and the fill cursor of each cell (scratch: rebuilt at
+    /// every pass, allocated once).
+    sizes: Vec<f32>,
+    fill: Vec<u32>,
 }
 
 impl ObstacleGrid {
@@ -51,7 +55,8 @@ impl ObstacleGrid {
         // The grid's extent and cell size, from the bounded obstacles, in the model's
         // coordinates only (the others are one cell thick).
         let (mut lo, mut hi) = (Vec3::ZERO, Vec3::ZERO);
-        let mut sizes = Vec::new();
+        let mut sizes = core::mem::take(&mut self.sizes);
+        sizes.clear();
         for (a, b) in self.placed.iter().filter_map(|p| p.bounds) {
             for d in 0..dim {
                 lo[d] = if sizes.is_empty() {
@@ -69,6 +74,7 @@ impl ObstacleGrid {
         }
         if sizes.is_empty() {
             self.everywhere.extend(0..self.placed.len() as u32);
+            self.sizes = sizes;
             return;
         }
         let mid = sizes.len() / 2;
@@ -78,6 +84,7 @@ impl ObstacleGrid {
             .max(extent.max_element() / 1024.0)
             .max(f32::MIN_POSITIVE);
         let budget = CELLS_PER_OBSTACLE * sizes.len() + 64;
+        self.sizes = sizes;
         let dims = loop {
             let d = [0, 1, 2].map(|a| {
                 if a < dim {
@@ -119,7 +126,9 @@ impl ObstacleGrid {
             self.start[c + 1] += self.start[c];
         }
         self.listed.resize(self.start[cells] as usize, 0);
-        let mut fill: Vec<u32> = self.start[..cells].to_vec();
+        let mut fill = core::mem::take(&mut self.fill);
+        fill.clear();
+        fill.extend_from_slice(&self.start[..cells]);
         for (k, range) in self.ranges.iter().enumerate() {
             if let Some((c0, c1)) = *range {
                 for c in cells_between(dims, c0, c1) {
@@ -128,6 +137,7 @@ impl ObstacleGrid {
                 }
             }
         }
+        self.fill = fill;
     }
 
     /// The cell of a point (clamped to the grid).

@@ -124,6 +124,12 @@ pub(crate) struct Placed {
 }
 
 impl Placed {
+    /// Velocity of the obstacle's material at the world point `p`.
+    #[inline]
+    pub(crate) fn velocity_at(&self, p: Vec3) -> Vec3 {
+        self.velocity + self.angular_velocity.cross(p - self.position)
+    }
+
     /// The contact of a mass at `p` of radius `r`: the outward normal, the penetration and the
     /// nearest surface point, if it touches.
     #[inline]
@@ -221,13 +227,6 @@ pub fn apply_obstacles<V: Vector>(
                 }
             }
         }
-    }
-}
-
-impl Placed {
-    #[inline]
-    fn velocity_at(&self, p: Vec3) -> Vec3 {
-        self.velocity + self.angular_velocity.cross(p - self.position)
     }
 }
 
