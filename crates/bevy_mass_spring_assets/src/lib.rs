@@ -75,7 +75,7 @@ impl AssetLoader for SceneLoader {
 /// Put on an entity: the scene whose model it holds (as its children, placed by its
 /// `Transform`: the scene's obstacles move with it).
 #[derive(Component, Clone, Debug)]
-#[require(Transform, Visibility)]
+#[require(Transform)]
 pub struct MassSpringScene(pub Handle<SceneAsset>);
 
 /// Marks the entities a scene spawned.
