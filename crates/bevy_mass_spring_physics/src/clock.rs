@@ -263,6 +263,40 @@ impl MassSpringClock {
     }
 }
 
+/// The part of the clock's state that carries from one frame to the next (what a snapshot
+/// saves beside the settings; the rest is rebuilt by every run of steps).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ClockPhase {
+    pub(crate) pending_single_steps: u32,
+    pub(crate) owed_steps: f64,
+    pub(crate) steps: u64,
+    pub(crate) dropped_steps: u64,
+    pub(crate) behind: bool,
+    pub(crate) step_seconds: f64,
+}
+
+impl MassSpringClock {
+    pub(crate) fn phase(&self) -> ClockPhase {
+        ClockPhase {
+            pending_single_steps: self.pending_single_steps,
+            owed_steps: self.owed_steps,
+            steps: self.steps,
+            dropped_steps: self.dropped_steps,
+            behind: self.behind,
+            step_seconds: self.step_seconds,
+        }
+    }
+
+    pub(crate) fn set_phase(&mut self, p: ClockPhase) {
+        self.pending_single_steps = p.pending_single_steps;
+        self.owed_steps = p.owed_steps;
+        self.steps = p.steps;
+        self.dropped_steps = p.dropped_steps;
+        self.behind = p.behind;
+        self.step_seconds = p.step_seconds;
+    }
+}
+
 impl Default for MassSpringClock {
     fn default() -> Self {
         MassSpringClock::new(1000.0)

@@ -152,11 +152,23 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         pmats: &mut Query<PMatRow<V>>,
         errors: &mut MessageWriter<ModelError>,
     ) {
+        // The masses already simulated keep their order (and LeapFrog's half-step flag); new
+        // ones follow in query order. Archetype moves then never reorder the tables, so the
+        // force sums — and the bits — do not depend on them, and a restored snapshot
+        // (`snapshot.rs`) rebuilds the order it saved.
+        let old_fresh = core::mem::take(&mut self.model.masses.fresh);
+        let old_entities = core::mem::take(&mut self.mass_entities);
+        let previous = |entity: Entity, index: MassIndex| {
+            let i = index.0 as usize;
+            (old_entities.get(i) == Some(&entity)).then_some(i)
+        };
+        let mut rows: Vec<_> = pmats.iter_mut().collect();
+        rows.sort_by_key(|(entity, _, index, _)| previous(*entity, **index).unwrap_or(usize::MAX));
         self.model = Model::new();
-        self.mass_entities.clear();
         self.inert.clear();
         self.mass_index.clear();
-        for (entity, pmat, mut index, groups) in pmats.iter_mut() {
+        for (entity, pmat, mut index, groups) in rows {
+            let was = previous(entity, *index);
             let added = if valid_radius(pmat.radius) {
                 self.model.add_mass(
                     pmat.mass,
@@ -171,8 +183,10 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                     self.reported.remove(&entity);
                     self.inert.push(false);
                     let masses = &mut self.model.masses;
-                    // Only a PMat never simulated before gets LeapFrog's half-step start.
-                    masses.fresh[i as usize] = *index == MassIndex::NONE;
+                    // A PMat never simulated before gets LeapFrog's half-step start; one
+                    // simulated before keeps its flag (set while it has not stepped yet).
+                    masses.fresh[i as usize] =
+                        was.is_none_or(|j| old_fresh.get(j).copied().unwrap_or(true));
                     masses.radius[i as usize] = pmat.radius;
                     if let Some(groups) = groups {
                         masses.groups[i as usize] = groups.0;
@@ -223,11 +237,23 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// Every Link of this world becomes a row of the link table (its rest length written back
     /// when it had none); a link to a despawned PMat is despawned; an invalid one is reported.
     fn compile_links(&mut self, c: &mut ModelComponents<V>) {
-        self.link_entities.clear();
+        // As for masses: links already simulated keep their order, so each mass sums its
+        // links' forces in the same order after a rebuild.
+        let old_entities = core::mem::take(&mut self.link_entities);
         self.link_count = 0;
         let pmats = c.pmats.p1();
         let pmats = pmats.as_readonly();
-        for (entity, mut link, mut index) in c.links.p1().iter_mut() {
+        let mut links = c.links.p1();
+        let mut rows: Vec<_> = links.iter_mut().collect();
+        rows.sort_by_key(|(entity, _, index)| {
+            let l = index.0 as usize;
+            if old_entities.get(l) == Some(entity) {
+                l
+            } else {
+                usize::MAX
+            }
+        });
+        for (entity, mut link, mut index) in rows {
             self.link_count += 1;
             if is_foreign(&link, |e| pmats.contains(e), c.entities) {
                 // Both ends belong to another dimension's world: its solver owns the link.

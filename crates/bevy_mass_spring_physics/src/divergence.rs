@@ -7,11 +7,13 @@
 //! - *too stiff* — "diverges while oscillating: stiffness too high or `Fe` too low";
 //! - *non-finite* — a NaN or an infinity appeared (an invalid force from user code, say).
 //!
-//! The cause is read off the links of the fastest-growing masses: LeapFrog's single-oscillator
-//! limit is `Ka + 2 Za < 4`, so where `2 Za` outweighs `Ka` the damping is to blame.
+//! The cause is read off the model's highest mode, whose `(Ka, Za)` the stability predictor
+//! finds: the scheme's exact amplification analysis of that mode says how it grows
+//! ([`Growth`]) and what alone brings it back inside the stable region ([`Fix`]: lower the
+//! stiffness, lower the damping, or raise `Fe`, each by its factor).
 
 use bevy::prelude::*;
-pub use mass_spring_core::divergence::{DivergenceCause, GROWTH, RUNAWAY_STEPS};
+pub use mass_spring_core::divergence::{DivergenceCause, Fix, GROWTH, Growth, RUNAWAY_STEPS};
 
 /// What to do when a world diverges (a resource; pause by default).
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq, Reflect)]
@@ -37,6 +39,12 @@ pub struct SimulationDiverged {
     pub step: u64,
     /// The cause, in the course notes' terms.
     pub cause: DivergenceCause,
+    /// How the escaped mode grows (or a non-finite state).
+    pub growth: Growth,
+    /// What alone would make the model stable, from the scheme's amplification analysis of
+    /// its highest mode (all `None` when the predictor finds that mode stable: a nonlinear
+    /// law, a contact or a user force ran away, not a mode of the linearised model).
+    pub fix: Fix,
     /// The fastest-growing masses (at most five), fastest first.
     pub masses: Vec<Entity>,
     /// The links touching them.

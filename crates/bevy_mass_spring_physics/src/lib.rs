@@ -37,6 +37,7 @@ pub mod obstacles;
 pub mod plugin;
 pub mod pmat;
 pub mod schedule;
+pub mod snapshot;
 pub mod solver;
 mod stages;
 mod sync;
@@ -64,6 +65,7 @@ pub use schedule::{
     MassSpringSchedule, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
     StepSimulation, compile, run_steps,
 };
+pub use snapshot::{MassSpringSnapshot, SnapshotError, restore_snapshot, save_snapshot};
 pub use solver::MassSpringSolver;
 
 /// Everything a game needs to build and run a model.
@@ -72,11 +74,11 @@ pub mod prelude {
         Condition, Contacts, DivergenceCause, DivergencePolicy, Drag, ExternalForce, ForceFn,
         Gravity, Ground, Gust, Integrator, Link, LinkBroken, LinkIndex, MacroLinkGroups, MassIndex,
         MassSpringClock, MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d,
-        MassSpringPlugin3d, MassSpringSchedule, MassSpringSolver, MassSpringSubstepSchedule,
-        MassSpringSubstepSystems, MassSpringSystems, ModelError, ModelErrorKind, Obstacle,
-        ObstacleReaction, ObstacleVelocity, OnBreak, PMat, Param, PhysicsVector, Plane, Response,
-        Rupture, Shape, SimulationBehind, SimulationDiverged, StabilityWarning, StepMode,
-        StepSimulation, TriMesh, Wind, WindField, WindSurface,
+        MassSpringPlugin3d, MassSpringSchedule, MassSpringSnapshot, MassSpringSolver,
+        MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems, ModelError,
+        ModelErrorKind, Obstacle, ObstacleReaction, ObstacleVelocity, OnBreak, PMat, Param,
+        PhysicsVector, Plane, Response, Rupture, Shape, SimulationBehind, SimulationDiverged,
+        StabilityWarning, StepMode, StepSimulation, TriMesh, Wind, WindField, WindSurface,
     };
     pub use mass_spring_core::{BreakCause, StabilityReport, Vector};
 }

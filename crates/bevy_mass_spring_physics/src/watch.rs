@@ -3,7 +3,7 @@
 
 use bevy::prelude::*;
 use mass_spring_core::Vector;
-use mass_spring_core::divergence::classify;
+use mass_spring_core::divergence::{Fix, Growth, cause_of, classify, fix, growth};
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
@@ -26,11 +26,6 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
         return None;
     }
     let fastest = solver.fastest_masses(5);
-    let cause = if finite {
-        classify(&solver.model, &fastest, solver.h)
-    } else {
-        DivergenceCause::NonFinite
-    };
     let step = clock.steps();
     let masses: Vec<Entity> = fastest
         .iter()
@@ -43,10 +38,7 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
         })
         .filter_map(|l| solver.link_entity(l))
         .collect();
-    error!(
-        "mass-spring: diverged at step {step}: {} (masses {masses:?}); {policy:?}",
-        cause.advice()
-    );
+    error!("mass-spring: diverged at step {step} (masses {masses:?}); {policy:?}");
     match policy {
         DivergencePolicy::Pause => {
             clock.pause();
@@ -66,15 +58,67 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
         }
     }
     solver.watch.reset();
+    let (cause, growth, fix) = solver.diagnose(finite, &fastest);
     Some(SimulationDiverged {
         step,
         cause,
+        growth,
+        fix,
         masses,
         links,
     })
 }
 
 impl<V: PhysicsVector> MassSpringSolver<V> {
+    /// Cause, growth and fix of a divergence, from the highest mode of the model: linearised
+    /// at the current state when it is finite (after the policy restored the last good one),
+    /// else as the predictor last found it.
+    fn diagnose(&self, finite: bool, fastest: &[usize]) -> (DivergenceCause, Growth, Fix) {
+        let state_finite = self
+            .model
+            .masses
+            .state
+            .iter()
+            .all(|s| s.position.is_finite() && s.velocity.is_finite());
+        let report = if state_finite {
+            Some(self.predict_stability())
+        } else {
+            self.stability.clone()
+        };
+        let none = Fix {
+            stiffness: None,
+            damping: None,
+            sample_rate: None,
+        };
+        let (cause, growth, fix) = match report.filter(|r| !r.stable) {
+            Some(r) => {
+                let (ka, za) = (r.highest_mode_ka, r.highest_mode_za);
+                let i = self.integrator;
+                (cause_of(i, ka, za), growth(i, ka, za), fix(i, ka, za))
+            }
+            // The linearised model is stable: a nonlinearity ran away. The old rule of thumb
+            // on the fastest masses' links still names a cause.
+            None => {
+                let cause = classify(&self.model, fastest, self.h);
+                let growth = match cause {
+                    DivergenceCause::TooViscous => Growth::Monotone,
+                    _ => Growth::Oscillating,
+                };
+                (cause, growth, none)
+            }
+        };
+        if finite {
+            warn!("mass-spring: {}; fix: {fix:?}", cause.advice());
+            (cause, growth, fix)
+        } else {
+            warn!(
+                "mass-spring: {}; fix: {fix:?}",
+                DivergenceCause::NonFinite.advice()
+            );
+            (DivergenceCause::NonFinite, Growth::NonFinite, fix)
+        }
+    }
+
     /// Back to the state from before the runaway began, or, if the tables changed shape since,
     /// to the components at the next step.
     pub(crate) fn restore_good_state(&mut self) {

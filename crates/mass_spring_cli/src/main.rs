@@ -7,19 +7,22 @@
 //! ```text
 //! mass-spring run SCENE [--steps N | --seconds T] [--sample-rate HZ] [--integrator NAME]
 //!                       [--substeps N] [--threads N] [--record-every K] [--out FILE.csv]
-//!                       [--summary]
+//!                       [--summary] [--checkpoint PATH [--checkpoint-every N]] [--resume PATH]
 //! mass-spring check SCENE [--json]
 //! ```
 //!
 //! Exit status: 0 success; 1 `check` found the model unstable; 2 bad input (a malformed scene,
-//! a wrong option), with one message naming the file and where. No partial output file is left.
+//! a wrong option, a checkpoint that is corrupt or of another run), with one message naming the
+//! file and where. No partial output file is left, except the one a checkpoint can resume.
 
-use std::io::Write as _;
+mod checkpoint;
+mod run;
+
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
-use bevy_mass_spring_physics::{LinkBroken, ModelError, PhysicsVector, SimulationDiverged};
+use bevy_mass_spring_physics::snapshot::fnv1a;
+use bevy_mass_spring_physics::{ModelError, PhysicsVector};
 use clap::{Args, Parser, Subcommand};
 use glam::{Vec2, Vec3};
 use mass_spring_core::StabilityReport;
@@ -72,9 +75,21 @@ struct RunArgs {
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
     /// Prints a JSON summary on stdout: steps, masses, links, step_seconds, links_broken,
-    /// diverged, divergence, energy_start, energy_end.
+    /// diverged, divergence (step, cause, growth, fix: stiffness, damping and sample_rate
+    /// factors, each alone making the model stable), energy_start, energy_end.
     #[arg(long)]
     summary: bool,
+    /// Writes a checkpoint of the whole run to PATH (atomically: a kill at any instant leaves
+    /// the previous one whole); the CSV is then kept as FILE.csv.partial until the run ends.
+    #[arg(long, value_name = "PATH")]
+    checkpoint: Option<PathBuf>,
+    /// Clock steps between checkpoints [default: one simulated second].
+    #[arg(long, value_name = "N", requires = "checkpoint", value_parser = clap::value_parser!(u64).range(1..))]
+    checkpoint_every: Option<u64>,
+    /// Continues the run a checkpoint saved: given the same arguments plus --resume, the CSV and
+    /// the summary are those of the run that was never interrupted.
+    #[arg(long, value_name = "PATH")]
+    resume: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -88,9 +103,15 @@ struct CheckArgs {
 }
 
 fn load(path: &Path) -> Result<SceneFile, String> {
+    load_hashed(path).map(|(file, _)| file)
+}
+
+/// The scene file and a hash of its bytes (what a checkpoint is tied to).
+fn load_hashed(path: &Path) -> Result<(SceneFile, u64), String> {
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
-    mass_spring_scene::parse(&text, &name).map_err(|e| e.to_string())
+    let file = mass_spring_scene::parse(&text, &name).map_err(|e| e.to_string())?;
+    Ok((file, fnv1a(text.as_bytes())))
 }
 
 /// The scene spawned headless.
@@ -127,98 +148,6 @@ fn refused<V: PhysicsVector>(scene: &mut HeadlessScene<V>, name: &str) -> Result
     }
 }
 
-/// Writes the CSV rows of every mass at clock step `step`.
-fn record<V: PhysicsVector>(
-    out: &mut impl std::io::Write,
-    scene: &HeadlessScene<V>,
-    step: u64,
-) -> std::io::Result<()> {
-    let t = step as f64 / f64::from(scene.clock().sample_rate);
-    for (s, name) in scene.states().zip(&scene.spawned().names) {
-        let Some(s) = s else { continue };
-        let (x, v) = (s.position.to_vec3(), s.velocity.to_vec3());
-        writeln!(
-            out,
-            "{step},{t},{name},{},{},{},{},{},{}",
-            x.x, x.y, x.z, v.x, v.y, v.z
-        )?;
-    }
-    Ok(())
-}
-
-fn run_scene<V: PhysicsVector>(run: &RunArgs, file: &SceneFile, name: &str) -> Result<(), String> {
-    let mut scene = start::<V>(file, name, run.threads)?;
-    let steps = run.steps.unwrap_or_else(|| {
-        (run.seconds.unwrap_or(1.0) * f64::from(file.sample_rate)).round() as u64
-    });
-    // Written next to the target and renamed at the end: no partial output on failure.
-    let partial = run.out.as_ref().map(|p| p.with_extension("csv.partial"));
-    let mut csv = match &partial {
-        Some(p) => {
-            let f = std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?;
-            let mut w = std::io::BufWriter::new(f);
-            writeln!(w, "step,time,name,x,y,z,vx,vy,vz").map_err(|e| e.to_string())?;
-            Some(w)
-        }
-        None => None,
-    };
-    let bar = indicatif::ProgressBar::new(steps);
-    let energy_start = scene.energy();
-    let mut broken = 0;
-    let mut divergence = None;
-    let mut stepping = 0.0_f64;
-    let mut done = 0;
-    // In chunks that end where a row is due (or every 1024 steps, for the progress bar).
-    let chunk = if csv.is_some() {
-        run.record_every
-    } else {
-        1024
-    };
-    refused(&mut scene, name)?;
-    if let Some(w) = csv.as_mut() {
-        record(w, &scene, 0).map_err(|e| e.to_string())?;
-    }
-    while done < steps && divergence.is_none() {
-        let n = chunk.min(steps - done) as u32;
-        let t = Instant::now();
-        let ran = scene.run(n);
-        stepping += t.elapsed().as_secs_f64();
-        done += ran;
-        broken += scene.drain::<LinkBroken>().len();
-        divergence = scene.drain::<SimulationDiverged>().into_iter().next();
-        if let Some(w) = csv.as_mut()
-            && divergence.is_none()
-            && done % run.record_every == 0
-        {
-            record(w, &scene, done).map_err(|e| e.to_string())?;
-        }
-        bar.set_position(done);
-    }
-    bar.finish_and_clear();
-    if let (Some(mut w), Some(p), Some(out)) = (csv, &partial, &run.out) {
-        w.flush().map_err(|e| e.to_string())?;
-        drop(w);
-        std::fs::rename(p, out).map_err(|e| format!("{}: {e}", out.display()))?;
-    }
-    if run.summary {
-        let finite = |e: f64| if e.is_finite() { json!(e) } else { json!(null) };
-        let model = scene.solver().model();
-        let summary = json!({
-            "steps": done,
-            "masses": model.masses.len(),
-            "links": model.links.len(),
-            "step_seconds": stepping,
-            "links_broken": broken,
-            "diverged": divergence.is_some(),
-            "divergence": divergence.map(|d| json!({"step": d.step, "cause": d.cause.name()})),
-            "energy_start": finite(energy_start),
-            "energy_end": finite(scene.energy()),
-        });
-        println!("{summary}");
-    }
-    Ok(())
-}
-
 /// The scene file with the command line's overrides.
 fn overridden(mut file: SceneFile, run: &RunArgs) -> SceneFile {
     if let Some(fe) = run.sample_rate {
@@ -235,17 +164,21 @@ fn overridden(mut file: SceneFile, run: &RunArgs) -> SceneFile {
 
 fn cmd_run(run: RunArgs) -> Result<(), String> {
     let name = run.scene.display().to_string();
-    let file = overridden(load(&run.scene)?, &run);
+    let (file, hash) = load_hashed(&run.scene)?;
+    let file = overridden(file, &run);
     let result = match file.dimension {
-        1 => run_scene::<f32>(&run, &file, &name),
-        2 => run_scene::<Vec2>(&run, &file, &name),
-        3 => run_scene::<Vec3>(&run, &file, &name),
+        1 => run::run_scene::<f32>(&run, &file, &name, hash),
+        2 => run::run_scene::<Vec2>(&run, &file, &name, hash),
+        3 => run::run_scene::<Vec3>(&run, &file, &name, hash),
         d => Err(format!("{name}: dimension {d} (must be 1, 2 or 3)")),
     };
+    // A failed run leaves no partial CSV — unless a checkpoint can resume it.
+    let resumable = run.checkpoint.is_some() || run.resume.is_some();
     if result.is_err()
+        && !resumable
         && let Some(out) = &run.out
     {
-        let _ = std::fs::remove_file(out.with_extension("csv.partial"));
+        let _ = std::fs::remove_file(run::partial_of(out));
     }
     result
 }

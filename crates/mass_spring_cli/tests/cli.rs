@@ -71,8 +71,12 @@ fn run_writes_the_csv_and_the_summary() {
 
 /// A 2D sheet of 130 × 130 masses (past the parallel threshold), written as a scene.
 fn big_scene() -> PathBuf {
-    let path = tmp("sheet.ron");
-    let n = 130;
+    sheet(130, "sheet.ron")
+}
+
+/// A 2D sheet of `n` × `n` masses hanging from its top row, written as a scene.
+fn sheet(n: usize, file: &str) -> PathBuf {
+    let path = tmp(file);
     let mut s =
         String::from("(dimension: 2, sample_rate: 1000.0, gravity: (0.0, -9.81), masses: [\n");
     for j in 0..n {
@@ -344,4 +348,158 @@ fn the_command_runs_what_a_game_runs_to_the_bit() {
         .collect();
     assert_eq!(cli.len(), 5);
     assert_eq!(cli, game);
+}
+
+/// `mass-spring run` on the 60 × 60 sheet for 40,000 steps with a row every 1000 and a
+/// checkpoint every 2000, plus `extra` arguments.
+fn long_run(scene: &Path, out: &Path, checkpoint: &Path) -> Command {
+    let mut c = bin();
+    c.args(["run", scene.to_str().unwrap(), "--steps", "40000"])
+        .args([
+            "--record-every",
+            "1000",
+            "--checkpoint-every",
+            "2000",
+            "--summary",
+        ])
+        .arg("--out")
+        .arg(out)
+        .arg("--checkpoint")
+        .arg(checkpoint);
+    c
+}
+
+/// The summary without its wall-clock field.
+fn summary_of(stdout: &[u8]) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_slice(stdout).unwrap();
+    v.as_object_mut().unwrap().remove("step_seconds");
+    v
+}
+
+#[test]
+fn a_run_killed_part_way_and_resumed_writes_what_the_uninterrupted_run_writes() {
+    let scene = sheet(60, "sheet60.ron");
+    let (whole, whole_ck) = (tmp("whole.csv"), tmp("whole.ck"));
+    let o = long_run(&scene, &whole, &whole_ck).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let expected_summary = summary_of(&o.stdout);
+    let expected = std::fs::read(&whole).unwrap();
+
+    let (out, ck) = (tmp("killed.csv"), tmp("killed.ck"));
+    let mut child = long_run(&scene, &out, &ck)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Killed (SIGKILL) at some instant after the second checkpoint was written.
+    let started = std::time::Instant::now();
+    let stamp = || {
+        std::fs::metadata(&ck)
+            .ok()
+            .map(|m| (m.modified().unwrap(), m.len()))
+    };
+    let changed = |from| {
+        while stamp() == from {
+            assert!(started.elapsed().as_secs() < 120, "no checkpoint appeared");
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        stamp()
+    };
+    let first = changed(None);
+    changed(first);
+    std::thread::sleep(std::time::Duration::from_millis(37));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended before the kill"
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!out.exists(), "no finished CSV after the kill");
+    let partial = out.with_extension("csv.partial");
+    assert!(partial.exists());
+    assert!(std::fs::read(&partial).unwrap().len() < expected.len());
+
+    let o = long_run(&scene, &out, &ck)
+        .arg("--resume")
+        .arg(&ck)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!partial.exists());
+    let resumed = std::fs::read(&out).unwrap();
+    assert_eq!(resumed.len(), expected.len());
+    assert!(
+        resumed == expected,
+        "the resumed CSV differs from the uninterrupted one"
+    );
+    assert_eq!(summary_of(&o.stdout), expected_summary);
+
+    // Resuming the finished run again (from its last checkpoint) gives the same file.
+    let o = long_run(&scene, &out, &ck)
+        .arg("--resume")
+        .arg(&ck)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read(&out).unwrap() == expected);
+}
+
+#[test]
+fn a_corrupt_or_mismatched_checkpoint_exits_2_and_overwrites_nothing() {
+    let scene = rope();
+    let (out, ck) = (tmp("rope-ck.csv"), tmp("rope.ck"));
+    let args = |c: &mut Command| {
+        c.args(["run", scene.to_str().unwrap(), "--steps", "300"])
+            .args(["--checkpoint-every", "100", "--out"])
+            .arg(&out)
+            .arg("--checkpoint")
+            .arg(&ck);
+    };
+    let mut c = bin();
+    args(&mut c);
+    assert!(c.output().unwrap().status.success());
+    let csv = std::fs::read(&out).unwrap();
+    let good = std::fs::read(&ck).unwrap();
+    let fails = |ck_bytes: &[u8], extra: &[&str]| {
+        std::fs::write(&ck, ck_bytes).unwrap();
+        let mut c = bin();
+        args(&mut c);
+        let o = c.args(extra).arg("--resume").arg(&ck).output().unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        assert_eq!(std::fs::read(&out).unwrap(), csv, "the CSV is untouched");
+        assert_eq!(
+            std::fs::read(&ck).unwrap(),
+            ck_bytes,
+            "the checkpoint is untouched"
+        );
+        String::from_utf8(o.stderr).unwrap()
+    };
+    let err = fails(&good[..good.len() / 2], &[]);
+    assert!(
+        err.contains("rope.ck: corrupt checkpoint: checksum mismatch"),
+        "{err}"
+    );
+    let mut version = good.clone();
+    version[8] = 9;
+    let err = fails(&version, &[]);
+    assert!(err.contains("checkpoint format version 9"), "{err}");
+    let err = fails(b"hello", &[]);
+    assert!(err.contains("not a mass-spring checkpoint"), "{err}");
+    let err = fails(&good, &["--sample-rate", "2000"]);
+    assert!(err.contains("written with other arguments"), "{err}");
+    // Another scene: the 1D rope.
+    std::fs::write(&ck, &good).unwrap();
+    let other = scene.with_file_name("rope_1d.ron");
+    let o = bin()
+        .args(["run", other.to_str().unwrap(), "--steps", "300"])
+        .args(["--out"])
+        .arg(&out)
+        .arg("--resume")
+        .arg(&ck)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(err.contains("written for another scene"), "{err}");
+    assert_eq!(std::fs::read(&out).unwrap(), csv);
 }

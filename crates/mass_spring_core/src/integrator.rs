@@ -315,10 +315,21 @@ fn implicit_euler<V: Vector>(
             r[i] = V::ZERO;
         }
     }
-    let dot = |x: &[V], y: &[V]| -> f32 { x.iter().zip(y).map(|(a, b)| a.dot(*b)).sum() };
+    // Products and sums in f64: as the motion dies out the residuals reach 1e-20 and their
+    // squares would underflow f32, making `rr / pap` a division by a subnormal (a state at
+    // rest then jumped to 1e15 in one step).
+    let dot = |x: &[V], y: &[V]| -> f64 {
+        let mut sum = 0.0_f64;
+        for (a, b) in x.iter().zip(y) {
+            for k in 0..V::DIM {
+                sum += f64::from(a.coord(k)) * f64::from(b.coord(k));
+            }
+        }
+        sum
+    };
     p.clone_from(r);
     let mut rr = dot(r, r);
-    let stop = rr * tolerance * tolerance;
+    let stop = rr * f64::from(tolerance) * f64::from(tolerance);
     for _ in 0..max_iterations {
         if rr <= stop || rr == 0.0 {
             break;
@@ -328,13 +339,13 @@ fn implicit_euler<V: Vector>(
         if pap <= 0.0 || !pap.is_finite() {
             break;
         }
-        let alpha = rr / pap;
+        let alpha = (rr / pap) as f32;
         for i in 0..n {
             dv[i] += p[i] * alpha;
             r[i] -= ap[i] * alpha;
         }
         let rr_new = dot(r, r);
-        let beta = rr_new / rr;
+        let beta = (rr_new / rr) as f32;
         rr = rr_new;
         for i in 0..n {
             p[i] = r[i] + p[i] * beta;

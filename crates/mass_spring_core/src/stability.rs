@@ -39,6 +39,15 @@ pub struct StabilityReport {
 /// Spectral radius of one step of `integrator` on a single oscillator of `(ka, za)`, from the
 /// scheme's exact amplification matrix on `(x, h v)`.
 pub fn amplification(integrator: Integrator, ka: f32, za: f32) -> f64 {
+    let (re, im) = dominant_eigenvalue(integrator, ka, za);
+    re.hypot(im)
+}
+
+/// The eigenvalue of largest modulus of one step of `integrator` on a single oscillator of
+/// `(ka, za)`, as `(re, im)`: complex, the mode oscillates below the Nyquist frequency; real and
+/// negative, it flips sign every step; real and positive, it grows or decays without
+/// oscillating.
+pub fn dominant_eigenvalue(integrator: Integrator, ka: f32, za: f32) -> (f64, f64) {
     let (ka, za) = (f64::from(ka), f64::from(za));
     // One step of the scheme applied to the state (x, w = h v), in algorithmic units:
     // the acceleration term is h² a = -Ka x - Za w.
@@ -81,9 +90,10 @@ pub fn amplification(integrator: Integrator, ka: f32, za: f32) -> f64 {
     let disc = trace * trace / 4.0 - det;
     if disc >= 0.0 {
         let s = disc.sqrt();
-        (trace / 2.0 + s).abs().max((trace / 2.0 - s).abs())
+        let (r1, r2) = (trace / 2.0 + s, trace / 2.0 - s);
+        (if r1.abs() >= r2.abs() { r1 } else { r2 }, 0.0)
     } else {
-        det.abs().sqrt()
+        (trace / 2.0, (-disc).sqrt())
     }
 }
 
