@@ -207,6 +207,9 @@ struct World_<V: PhysicsVector> {
     fixed: Vec<(Entity, V)>,
     /// The divergence watch stopped the world and no step ran since.
     stopped: bool,
+    /// Links refused with a `ModelError` for their parameters: a rest length measured while
+    /// the ends were `1e19` apart overflows; such a link stays out until edited.
+    refused: Vec<Entity>,
 }
 
 impl<V: PhysicsVector> World_<V> {
@@ -222,6 +225,7 @@ impl<V: PhysicsVector> World_<V> {
             saved: None,
             fixed: Vec::new(),
             stopped: false,
+            refused: Vec::new(),
         };
         for m in &case.masses {
             w.spawn_mass(m);
@@ -422,12 +426,14 @@ fn next_step_hash<V: PhysicsVector>(app: &App, n: usize) -> u64 {
     let mut bytes = Vec::new();
     let alive = (0..solver.model().masses.len())
         .filter_map(|i| solver.mass_entity(i))
-        .filter_map(|e| Some((e, app.world().get::<PMat<V>>(e)?)));
-    for (e, p) in alive.take(n) {
+        .filter_map(|e| app.world().get::<PMat<V>>(e));
+    for p in alive.take(n) {
         // An invalid PMat is an inert placeholder at the origin in the tables.
-        let state = match solver.index_of(e) {
-            Some(_) => [p.position.to_dense(), p.velocity.to_dense()],
-            None => [V::Dense::ZERO; 2],
+        let valid = p.mass > 0.0 && p.position.is_finite() && p.velocity.is_finite();
+        let state = if valid {
+            [p.position.to_dense(), p.velocity.to_dense()]
+        } else {
+            [V::Dense::ZERO; 2]
         };
         for v in state {
             for i in 0..<V::Dense as Vector>::DIM {
@@ -487,6 +493,16 @@ fn check<V: PhysicsVector>(
     // Stopped by the watch: the tables keep the diverged state until the next step rebuilds
     // them from the components (which hold the last finite one).
     w.stopped = diverged || (w.stopped && !stepped);
+    let errors: Vec<ModelError> = {
+        let mut m = w.world().resource_mut::<Messages<ModelError>>();
+        m.drain().collect()
+    };
+    for e in errors {
+        if matches!(e.kind, ModelErrorKind::InvalidParameter(_)) {
+            w.refused.push(e.entity);
+        }
+    }
+    let refused = w.refused.clone();
     let stopped = w.stopped;
     let world = w.app.world_mut();
     // No component ever holds a NaN.
@@ -500,7 +516,11 @@ fn check<V: PhysicsVector>(
         }
     }
     let masses = world.query::<&PMat<V>>().iter(world).count();
-    let links: Vec<Link> = world.query::<&Link>().iter(world).copied().collect();
+    let links: Vec<(Entity, Link)> = world
+        .query::<(Entity, &Link)>()
+        .iter(world)
+        .map(|(e, l)| (e, *l))
+        .collect();
     let solver = world.resource::<MassSpringSolver<V>>();
     let finite = solver
         .model()
@@ -529,9 +549,9 @@ fn check<V: PhysicsVector>(
         .any(|s| s.position.length_squared() > 1e36);
     let expected_links = links
         .iter()
-        .filter(|l| {
+        .filter(|(e, l)| {
             let valid = |e: Entity| solver.index_of(e).is_some();
-            l.a != l.b && valid(l.a) && valid(l.b)
+            l.a != l.b && valid(l.a) && valid(l.b) && !refused.contains(e)
         })
         .count();
     if !huge {

@@ -30,6 +30,9 @@ pub(crate) struct TopologyExtras<'w, 's> {
     groups_removed: RemovedComponents<'w, 's, MacroLinkGroups>,
     pub(crate) surfaces: Query<'w, 's, Ref<'static, WindSurface>>,
     surfaces_removed: RemovedComponents<'w, 's, WindSurface>,
+    /// Links removed (or despawned) since the last sync: a spawn and a despawn in one frame
+    /// leave the count unchanged.
+    links_removed: RemovedComponents<'w, 's, Link>,
 }
 
 impl TopologyExtras<'_, '_> {
@@ -37,7 +40,8 @@ impl TopologyExtras<'_, '_> {
         let groups = !self.groups_changed.is_empty() || self.groups_removed.read().count() > 0;
         let surfaces = self.surfaces.iter().any(|s| s.is_changed())
             || self.surfaces_removed.read().count() > 0;
-        groups | surfaces
+        let links = self.links_removed.read().count() > 0;
+        groups | surfaces | links
     }
 }
 

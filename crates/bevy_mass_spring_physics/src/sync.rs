@@ -104,9 +104,15 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         let pmats = c.pmats.p1();
         let links = c.links.p1();
         let todo: Vec<(Entity, LinkIndex)> = if relaw {
-            // Links left out stay out until edited: they were reported.
+            // Every link in the tables, and the edited ones (a new link among them rebuilds
+            // the tables); links left out stay out until edited: they were reported.
             let all = links.iter().map(|(e, _, i)| (e, *i));
-            all.filter(|(_, i)| *i != LinkIndex::NONE).collect()
+            let indexed = all.filter(|(_, i)| *i != LinkIndex::NONE);
+            let new = edited
+                .iter()
+                .copied()
+                .filter(|(_, i)| *i == LinkIndex::NONE);
+            indexed.chain(new).collect()
         } else {
             edited
         };

@@ -503,3 +503,63 @@ fn a_corrupt_or_mismatched_checkpoint_exits_2_and_overwrites_nothing() {
     assert!(err.contains("written for another scene"), "{err}");
     assert_eq!(std::fs::read(&out).unwrap(), csv);
 }
+
+/// A 1D mass on a spring-damper to a fixed point, in physical units, displaced from rest by
+/// 1 mm (rest length 100 m: the mass never reaches its anchor, the law stays linear).
+fn oscillator_scene(file: &str, k: f32, z: f32) -> PathBuf {
+    let path = tmp(file);
+    let text = format!(
+        "(dimension: 1, sample_rate: 1000.0, masses: [(name: \"anchor\", fixed: true, position: (0.0)), \
+         (name: \"bob\", mass: 1.0, position: (100.001))], \
+         links: [(a: \"anchor\", b: \"bob\", stiffness: {k}, damping: {z}, rest_length: 100.0)])"
+    );
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn summary_of_run(scene: &Path, extra: &[&str]) -> serde_json::Value {
+    let o = bin()
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--steps",
+            "3000",
+            "--summary",
+        ])
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn a_diverging_scene_gets_a_fix_and_each_factor_alone_makes_it_stable() {
+    // LeapFrog at Ka = h²k/m = 3.2, Za = hz/m = 0.6: Ka + 2 Za = 4.4 > 4, a real root of
+    // −1.54 (energy ×2.4 a step: the watch's runaway).
+    let (k, z) = (3.2e6_f32, 600.0_f32);
+    let s = summary_of_run(&oscillator_scene("unstable.ron", k, z), &[]);
+    assert_eq!(s["diverged"], true, "{s}");
+    let d = &s["divergence"];
+    assert_eq!(d["growth"], "oscillating", "{d}");
+    assert!(d["step"].as_u64().unwrap() < 30, "{d}");
+    let factor = |name: &str| d["fix"][name].as_f64().unwrap() as f32;
+    // The exact boundaries (Ka < 2.8; Za < 0.4; 3.2/c² + 1.2/c < 4), 10 % inside.
+    assert!((factor("stiffness") - 0.9 * 2.8 / 3.2).abs() < 1e-3, "{d}");
+    assert!((factor("damping") - 0.9 * 0.4 / 0.6).abs() < 1e-3, "{d}");
+    let c = (1.2 + (1.44f32 + 51.2).sqrt()) / 8.0;
+    assert!((factor("sample_rate") - 1.1 * c).abs() < 2e-3, "{d}");
+    for (file, k, z) in [
+        ("stiffer.ron", k * factor("stiffness"), z),
+        ("less_damped.ron", k, z * factor("damping")),
+    ] {
+        let s = summary_of_run(&oscillator_scene(file, k, z), &[]);
+        assert_eq!(s["diverged"], false, "{file}: {s}");
+    }
+    let fe = format!("{}", 1000.0 * factor("sample_rate"));
+    let s = summary_of_run(
+        &oscillator_scene("faster.ron", k, z),
+        &["--sample-rate", &fe],
+    );
+    assert_eq!(s["diverged"], false, "Fe = {fe}: {s}");
+}

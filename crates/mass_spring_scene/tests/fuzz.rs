@@ -120,20 +120,12 @@ fn located(e: &SceneError, file: &str) -> Result<(), TestCaseError> {
     prop_assert_eq!(&e.file, file);
     let text = e.to_string();
     prop_assert!(text.starts_with(file), "{}", text);
+    // A syntax error has a line and column; a wrong value names its field (`gravity: …`,
+    // `sample_rate = …`), mass, link or obstacle.
     let names_where = e.position.is_some()
-        || [
-            "=",
-            "\"",
-            "#",
-            "dimension",
-            "mass",
-            "link",
-            "obstacle",
-            "missing",
-            "unknown",
-        ]
-        .iter()
-        .any(|w| e.message.contains(w));
+        || ["=", ":", "\"", "#", "dimension", "mass", "link", "obstacle"]
+            .iter()
+            .any(|w| e.message.contains(w));
     prop_assert!(names_where, "not located: {}", text);
     prop_assert!(!e.message.is_empty());
     Ok(())

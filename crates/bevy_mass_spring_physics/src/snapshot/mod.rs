@@ -255,12 +255,13 @@ impl<V: PhysicsVector> MassSpringSnapshot<V> {
         let mut saved = EntityHashSet::default();
         for (l, &entity) in solver.link_entities.iter().enumerate() {
             let active = solver.model.links.active[l];
-            // Only links whose two ends are saved masses of the tables keep their place.
+            // Only links whose two ends are valid saved masses of the tables keep their place
+            // (an end edited into an invalid PMat drops them at the next rebuild).
             let in_tables = link_rows.get(&entity).is_some_and(|(_, link, _)| {
                 [link.a, link.b].iter().all(|e| {
-                    record_of
-                        .get(e)
-                        .is_some_and(|&r| (r as usize) < masses_in_tables)
+                    record_of.get(e).is_some_and(|&r| {
+                        (r as usize) < masses_in_tables && valid_pmat(&masses[r as usize].pmat)
+                    })
                 })
             });
             if in_tables && let Some(r) = link_record(entity, active) {
@@ -585,6 +586,14 @@ impl<V: PhysicsVector> MassSpringSnapshot<V> {
         let bytes = std::fs::read(path).map_err(|e| SnapshotError::Io(path.to_path_buf(), e))?;
         Self::from_bytes(&bytes)
     }
+}
+
+/// A PMat the solver simulates (not an inert placeholder).
+fn valid_pmat<V: PhysicsVector>(p: &PMat<V>) -> bool {
+    mass_spring_core::validate_mass(p.mass).is_ok()
+        && p.position.is_finite()
+        && p.velocity.is_finite()
+        && crate::compile::valid_radius(p.radius)
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename, so that a reader (or a
