@@ -58,8 +58,8 @@ enum Edit {
     DespawnMass(usize),
     SpawnLink(LinkSpec),
     DespawnLink(usize),
-    EditStiffness(usize, Param),
-    EditMass(usize, f32),
+    SetStiffness(usize, Param),
+    SetMass(usize, f32),
     PushMass(usize, [f32; 3]),
     ToggleGravity,
     ToggleDrag,
@@ -145,9 +145,9 @@ fn edit() -> impl Strategy<Value = Edit> {
         1 => (0usize..16).prop_map(Edit::DespawnMass),
         1 => link_spec().prop_map(Edit::SpawnLink),
         1 => (0usize..24).prop_map(Edit::DespawnLink),
-        1 => ((0usize..24), param()).prop_map(|(l, p)| Edit::EditStiffness(l, p)),
+        1 => ((0usize..24), param()).prop_map(|(l, p)| Edit::SetStiffness(l, p)),
         1 => ((0usize..16), prop_oneof![(-6.0f32..6.0).prop_map(|e| 10f32.powf(e)), Just(0.0), Just(f32::NAN), Just(f32::INFINITY)])
-            .prop_map(|(i, m)| Edit::EditMass(i, m)),
+            .prop_map(|(i, m)| Edit::SetMass(i, m)),
         1 => ((0usize..16), prop::array::uniform3(-2.0f32..2.0)).prop_map(|(i, v)| Edit::PushMass(i, v)),
         1 => Just(Edit::ToggleGravity),
         1 => Just(Edit::ToggleDrag),
@@ -197,7 +197,7 @@ fn vector<V: PhysicsVector>(c: [f32; 3]) -> V {
 
 /// The App under test, the entities it spawned (despawned ones stay listed), and what the
 /// edits make of the model.
-struct World_<V: PhysicsVector> {
+struct Subject<V: PhysicsVector> {
     app: App,
     masses: Vec<Entity>,
     links: Vec<Entity>,
@@ -212,13 +212,13 @@ struct World_<V: PhysicsVector> {
     refused: Vec<Entity>,
 }
 
-impl<V: PhysicsVector> World_<V> {
+impl<V: PhysicsVector> Subject<V> {
     fn new(case: &Case, threads: usize) -> Self {
         let mut app = headless_app::<V>(1000.0, threads);
         app.world_mut()
             .resource_mut::<MassSpringSolver<V>>()
             .set_integrator(integrator(case.integrator));
-        let mut w = World_ {
+        let mut w = Subject {
             app,
             masses: Vec::new(),
             links: Vec::new(),
@@ -321,7 +321,7 @@ impl<V: PhysicsVector> World_<V> {
                     self.world().despawn(e);
                 }
             }
-            Edit::EditStiffness(l, p) => {
+            Edit::SetStiffness(l, p) => {
                 if let Some(&e) = self.links.get(l % nl)
                     && let Some(mut link) = self.world().get_mut::<Link>(e)
                     && link.stiffness.is_some()
@@ -329,7 +329,7 @@ impl<V: PhysicsVector> World_<V> {
                     link.stiffness = Some(*p);
                 }
             }
-            Edit::EditMass(i, m) => {
+            Edit::SetMass(i, m) => {
                 let e = self.masses[i % nm];
                 if let Some(mut p) = self.world().get_mut::<PMat<V>>(e)
                     && p.mass.is_finite()
@@ -482,7 +482,7 @@ fn no_external_action<V: PhysicsVector>(app: &mut App) -> bool {
 /// Checks the invariants after an edit; `before` is the momentum after the previous step when
 /// nothing but steps happened since.
 fn check<V: PhysicsVector>(
-    w: &mut World_<V>,
+    w: &mut Subject<V>,
     stepped: bool,
     before: Option<(Vec3, f32)>,
 ) -> Result<(), TestCaseError> {
@@ -577,10 +577,10 @@ fn check<V: PhysicsVector>(
 }
 
 fn run_case<V: PhysicsVector>(case: &Case) -> Result<(), TestCaseError> {
-    let mut one = World_::<V>::new(case, 1);
-    let mut two = World_::<V>::new(case, 2);
+    let mut one = Subject::<V>::new(case, 1);
+    let mut two = Subject::<V>::new(case, 2);
     let mut before = None;
-    let clock_steps = |w: &World_<V>| w.app.world().resource::<MassSpringClock>().steps();
+    let clock_steps = |w: &Subject<V>| w.app.world().resource::<MassSpringClock>().steps();
     for edit in &case.edits {
         let start = clock_steps(&one);
         one.apply(edit);
