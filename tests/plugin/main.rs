@@ -12,6 +12,7 @@ mod divergence;
 mod empty_and_free;
 mod gravity;
 mod integrators;
+mod long_run;
 mod macro_links;
 mod momentum;
 mod obstacles;

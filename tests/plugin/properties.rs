@@ -12,7 +12,7 @@
 //! - 1 and 2 threads give the same bits; a restore gives back the bits that were saved.
 //!
 //! `MASS_SPRING_PROPERTY_CASES` sets the number of cases per dimension (default 700: ≥ 2,000 in
-//! the normal `cargo test` run); see `docs/testing.md` for the longer run.
+//! the normal `cargo test` run); see `docs/reliability.md` for the longer run.
 
 use bevy::ecs::message::Messages;
 use bevy::prelude::*;

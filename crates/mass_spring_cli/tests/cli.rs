@@ -563,3 +563,49 @@ fn a_diverging_scene_gets_a_fix_and_each_factor_alone_makes_it_stable() {
     );
     assert_eq!(s["diverged"], false, "Fe = {fe}: {s}");
 }
+
+/// Resident memory of a running process, in kB (`VmRSS` of `/proc/PID/status`).
+fn resident_kb(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+#[test]
+fn a_million_step_run_keeps_its_resident_memory_flat() {
+    // The 1D rope for 1e6 steps, a row every 1e5: memory is measured, not assumed.
+    let out = tmp("long.csv");
+    let mut child = bin()
+        .args([
+            "run",
+            rope().with_file_name("rope_1d.ron").to_str().unwrap(),
+        ])
+        .args(["--steps", "1000000", "--record-every", "100000", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut samples = Vec::new();
+    while child.try_wait().unwrap().is_none() {
+        if let Some(kb) = resident_kb(child.id()) {
+            samples.push(kb);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(child.wait().unwrap().success());
+    assert!(
+        samples.len() >= 10,
+        "the run was too short to sample: {samples:?}"
+    );
+    // After the first tenth (the App built, the tables compiled), it does not grow.
+    let settled = samples[samples.len() / 10];
+    let peak = *samples.iter().max().unwrap();
+    eprintln!(
+        "resident memory: settled {settled} kB, peak {peak} kB over {} samples",
+        samples.len()
+    );
+    assert!(peak <= settled + 512, "grew from {settled} kB to {peak} kB");
+    let rows = std::fs::read_to_string(&out).unwrap().lines().count();
+    assert_eq!(rows, 1 + 9 * 11);
+}

@@ -3,7 +3,7 @@
 //! file and where (a line and column, or the field, mass, link or obstacle at fault).
 //!
 //! `MASS_SPRING_FUZZ_CASES` sets the number of inputs per test (default 150 each, a few hundred
-//! in the normal `cargo test`); `docs/testing.md` gives the 10,000-input run.
+//! in the normal `cargo test`); `docs/reliability.md` gives the 10,000-input run.
 
 use bevy_mass_spring_physics::{PhysicsVector, SimulationDiverged};
 use glam::{Vec2, Vec3};
