@@ -4,6 +4,7 @@
 
 mod common;
 
+mod bad_input;
 mod chain;
 mod clock;
 mod conditional;

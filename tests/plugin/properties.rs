@@ -555,7 +555,13 @@ fn check<V: PhysicsVector>(
         })
         .count();
     if !huge {
-        prop_assert_eq!(solver.simulated_links(), expected_links);
+        // A refused link may come in at a later rebuild (its rest length measured again):
+        // refused links are left out of both counts.
+        let simulated = (0..solver.simulated_links())
+            .filter_map(|l| solver.link_entity(l))
+            .filter(|e| !refused.contains(e))
+            .count();
+        prop_assert_eq!(simulated, expected_links);
     }
     // Fixed points stay where they were put.
     for (e, x) in &w.fixed {

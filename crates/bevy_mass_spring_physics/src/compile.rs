@@ -10,7 +10,7 @@ use mass_spring_core::{Activity, BreakThresholds, LinkLaw, Model, Vector};
 
 use crate::dimension::PhysicsVector;
 use crate::errors::{ModelError, ModelErrorKind};
-use crate::link::{Link, LinkIndex};
+use crate::link::{Link, LinkIndex, Param};
 use crate::macro_links::WindSurface;
 use crate::pmat::{MacroLinkGroups, MassIndex, PMat};
 use crate::solver::MassSpringSolver;
@@ -125,6 +125,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         });
         // Two fixed ends: nothing moves, any finite reference mass will do.
         let m = reference_mass(masses.mass[a as usize], masses.mass[b as usize]).unwrap_or(1.0);
+        check_parameters(link, rest_length)?;
         let law = link
             .law(m, self.h, rest_length)
             .ok_or(ModelErrorKind::NoLaw)?;
@@ -304,6 +305,39 @@ pub(crate) fn is_foreign(
     [link.a, link.b]
         .iter()
         .all(|&e| !is_pmat(e) && entities.contains_spawned(e))
+}
+
+/// The link's own values, each checked by name with what to change: stiffness, damping and
+/// rest length finite and non-negative, a rupture's break distance above the rest length.
+fn check_parameters(link: &Link, rest_length: f32) -> Result<(), ModelErrorKind> {
+    let bad = |what: String| Err(ModelErrorKind::InvalidParameter(what));
+    for (name, param) in [("stiffness", link.stiffness), ("damping", link.damping)] {
+        let value = match param {
+            Some(Param::Physical(v) | Param::Algorithmic(v)) => v,
+            Some(Param::Frequency(v) | Param::DampingRatio(v)) => v,
+            None => continue,
+        };
+        if !(value.is_finite() && value >= 0.0) {
+            return bad(format!(
+                "{name} {param:?} is invalid: it must be finite and >= 0 (use no {name} for none)",
+                param = param.expect("set")
+            ));
+        }
+    }
+    if !(rest_length.is_finite() && rest_length >= 0.0) {
+        return bad(format!(
+            "rest length {rest_length} is invalid: it must be finite and >= 0"
+        ));
+    }
+    if let Some(d) = link.rupture.and_then(|r| r.break_distance)
+        && d.partial_cmp(&rest_length) != Some(core::cmp::Ordering::Greater)
+    {
+        return bad(format!(
+            "break distance {d} is not above the rest length {rest_length}: the link would break at \
+             its first step (raise the break distance or lower the rest length)"
+        ));
+    }
+    Ok(())
 }
 
 pub(crate) fn valid_radius(radius: f32) -> bool {
