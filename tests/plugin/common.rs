@@ -140,3 +140,21 @@ pub fn collect_messages<M: Message + Clone>(app: &mut App) {
 pub fn collected<M: Message + Clone>(app: &App) -> Vec<M> {
     app.world().resource::<Collected<M>>().0.clone()
 }
+
+/// Appends the bits of `v`'s coordinates (little-endian): hashes of exact states.
+pub fn push_bits<D: bevy_mass_spring::mass_spring_core::Vector>(bytes: &mut Vec<u8>, v: D) {
+    for i in 0..D::DIM {
+        bytes.extend_from_slice(&v.coord(i).to_bits().to_le_bytes());
+    }
+}
+
+/// The bits of the solver's first `n` dense states (position, then velocity), in dense order.
+pub fn dense_state_bytes<V: PhysicsVector>(app: &App, n: usize) -> Vec<u8> {
+    let solver = app.world().resource::<MassSpringSolver<V>>();
+    let mut bytes = Vec::new();
+    for s in solver.model().masses.state.iter().take(n) {
+        push_bits(&mut bytes, s.position);
+        push_bits(&mut bytes, s.velocity);
+    }
+    bytes
+}

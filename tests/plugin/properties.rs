@@ -23,7 +23,7 @@ use bevy_mass_spring::snapshot::fnv1a;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 
-use crate::common::headless_app;
+use crate::common::{dense_state_bytes, headless_app, push_bits};
 
 /// One PMat of a random model.
 #[derive(Clone, Debug)]
@@ -181,14 +181,7 @@ fn case() -> impl Strategy<Value = Case> {
 }
 
 fn integrator(i: u8) -> Integrator {
-    [
-        Integrator::LeapFrog,
-        Integrator::SymplecticEuler,
-        Integrator::ExplicitEuler,
-        Integrator::VelocityVerlet,
-        Integrator::Rk4,
-        Integrator::IMPLICIT_EULER,
-    ][i as usize % 6]
+    Integrator::ALL[i as usize % Integrator::ALL.len()]
 }
 
 fn vector<V: PhysicsVector>(c: [f32; 3]) -> V {
@@ -407,16 +400,7 @@ fn dense_hash<V: PhysicsVector>(app: &App) -> u64 {
 
 /// [`dense_hash`] of the first `n` masses.
 fn dense_hash_of<V: PhysicsVector>(app: &App, n: usize) -> u64 {
-    let solver = app.world().resource::<MassSpringSolver<V>>();
-    let mut bytes = Vec::new();
-    for s in solver.model().masses.state.iter().take(n) {
-        for v in [s.position, s.velocity] {
-            for i in 0..<V::Dense as Vector>::DIM {
-                bytes.extend_from_slice(&v.coord(i).to_bits().to_le_bytes());
-            }
-        }
-    }
-    fnv1a(&bytes)
+    fnv1a(&dense_state_bytes::<V>(app, n))
 }
 
 /// The hash [`dense_hash_of`] the tables will have at the next step's start: the components
@@ -436,9 +420,7 @@ fn next_step_hash<V: PhysicsVector>(app: &App, n: usize) -> u64 {
             [V::Dense::ZERO; 2]
         };
         for v in state {
-            for i in 0..<V::Dense as Vector>::DIM {
-                bytes.extend_from_slice(&v.coord(i).to_bits().to_le_bytes());
-            }
+            push_bits(&mut bytes, v);
         }
     }
     fnv1a(&bytes)

@@ -14,15 +14,6 @@ const FE: f32 = 1000.0;
 const SCENE: u32 = 1;
 const PAIRS: u32 = 2;
 
-const INTEGRATORS: [Integrator; 6] = [
-    Integrator::LeapFrog,
-    Integrator::SymplecticEuler,
-    Integrator::ExplicitEuler,
-    Integrator::VelocityVerlet,
-    Integrator::Rk4,
-    Integrator::IMPLICIT_EULER,
-];
-
 /// A point off the xy plane in 3D (so that every coordinate moves).
 fn at<V: PhysicsVector>(x: f32, y: f32) -> V {
     V::from_dense(V::Dense::from_vec3(Vec3::new(x, y, 0.25 * x)))
@@ -107,16 +98,8 @@ fn scene<V: PhysicsVector>(integrator: Integrator, threads: usize, named: bool) 
 
 /// FNV-1a over the solver's dense state (in dense order), link activity and broken flags.
 fn dense_hash<V: PhysicsVector>(app: &App) -> u64 {
-    let solver = app.world().resource::<MassSpringSolver<V>>();
-    let model = solver.model();
-    let mut bytes = Vec::new();
-    for s in &model.masses.state {
-        for v in [s.position, s.velocity] {
-            for i in 0..<V::Dense as Vector>::DIM {
-                bytes.extend_from_slice(&v.coord(i).to_bits().to_le_bytes());
-            }
-        }
-    }
+    let mut bytes = dense_state_bytes::<V>(app, usize::MAX);
+    let model = app.world().resource::<MassSpringSolver<V>>().model();
     for (l, active) in model.links.active.iter().enumerate() {
         bytes.push(*active as u8);
         bytes.push(matches!(
@@ -135,7 +118,7 @@ fn broken_steps(app: &App) -> Vec<u64> {
 }
 
 fn continues_bit_for_bit<V: PhysicsVector>() {
-    for integrator in INTEGRATORS {
+    for integrator in Integrator::ALL {
         let mut reference = scene::<V>(integrator, 1, true);
         run_until(&mut reference, 300);
         let saved_at = steps(&reference);

@@ -85,11 +85,6 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         } else {
             self.stability.clone()
         };
-        let none = Fix {
-            stiffness: None,
-            damping: None,
-            sample_rate: None,
-        };
         let (cause, growth, fix) = match report.filter(|r| !r.stable) {
             Some(r) => {
                 let (ka, za) = (r.highest_mode_ka, r.highest_mode_za);
@@ -104,7 +99,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                     DivergenceCause::TooViscous => Growth::Monotone,
                     _ => Growth::Oscillating,
                 };
-                (cause, growth, none)
+                (cause, growth, Fix::NONE)
             }
         };
         if finite {

@@ -419,12 +419,16 @@ fn a_run_killed_part_way_and_resumed_writes_what_the_uninterrupted_run_writes() 
     assert!(partial.exists());
     assert!(std::fs::read(&partial).unwrap().len() < expected.len());
 
-    let o = long_run(&scene, &out, &ck)
-        .arg("--resume")
-        .arg(&ck)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let resume = || {
+        let o = long_run(&scene, &out, &ck)
+            .arg("--resume")
+            .arg(&ck)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        o
+    };
+    let o = resume();
     assert!(!partial.exists());
     let resumed = std::fs::read(&out).unwrap();
     assert_eq!(resumed.len(), expected.len());
@@ -435,12 +439,7 @@ fn a_run_killed_part_way_and_resumed_writes_what_the_uninterrupted_run_writes() 
     assert_eq!(summary_of(&o.stdout), expected_summary);
 
     // Resuming the finished run again (from its last checkpoint) gives the same file.
-    let o = long_run(&scene, &out, &ck)
-        .arg("--resume")
-        .arg(&ck)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    resume();
     assert!(std::fs::read(&out).unwrap() == expected);
 }
 

@@ -128,6 +128,15 @@ pub struct Fix {
     pub sample_rate: Option<f32>,
 }
 
+impl Fix {
+    /// No change alone helps (or none is known).
+    pub const NONE: Fix = Fix {
+        stiffness: None,
+        damping: None,
+        sample_rate: None,
+    };
+}
+
 /// The fix's margin: 10 % further than the stability boundary in the factor itself.
 pub const FIX_MARGIN: f32 = 0.1;
 

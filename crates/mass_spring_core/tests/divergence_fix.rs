@@ -7,14 +7,6 @@ use mass_spring_core::divergence::{DivergenceCause, Growth, cause_of, fix, growt
 use mass_spring_core::stability::oscillator_stable;
 use mass_spring_core::{Integrator, LinkLaw, Model, Parallelism, predict};
 
-const INTEGRATORS: [Integrator; 6] = [
-    Integrator::LeapFrog,
-    Integrator::SymplecticEuler,
-    Integrator::ExplicitEuler,
-    Integrator::VelocityVerlet,
-    Integrator::Rk4,
-    Integrator::IMPLICIT_EULER,
-];
 const H: f32 = 1e-3;
 
 /// A chain of `n` unit masses from a fixed point, each link of `(ka, za)` scaled by `s` and
@@ -60,7 +52,7 @@ fn each_fix_alone_makes_every_unstable_oscillator_stable() {
     let kas = [0.05, 0.3, 1.0, 2.0, 3.0, 3.9, 4.5, 6.0, 10.0, 40.0];
     let zas = [0.0, 0.02, 0.2, 0.6, 1.0, 1.5, 2.2, 3.0, 6.0];
     let mut checked = 0;
-    for integrator in INTEGRATORS {
+    for integrator in Integrator::ALL {
         for &ka in &kas {
             for &za in &zas {
                 if oscillator_stable(integrator, ka, za) {
@@ -179,7 +171,7 @@ fn the_fix_of_the_highest_mode_makes_a_whole_chain_stable() {
         .map(|i| (0.4 + 0.25 * i as f32, 0.05 + 0.04 * (i % 3) as f32))
         .collect();
     let proportional: Vec<(f32, f32)> = mixed.iter().map(|&(ka, _)| (ka, 0.3 * ka)).collect();
-    for integrator in INTEGRATORS {
+    for integrator in Integrator::ALL {
         let links = if integrator == Integrator::ExplicitEuler {
             &proportional
         } else {
