@@ -21,7 +21,7 @@ use bevy_mass_spring::prelude::*;
 use bevy_mass_spring::run_steps;
 use bevy_mass_spring::snapshot::fnv1a;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestRunner};
+use proptest::test_runner::{Config, TestRng, TestRunner};
 
 use crate::common::{dense_state_bytes, headless_app, push_bits};
 
@@ -609,7 +609,10 @@ fn run_property<V: PhysicsVector>() {
         failure_persistence: None,
         ..Config::default()
     };
-    let mut runner = TestRunner::new(config);
+    // The same cases on every run (CI must not find a new case by chance); more cases explore
+    // further.
+    let rng = TestRng::deterministic_rng(config.rng_algorithm);
+    let mut runner = TestRunner::new_with_rng(config, rng);
     if let Err(e) = runner.run(&case(), |c| run_case::<V>(&c)) {
         panic!("{e}");
     }
@@ -628,4 +631,44 @@ fn random_2d_models_and_edits_keep_every_invariant() {
 #[test]
 fn random_3d_models_and_edits_keep_every_invariant() {
     run_property::<Vec3>();
+}
+
+/// A shrunk failure kept as a regression test: a link first left out because an end was
+/// edited invalid, then restored with its end valid again, is refused for its own break
+/// distance (below its rest length) — and that new reason is reported, not swallowed as
+/// "already reported".
+#[test]
+fn regression_a_restored_end_reveals_its_links_own_bad_parameter() {
+    let at = |x: f32, coincident| MassSpec {
+        fixed: false,
+        mass: 1.0,
+        position: [x, 0.0, 0.0],
+        coincident,
+        velocity: [0.0; 3],
+        radius: 0.0,
+    };
+    let mut masses = vec![at(0.0, false); 8];
+    masses[2] = at(0.7185669, false);
+    masses[6] = at(-0.7755656, false);
+    masses[7] = at(0.0, true);
+    let case = Case {
+        masses,
+        links: vec![LinkSpec {
+            a: 10,
+            b: 7,
+            kind: 0,
+            stiffness: Param::Physical(1.0),
+            damping: Param::Physical(1.0),
+            condition: 0,
+            rupture: Some(0.01),
+        }],
+        integrator: 0,
+        edits: vec![
+            Edit::Save,
+            Edit::SetMass(7, 0.0),
+            Edit::Steps(1),
+            Edit::Restore,
+        ],
+    };
+    run_case::<f32>(&case).unwrap();
 }

@@ -87,7 +87,10 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         entity: Entity,
         kind: ModelErrorKind,
     ) {
-        if self.reported.insert(entity) {
+        // Once per error: again only when what is wrong changes (a fixed mass, say, that
+        // reveals its link's own bad parameter).
+        if self.reported.get(&entity) != Some(&kind) {
+            self.reported.insert(entity, kind.clone());
             let error = ModelError { entity, kind };
             warn!("mass-spring: {error}");
             errors.write(error);

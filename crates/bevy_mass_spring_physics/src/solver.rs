@@ -5,7 +5,7 @@
 //! which `compile.rs` builds from the components, `sync.rs` keeps in step with them, the stage
 //! systems (`stages.rs`, `topology.rs`, `watch.rs`) advance, and `writeback.rs` copies back.
 
-use bevy::ecs::entity::{EntityHashMap, EntityHashSet};
+use bevy::ecs::entity::EntityHashMap;
 use bevy::prelude::*;
 use mass_spring_core::divergence::DivergenceWatch;
 use mass_spring_core::stability::ContactSpring;
@@ -36,7 +36,8 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     /// Triangles of the wind surfaces, as mass indices.
     pub(crate) surfaces: Vec<[u32; 3]>,
     pub(crate) rebuild: bool,
-    pub(crate) reported: EntityHashSet,
+    /// What was last reported of each entity left out: reported again only when it changes.
+    pub(crate) reported: EntityHashMap<crate::errors::ModelErrorKind>,
     pub(crate) watch: DivergenceWatch<V::Dense>,
     pub(crate) stability: Option<StabilityReport>,
     pub(crate) recheck: bool,
@@ -67,7 +68,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             link_count: 0,
             surfaces: Vec::new(),
             rebuild: true,
-            reported: EntityHashSet::default(),
+            reported: EntityHashMap::default(),
             watch: DivergenceWatch::default(),
             stability: None,
             recheck: true,

@@ -9,7 +9,7 @@ use bevy_mass_spring_physics::{PhysicsVector, SimulationDiverged};
 use glam::{Vec2, Vec3};
 use mass_spring_scene::{HeadlessScene, SceneError, parse};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestRunner};
+use proptest::test_runner::{Config, TestRng, TestRunner};
 
 const SCENES: [&str; 6] = [
     include_str!("../../../assets/scenes/rope.ron"),
@@ -174,11 +174,14 @@ fn cases() -> u32 {
 }
 
 fn runner() -> TestRunner {
-    TestRunner::new(Config {
+    let config = Config {
         cases: cases(),
         failure_persistence: None,
         ..Config::default()
-    })
+    };
+    // The same inputs on every run; more cases explore further.
+    let rng = TestRng::deterministic_rng(config.rng_algorithm);
+    TestRunner::new_with_rng(config, rng)
 }
 
 #[test]
