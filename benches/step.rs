@@ -19,6 +19,7 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
+use bevy_mass_spring::mass_spring_core::energy::GravityField;
 use bevy_mass_spring::mass_spring_core::{self, Integrator, LinkLaw, Model, Parallelism, Vector};
 use bevy_mass_spring::prelude::*;
 use glam::{Vec2, Vec3A};
@@ -211,6 +212,28 @@ fn predictor(c: &Cloth) -> (f64, f64) {
     (time(H), time(H * 100.0))
 }
 
+/// Seconds a step for each of the divergence watch's passes over the masses (`theory.md` §8):
+/// the energy of motion (kinetic and gravity's potential, every step) and the power of the
+/// active macro-links (only in a step where wind, obstacles or external forces acted).
+fn watch_passes(c: &Cloth, steps: u32) -> (f64, f64) {
+    let m = core_model::<Vec3A>(c);
+    let g = Some(GravityField {
+        acceleration: Vec3A::NEG_Y * 9.81,
+        groups: u32::MAX,
+    });
+    let time = |pass: &dyn Fn() -> f64| {
+        let start = Instant::now();
+        for _ in 0..steps {
+            black_box(pass());
+        }
+        start.elapsed().as_secs_f64() / f64::from(steps)
+    };
+    (
+        time(&|| m.masses.motion_energy(g).kinetic),
+        time(&|| m.masses.external_work(H, g)),
+    )
+}
+
 /// Steps per frame in the plugin rows: 1 kHz physics in a 64 Hz game.
 const STEPS_PER_FRAME: u32 = 16;
 
@@ -346,9 +369,12 @@ fn main() {
         );
         // The predictor, in the same units.
         let (gershgorin, lanczos) = predictor(&c);
+        let (energy, power) = watch_passes(&c, steps);
         for (name, t) in [
             ("stability predictor, Gershgorin only", gershgorin),
             ("stability predictor, Lanczos (80 iterations)", lanczos),
+            ("divergence watch: energy of motion, a step", energy),
+            ("divergence watch: active macro-links' work, a step", power),
         ] {
             println!(
                 "| {side}×{side} | {} | {} | {name} | {:.2} | {:.2} |",

@@ -21,6 +21,7 @@ mod oscillator;
 mod parameters;
 mod properties;
 mod rupture;
+mod slow_divergence;
 mod snapshot;
 mod stages;
 mod topology;

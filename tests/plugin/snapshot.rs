@@ -7,7 +7,7 @@ use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::mass_spring_core::Vector;
 use bevy_mass_spring::prelude::*;
-use bevy_mass_spring::{SnapshotError, snapshot::fnv1a};
+use bevy_mass_spring::{SnapshotError, snapshot::SNAPSHOT_VERSION, snapshot::fnv1a};
 
 const FE: f32 = 1000.0;
 /// Groups: gravity, wind and contacts act on group 1; the pulled pairs are in group 2 only.
@@ -282,7 +282,7 @@ fn damaged_or_mismatched_snapshots_are_refused_by_name() {
     version[8..12].copy_from_slice(&99u32.to_le_bytes());
     assert_eq!(
         message(MassSpringSnapshot::from_bytes(&reseal(version))),
-        "snapshot format version 99, this build reads version 1"
+        format!("snapshot format version 99, this build reads version {SNAPSHOT_VERSION}")
     );
     let other = MassSpringSnapshot::<Vec3>::from_bytes(&bytes).unwrap_err();
     assert_eq!(

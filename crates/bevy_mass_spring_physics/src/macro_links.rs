@@ -233,6 +233,7 @@ pub(crate) fn apply_wind_system<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
 ) {
     let solver = &mut *solver;
+    solver.driven = true;
     let t = clock.simulated_seconds() as f32;
     let w = |x: V::Dense| wind.at(V::from_dense(x), t).to_dense();
     if wind.surfaces {
@@ -332,6 +333,10 @@ pub(crate) fn apply_external_forces<V: PhysicsVector>(
     constant: Query<(&MassIndex, &ExternalForce<V>)>,
     functions: Query<(&MassIndex, &ForceFn<V>)>,
 ) {
+    if constant.is_empty() && functions.is_empty() {
+        return;
+    }
+    solver.driven = true;
     let masses = &mut solver.model.masses;
     for (index, force) in &constant {
         let i = index.0 as usize;

@@ -423,6 +423,8 @@ pub(crate) fn apply_obstacles_system<V: PhysicsVector>(
     }
     let wants = track.swept.iter().any(|s| s.wants_reaction);
     let solver = &mut *solver;
+    // A moving obstacle does work on what it pushes: the watch counts it.
+    solver.driven = true;
     track
         .reactions
         .resize(track.placed.len(), Reaction::default());

@@ -8,6 +8,7 @@
 use bevy::ecs::entity::EntityHashMap;
 use bevy::prelude::*;
 use mass_spring_core::divergence::DivergenceWatch;
+use mass_spring_core::energy::GravityField;
 use mass_spring_core::stability::ContactSpring;
 use mass_spring_core::{Integrator, Model, Parallelism, StabilityReport, State};
 
@@ -39,6 +40,11 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     /// What was last reported of each entity left out: reported again only when it changes.
     pub(crate) reported: EntityHashMap<crate::errors::ModelErrorKind>,
     pub(crate) watch: DivergenceWatch<V::Dense>,
+    /// Gravity as the watch counts it: its potential is part of the energy budget.
+    pub(crate) gravity: Option<GravityField<V::Dense>>,
+    /// True when an active macro-link (wind, obstacles, external forces) acted in this pass:
+    /// its power then goes into the watch's budget.
+    pub(crate) driven: bool,
     pub(crate) stability: Option<StabilityReport>,
     pub(crate) recheck: bool,
     pub(crate) rebuilds: u64,
@@ -70,6 +76,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             rebuild: true,
             reported: EntityHashMap::default(),
             watch: DivergenceWatch::default(),
+            gravity: None,
+            driven: false,
             stability: None,
             recheck: true,
             rebuilds: 0,
@@ -193,10 +201,14 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         if !(position.is_finite() && velocity.is_finite()) {
             return false;
         }
+        // What the drive gives the model (the work of a moving anchor) joins its budget.
+        let before = self.model.local_energy(&[i], self.gravity);
         self.model.masses.state[i] = State {
             position: position.to_dense(),
             velocity: velocity.to_dense(),
         };
+        let after = self.model.local_energy(&[i], self.gravity);
+        self.watch.supply(after - before);
         true
     }
 
@@ -229,6 +241,24 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// velocity is half a step behind the positions, so this is approximate).
     pub fn energy(&self) -> f32 {
         self.model.kinetic_energy() + self.model.link_potential_energy()
+    }
+
+    /// How near the divergence watch is to calling a runaway on its energy test: the kinetic
+    /// energy over `G ×` the budget (the energy the model was given, gravity's potential now
+    /// taken off, times the scheme's transient allowance `G`). A run that does not diverge
+    /// stays below about 1; the watch stops the world past
+    /// [`BUDGET_FACTOR`](mass_spring_core::divergence::BUDGET_FACTOR) (10).
+    pub fn energy_budget_ratio(&self) -> f64 {
+        let energy = self.model.masses.motion_energy(self.gravity);
+        let budget = (self.watch.supplied - energy.gravity_potential).max(0.0);
+        let scale = f64::from(self.watch.allowance) * budget;
+        if scale > 0.0 {
+            energy.kinetic / scale
+        } else if energy.kinetic > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        }
     }
 
     /// True while this world is stopped by [`DivergencePolicy::Freeze`].

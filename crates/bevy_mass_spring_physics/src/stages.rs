@@ -14,6 +14,7 @@ use crate::watch::watch_divergence;
 pub(crate) fn clear_forces<V: PhysicsVector>(mut solver: ResMut<MassSpringSolver<V>>) {
     let solver = &mut *solver;
     solver.model.clear_forces(&solver.par);
+    solver.driven = false;
 }
 
 /// True when this world takes part in the current pass (its integrator and substeps need it,
@@ -40,9 +41,18 @@ pub(crate) fn substep_ends<V: PhysicsVector>(
     takes_part(&solver, &clock) && clock.pass() % passes + 1 == passes
 }
 
-/// `Links`: every link computes its force, every mass gathers those of its links.
-pub(crate) fn distribute_link_forces<V: PhysicsVector>(mut solver: ResMut<MassSpringSolver<V>>) {
+/// `Links`: every link computes its force, every mass gathers those of its links. First, at
+/// the first pass of a (sub)step in which an active macro-link acted, the divergence watch
+/// counts the work it does.
+pub(crate) fn distribute_link_forces<V: PhysicsVector>(
+    mut solver: ResMut<MassSpringSolver<V>>,
+    clock: Res<MassSpringClock>,
+) {
     let solver = &mut *solver;
+    if solver.driven && clock.pass().is_multiple_of(solver.integrator.passes()) {
+        let work = solver.model.masses.external_work(solver.h, solver.gravity);
+        solver.watch.supply(work);
+    }
     solver.model.distribute_link_forces(&solver.par);
 }
 

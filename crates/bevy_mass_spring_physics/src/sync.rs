@@ -7,12 +7,15 @@
 //! by hash. When the model changed, the stability predictor runs again.
 
 use bevy::prelude::*;
+use mass_spring_core::energy::GravityField;
+use mass_spring_core::stability::energy_allowance;
 use mass_spring_core::{State, validate_mass};
 
 use crate::clock::MassSpringClock;
 use crate::compile::{ModelComponents, is_foreign, valid_radius};
 use crate::dimension::PhysicsVector;
 use crate::divergence::StabilityWarning;
+use crate::gravity::Gravity;
 use crate::link::LinkIndex;
 use crate::pmat::PMat;
 use crate::solver::MassSpringSolver;
@@ -24,8 +27,13 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     mut clock: ResMut<MassSpringClock>,
     mut components: ModelComponents<V>,
     mut warnings: MessageWriter<StabilityWarning>,
+    gravity: Option<Res<Gravity<V>>>,
 ) {
     let solver = &mut *solver;
+    solver.count_gravity(gravity.map(|g| GravityField {
+        acceleration: g.acceleration.to_dense(),
+        groups: g.groups,
+    }));
     clock.request_passes(solver.passes());
     let h = clock.h() / solver.substeps as f32;
     let mut relaw = solver.h != h;
@@ -49,23 +57,52 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     rebuild = rebuild || !solver.reresolve_links(c, relaw);
     if rebuild {
         solver.rebuild_tables(c);
+        // What the tables start from is the state a runaway goes back to.
+        solver.watch.save_good(&solver.model.masses.state);
     }
     let recheck = core::mem::take(&mut solver.recheck);
     if rebuild || relaw || recheck {
         solver.rerun_predictor(clock.steps(), &mut warnings);
+        // The model changed: what it holds now is at least what it was given.
+        let held = solver.model.total_energy(solver.gravity);
+        solver.watch.hold(held);
     }
 }
 
 impl<V: PhysicsVector> MassSpringSolver<V> {
     /// Copies every edited PMat into its mass. `None` when the tables must be rebuilt instead,
     /// else whether a mass value changed (algorithmic link parameters depend on it).
+    /// The energy the edits add (or take) joins the divergence watch's budget.
     fn apply_mass_edits(&mut self, c: &mut ModelComponents<V>) -> Option<bool> {
+        let edited = c.pmats.p0();
+        if edited.is_empty() {
+            return Some(false);
+        }
+        let mut indices = Vec::new();
+        for (entity, _, &index) in &edited {
+            indices.push(self.mass_of(entity, index)?);
+        }
+        let before = self.model.local_energy(&indices, self.gravity);
         let mut mass_changed = false;
-        for (entity, pmat, &index) in &c.pmats.p0() {
-            let i = self.mass_of(entity, index)?;
+        for ((_, pmat, _), &i) in edited.iter().zip(&indices) {
             mass_changed |= self.apply_mass_edit(i, pmat).ok()?;
         }
+        let after = self.model.local_energy(&indices, self.gravity);
+        self.watch.supply(after - before);
         Some(mass_changed)
+    }
+
+    /// Brings the watch's gravity up to date: a changed gravity changes the potential of
+    /// every mass it acts on, which the budget follows.
+    fn count_gravity(&mut self, gravity: Option<GravityField<V::Dense>>) {
+        if gravity == self.gravity {
+            return;
+        }
+        let masses = &self.model.masses;
+        let change = masses.motion_energy(gravity).gravity_potential
+            - masses.motion_energy(self.gravity).gravity_potential;
+        self.watch.supply(change);
+        self.gravity = gravity;
     }
 
     /// Copies an edited PMat into mass `i`. Returns `Err` when the tables must be rebuilt,
@@ -157,6 +194,11 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                 report: report.clone(),
             });
         }
+        self.watch.allowance = energy_allowance(
+            self.integrator,
+            report.highest_mode_ka,
+            report.highest_mode_za,
+        );
         self.stability = Some(report);
         self.revision += 1;
     }

@@ -1,9 +1,12 @@
-//! The divergence watch: a non-finite state, or a kinetic energy that runs away, stops the world
-//! as [`DivergencePolicy`] says, diagnosed in the terms of `theory.md` §8.
+//! The divergence watch: a non-finite state, or a kinetic energy that runs away (fast growth, or
+//! far above the energy the model was given: [`DivergenceWatch`]), stops the world as
+//! [`DivergencePolicy`] says, diagnosed in the terms of `theory.md` §8.
+//!
+//! [`DivergenceWatch`]: mass_spring_core::divergence::DivergenceWatch
 
 use bevy::prelude::*;
-use mass_spring_core::Vector;
 use mass_spring_core::divergence::{Fix, Growth, cause_of, classify, fix, growth};
+use mass_spring_core::{Integrator, Vector};
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
@@ -19,8 +22,22 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
     finite: bool,
 ) -> Option<SimulationDiverged> {
     let runaway = finite && {
-        let kinetic = solver.model.kinetic_energy();
-        solver.watch.observe(kinetic, &solver.model.masses.state)
+        let energy = solver.model.masses.motion_energy(solver.gravity);
+        if let (Integrator::ExplicitEuler, Some(g)) = (solver.integrator, solver.gravity) {
+            // Explicit Euler moves a mass with the velocity from before gravity's kick: each
+            // step gives `m (g h)² / 2` more kinetic energy than the potential it spends.
+            let kick = f64::from(g.acceleration.length() * solver.h);
+            solver.watch.supply(0.5 * energy.gravity_mass * kick * kick);
+        }
+        let found = solver.watch.observe(energy, &solver.model.masses.state);
+        if let Some(kind) = found {
+            info!(
+                "mass-spring: runaway ({kind:?}): kinetic energy {:.3e} J, budget {:.3e} J",
+                energy.kinetic,
+                solver.watch.supplied - energy.gravity_potential
+            );
+        }
+        found.is_some()
     };
     if finite && !runaway {
         return None;
@@ -57,7 +74,13 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
             solver.frozen = true;
         }
     }
-    solver.watch.reset();
+    // The budget starts again from what the world holds now — for a pause, from the
+    // components it resumes from (the rebuild then sets it).
+    let held = match policy {
+        DivergencePolicy::Pause => 0.0,
+        _ => solver.model.total_energy(solver.gravity),
+    };
+    solver.watch.reset(held);
     let (cause, growth, fix) = solver.diagnose(finite, &fastest);
     Some(SimulationDiverged {
         step,

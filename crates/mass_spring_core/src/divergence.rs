@@ -5,9 +5,15 @@
 //! - *too stiff* — "diverges while oscillating: stiffness too high or `Fe` too low";
 //! - *non-finite* — a NaN or an infinity appeared.
 //!
-//! The cause is read off the links of the fastest-growing masses: LeapFrog's single-oscillator
-//! limit is `Ka + 2 Za < 4`, so where `2 Za` outweighs `Ka` the damping is to blame.
+//! A runaway is found by [`DivergenceWatch`]: fast growth, or a kinetic energy far above all
+//! the energy the model was ever given ([`crate::energy`]).
+//!
+//! What to change is read from the scheme's exact amplification analysis of the model's highest
+//! mode ([`fix`], [`growth`], [`cause_of`]); [`classify`]'s rule of thumb on the fastest masses'
+//! links (`2 Za` against `Ka`) names a cause only when the linearised model is stable and a
+//! nonlinearity ran away.
 
+use crate::energy::MotionEnergy;
 use crate::integrator::Integrator;
 use crate::model::{Model, State};
 use crate::stability::{dominant_eigenvalue, oscillator_stable};
@@ -53,40 +59,124 @@ impl DivergenceCause {
 pub const RUNAWAY_STEPS: u32 = 8;
 /// Per-step kinetic-energy growth factor counted as runaway (amplitude × 1.41 per step: far
 /// beyond any physical transient at a sample rate that resolves the motion).
-pub const GROWTH: f32 = 2.0;
+pub const GROWTH: f64 = 2.0;
+/// A model whose kinetic energy exceeds this many times its energy budget (times the scheme's
+/// [`energy_allowance`](crate::stability::energy_allowance)) is diverging.
+pub const BUDGET_FACTOR: f64 = 10.0;
+/// Steps between two refreshes of the last good state while the energy is within budget.
+pub const GOOD_EVERY: u32 = 64;
 
-/// The watch a world keeps, step after step.
-#[derive(Clone, Debug, Default)]
+/// Which test of the watch found the runaway.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Runaway {
+    /// The kinetic energy grew by more than [`GROWTH`] a step for [`RUNAWAY_STEPS`] steps.
+    Fast,
+    /// The kinetic energy exceeds [`BUDGET_FACTOR`] times all the energy the model was ever
+    /// given (times the scheme's allowance): a divergence of any rate, found once it is that
+    /// far.
+    OverBudget,
+}
+
+/// The watch a world keeps, step after step (`theory.md` §8).
+///
+/// Two tests, either of which stops the world:
+/// - *fast*: kinetic energy ×[`GROWTH`] per step for [`RUNAWAY_STEPS`] steps;
+/// - *over budget*: the kinetic energy `T` exceeds [`BUDGET_FACTOR`] × `G` × (`supplied` −
+///   `U_g`), where `supplied` is the energy the model was given — what it held when the watch
+///   started plus the work done on it since (active macro-links' power, the game's edits) —
+///   `U_g` gravity's potential now, and `G` the scheme's transient growth allowance. Without
+///   a divergence `T ≤ supplied − U_g − U_links ≤ supplied − U_g` (links and passive
+///   macro-links only store or dissipate), so the test raises no false alarm on driven or
+///   conservative runs, and it catches a growth of any rate — ×1.01 a step within
+///   `ln(10 G) / ln 1.01` steps (231 at `G = 1`) of starting from the budget.
+#[derive(Clone, Debug)]
 pub struct DivergenceWatch<V> {
     /// The kinetic energy at the last step observed.
-    pub last_kinetic: f32,
+    pub last_kinetic: f64,
     /// Consecutive steps of runaway growth so far.
     pub streak: u32,
-    /// The state when the current growth streak began: the last good state.
+    /// The energy the model was given, in the same reference as gravity's potential.
+    pub supplied: f64,
+    /// The scheme's transient growth allowance `G` for the model as it is.
+    pub allowance: f32,
+    /// Steps since the last good state was saved.
+    pub since_good: u32,
+    /// The last good state: where a growth streak began, or the last state within budget.
     pub good: Vec<State<V>>,
 }
 
+impl<V> Default for DivergenceWatch<V> {
+    fn default() -> Self {
+        DivergenceWatch {
+            last_kinetic: 0.0,
+            streak: 0,
+            supplied: 0.0,
+            allowance: 1.0,
+            since_good: 0,
+            good: Vec::new(),
+        }
+    }
+}
+
 impl<V: Vector> DivergenceWatch<V> {
-    /// Feeds one step's kinetic energy; true when it now looks like a runaway. `state` is
-    /// saved as the last good state when a streak begins.
-    pub fn observe(&mut self, kinetic: f32, state: &[State<V>]) -> bool {
+    /// Feeds one step's energy of motion; `Some` when it now looks like a runaway. `state` is
+    /// saved as the last good state when a fast-growth streak begins, and every
+    /// [`GOOD_EVERY`] steps while within budget.
+    pub fn observe(&mut self, energy: MotionEnergy, state: &[State<V>]) -> Option<Runaway> {
+        let kinetic = energy.kinetic;
         let growing = self.last_kinetic > 0.0 && kinetic > GROWTH * self.last_kinetic;
         self.last_kinetic = kinetic;
+        let budget = self.supplied - energy.gravity_potential;
+        let limit = BUDGET_FACTOR * f64::from(self.allowance) * budget.max(0.0);
+        // Below f32's resolution of the budget, energy is round-off, not motion.
+        let floor = f64::from(f32::MIN_POSITIVE);
+        if kinetic > limit && kinetic > floor {
+            self.streak = 0;
+            return Some(Runaway::OverBudget);
+        }
         if !growing {
             self.streak = 0;
-            return false;
+            self.since_good += 1;
+            if self.since_good >= GOOD_EVERY
+                && kinetic <= f64::from(self.allowance) * budget.max(0.0)
+            {
+                self.save_good(state);
+            }
+            return None;
         }
         if self.streak == 0 {
-            self.good.clear();
-            self.good.extend_from_slice(state);
+            self.save_good(state);
         }
         self.streak += 1;
-        self.streak >= RUNAWAY_STEPS
+        (self.streak >= RUNAWAY_STEPS).then_some(Runaway::Fast)
     }
 
-    pub fn reset(&mut self) {
+    /// Keeps `state` as the last good state (the tables were just built from it, say).
+    pub fn save_good(&mut self, state: &[State<V>]) {
+        self.good.clear();
+        self.good.extend_from_slice(state);
+        self.since_good = 0;
+    }
+
+    /// Energy put in from outside: work done on the model (`J`).
+    pub fn supply(&mut self, work: f64) {
+        self.supplied += work;
+    }
+
+    /// The model now holds `held` (its [`Model::total_energy`]): the budget is at least that.
+    /// After an edit that changed the model, what it holds is what it was given.
+    pub fn hold(&mut self, held: f64) {
+        if held.is_finite() {
+            self.supplied = self.supplied.max(held);
+        }
+    }
+
+    /// Forgets the growth streak and starts the budget again from what the model holds.
+    pub fn reset(&mut self, held: f64) {
         self.last_kinetic = 0.0;
         self.streak = 0;
+        self.since_good = 0;
+        self.supplied = if held.is_finite() { held } else { 0.0 };
     }
 }
 

@@ -299,7 +299,7 @@ pub struct Model<V> {
     pub masses: MassTable<V>,
     /// The Link table.
     pub links: LinkTable<V>,
-    incidence: Incidence,
+    pub(crate) incidence: Incidence,
     incidence_stale: bool,
 }
 

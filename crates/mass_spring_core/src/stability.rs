@@ -48,6 +48,22 @@ pub fn amplification(integrator: Integrator, ka: f32, za: f32) -> f64 {
 /// negative, it flips sign every step; real and positive, it grows or decays without
 /// oscillating.
 pub fn dominant_eigenvalue(integrator: Integrator, ka: f32, za: f32) -> (f64, f64) {
+    let [[a, b], [c, d]] = step_matrix(integrator, ka, za);
+    // Its eigenvalues from trace and determinant.
+    let (trace, det) = (a + d, a * d - b * c);
+    let disc = trace * trace / 4.0 - det;
+    if disc >= 0.0 {
+        let s = disc.sqrt();
+        let (r1, r2) = (trace / 2.0 + s, trace / 2.0 - s);
+        (if r1.abs() >= r2.abs() { r1 } else { r2 }, 0.0)
+    } else {
+        (trace / 2.0, (-disc).sqrt())
+    }
+}
+
+/// The scheme's exact one-step matrix on `(x, w = h v)` for a single oscillator of `(ka, za)`:
+/// `(x, w) → (a x + b w, c x + d w)` as `[[a, b], [c, d]]`.
+pub fn step_matrix(integrator: Integrator, ka: f32, za: f32) -> [[f64; 2]; 2] {
     let (ka, za) = (f64::from(ka), f64::from(za));
     // One step of the scheme applied to the state (x, w = h v), in algorithmic units:
     // the acceleration term is h² a = -Ka x - Za w.
@@ -83,24 +99,99 @@ pub fn dominant_eigenvalue(integrator: Integrator, ka: f32, za: f32) -> (f64, f6
             }
         }
     };
-    // The matrix, column by column, then its eigenvalues from trace and determinant.
+    // Column by column: the images of (1, 0) and (0, 1).
     let (a, c) = step(1.0, 0.0);
     let (b, d) = step(0.0, 1.0);
-    let (trace, det) = (a + d, a * d - b * c);
-    let disc = trace * trace / 4.0 - det;
-    if disc >= 0.0 {
-        let s = disc.sqrt();
-        let (r1, r2) = (trace / 2.0 + s, trace / 2.0 - s);
-        (if r1.abs() >= r2.abs() { r1 } else { r2 }, 0.0)
-    } else {
-        (trace / 2.0, (-disc).sqrt())
+    [[a, b], [c, d]]
+}
+
+/// Transient growth of a single oscillator of `(ka, za)` under `integrator`: the most its
+/// energy `(Ka x² + w²) / 2` (algorithmic units, at the state the scheme keeps) can reach over
+/// any number of steps, as a multiple of where it started — `sup_n ‖Aⁿ‖²` in the energy norm.
+/// 1 for a scheme whose measured energy never rises; LeapFrog's, measured with its staggered
+/// velocity, swings by up to `(2 + √Ka) / (2 − √Ka)` within a period although its invariant
+/// is conserved (14 at `Ka = 3`, 159 at 3.9). Infinite for an unstable oscillator.
+pub fn transient_growth(integrator: Integrator, ka: f32, za: f32) -> f64 {
+    if !oscillator_stable(integrator, ka, za) {
+        return f64::INFINITY;
     }
+    let [[a, b], [c, d]] = step_matrix(integrator, ka, za);
+    // In y = (√Ka x, w) the energy is |y|² / 2; a pure damper (Ka = 0) stores none in x.
+    let s = f64::from(ka).max(1e-12).sqrt();
+    let m = [[a, s * b], [c / s, d]];
+    let mul = |p: [[f64; 2]; 2]| {
+        [
+            [
+                m[0][0] * p[0][0] + m[0][1] * p[1][0],
+                m[0][0] * p[0][1] + m[0][1] * p[1][1],
+            ],
+            [
+                m[1][0] * p[0][0] + m[1][1] * p[1][0],
+                m[1][0] * p[0][1] + m[1][1] * p[1][1],
+            ],
+        ]
+    };
+    // Largest singular value squared of a 2×2 matrix.
+    let norm2 = |p: [[f64; 2]; 2]| {
+        let sum = p.iter().flatten().map(|x| x * x).sum::<f64>();
+        let det = p[0][0] * p[1][1] - p[0][1] * p[1][0];
+        0.5 * (sum + (sum * sum - 4.0 * det * det).max(0.0).sqrt())
+    };
+    let mut power = [[1.0, 0.0], [0.0, 1.0]];
+    let mut most = 1.0_f64;
+    for _ in 0..TRANSIENT_STEPS {
+        power = mul(power);
+        let n2 = norm2(power);
+        most = most.max(n2);
+        // Once ‖Aⁿ‖ ≤ 1, every later power is bounded by an earlier one: the supremum is known.
+        if n2 <= 1.0 {
+            break;
+        }
+    }
+    most
+}
+
+/// Steps [`transient_growth`] looks through at most (an undamped mode never decays; over a
+/// period its energy has shown its range, and a mode slower than this has `Ka` ≲ 1e-5, where
+/// the range is ≈ 1).
+const TRANSIENT_STEPS: usize = 4096;
+
+/// How far a model's measured energy may rise above what it was given without anything being
+/// wrong: the largest [`transient_growth`] of a mode of the stable model whose highest mode is
+/// `(ka, za)` — taken over modes of lower stiffness and damping as well, since the predictor
+/// knows only the highest. 1 when the model is unstable (no growth is then legitimate).
+pub fn energy_allowance(integrator: Integrator, ka: f32, za: f32) -> f32 {
+    if !oscillator_stable(integrator, ka, za) {
+        return 1.0;
+    }
+    const SCALES: [f32; 7] = [1.0, 0.5, 0.25, 0.1, 0.03, 0.01, 0.0];
+    let mut most = 1.0_f64;
+    for sk in SCALES {
+        for sz in SCALES {
+            let (k, z) = (ka * sk, za * sz);
+            if oscillator_stable(integrator, k, z) {
+                most = most.max(transient_growth(integrator, k, z));
+            }
+        }
+    }
+    most.min(1e6) as f32
 }
 
 /// True when a single oscillator of `(ka, za)` is stable under `integrator`.
 pub fn oscillator_stable(integrator: Integrator, ka: f32, za: f32) -> bool {
     // A hair of tolerance: the undamped LeapFrog oscillator sits exactly on |r| = 1.
     amplification(integrator, ka, za) <= 1.0 + 1e-9
+}
+
+/// True when every single oscillator with `Ka ≤ ka` and `Za ≤ za` is stable under
+/// `integrator`: what a bound on the highest mode proves. For LeapFrog (`Ka + 2 Za < 4`) the
+/// corner decides; for the schemes whose damping widens the stable region (explicit Euler,
+/// velocity Verlet, RK4), a mode under the bound can be unstable where the bound is not
+/// (velocity Verlet: stable at the bound `(7.2, 3.0)`, unstable at the mode `(3.6, 1.5)`).
+fn stable_below(integrator: Integrator, ka: f32, za: f32) -> bool {
+    const N: u16 = 16;
+    let at = |x: f32, i: u16| x * f32::from(i) / f32::from(N);
+    (0..=N).all(|i| (0..=N).all(|j| oscillator_stable(integrator, at(ka, i), at(za, j))))
 }
 
 /// The largest `Ka` a single oscillator of damping `za` stands under `integrator`
@@ -347,7 +438,7 @@ pub fn predict_with_contacts<V: Vector>(
     let diagonal = contact_diagonal(model, contacts);
     let (gk, gz) = gershgorin_with(model, &diagonal);
     let (gka, gza) = (h * h * gk, h * gz);
-    let (ka, za, by_gershgorin) = if oscillator_stable(integrator, gka, gza) {
+    let (ka, za, by_gershgorin) = if stable_below(integrator, gka, gza) {
         (gka, gza, true)
     } else {
         let iterations = 80;
@@ -425,6 +516,71 @@ fn advise(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The most `(Ka x² + w²) / 2` reaches over `n` steps, as a multiple of its start, over
+    /// starts spread round the circle: what [`transient_growth`] must bound and approach.
+    fn brute_force_growth(integrator: Integrator, ka: f32, za: f32, n: usize) -> f64 {
+        let [[a, b], [c, d]] = step_matrix(integrator, ka, za);
+        let k = f64::from(ka);
+        let energy = |x: f64, w: f64| 0.5 * (k * x * x + w * w);
+        let mut most = 1.0_f64;
+        for s in 0..360 {
+            let phase = f64::from(s).to_radians();
+            let (mut x, mut w) = (phase.cos() / k.sqrt(), phase.sin());
+            let start = energy(x, w);
+            for _ in 0..n {
+                (x, w) = (a * x + b * w, c * x + d * w);
+                most = most.max(energy(x, w) / start);
+            }
+        }
+        most
+    }
+
+    #[test]
+    fn transient_growth_is_what_the_scheme_does() {
+        // LeapFrog's staggered energy swings widely near its limit, the other schemes' barely;
+        // each bound is reached by some start, to 1 %.
+        for (integrator, ka, za) in [
+            (Integrator::LeapFrog, 3.0, 0.0),
+            (Integrator::LeapFrog, 3.9, 0.0),
+            (Integrator::LeapFrog, 0.3, 1.8),
+            (Integrator::VelocityVerlet, 3.0, 0.2),
+            (Integrator::Rk4, 7.0, 0.5),
+            (Integrator::IMPLICIT_EULER, 50.0, 2.0),
+        ] {
+            let bound = transient_growth(integrator, ka, za);
+            let seen = brute_force_growth(integrator, ka, za, 2000);
+            assert!(
+                seen <= bound * (1.0 + 1e-9) && seen >= 0.99 * bound,
+                "{integrator:?} ({ka}, {za}): bound {bound}, seen {seen}"
+            );
+        }
+        // Undamped LeapFrog conserves `(y₁² + y₂² − √Ka y₁ y₂) / 2` in y = (√Ka x, w): its
+        // ellipses' squared axes are in the ratio (2 + √Ka) / (2 − √Ka), which whole steps
+        // approach as the step angle acos(1 − Ka/2) leaves few points of the orbit unvisited.
+        for ka in [1.0_f32, 3.0, 3.9] {
+            let r = f64::from(ka).sqrt();
+            let axes = (2.0 + r) / (2.0 - r);
+            let g = transient_growth(Integrator::LeapFrog, ka, 0.0);
+            assert!(g <= axes * (1.0 + 1e-9), "Ka = {ka}: {g} vs {axes}");
+            if ka == 3.9 {
+                assert!(g > 0.99 * axes, "Ka = {ka}: {g} vs {axes}");
+            }
+        }
+        assert!(transient_growth(Integrator::LeapFrog, 4.1, 0.0).is_infinite());
+        assert_eq!(energy_allowance(Integrator::LeapFrog, 4.1, 0.0), 1.0);
+    }
+
+    #[test]
+    fn a_bound_proves_stability_only_when_every_mode_under_it_is_stable() {
+        // Velocity Verlet is stable at (7.2, 3.0) but not at (3.6, 1.5): a Gershgorin bound of
+        // (7.2, 3.0) proves nothing. LeapFrog's region is a triangle: its corner decides.
+        assert!(oscillator_stable(Integrator::VelocityVerlet, 7.2, 3.0));
+        assert!(!oscillator_stable(Integrator::VelocityVerlet, 3.6, 1.5));
+        assert!(!stable_below(Integrator::VelocityVerlet, 7.2, 3.0));
+        assert!(stable_below(Integrator::LeapFrog, 3.0, 0.4));
+        assert!(!stable_below(Integrator::LeapFrog, 3.0, 0.6));
+    }
 
     #[test]
     fn single_oscillator_limits_are_the_known_ones() {

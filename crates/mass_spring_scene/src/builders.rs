@@ -59,6 +59,54 @@ fn mass(name: String, position: Coords, fixed: bool, m: Option<f32>) -> MassEntr
 }
 
 impl Builder {
+    /// How many masses and (at most) links [`Builder::expand`] would produce, without
+    /// producing them: a scene can be refused before it fills the memory.
+    pub fn size(&self) -> (u64, u64) {
+        let u = u64::from;
+        match self {
+            Builder::Rope { segments, .. } => {
+                let n = u((*segments).max(1));
+                (n + 1, n)
+            }
+            Builder::Cloth {
+                columns,
+                rows,
+                shear,
+                bend,
+                ..
+            } => {
+                let cells = u(*columns).saturating_mul(u(*rows));
+                // Two structural links a mass, two shear, two bend, at most.
+                let per = 2 + 2 * u64::from(shear.is_some()) + 2 * u64::from(bend.is_some());
+                (cells, cells.saturating_mul(per))
+            }
+            Builder::Lattice { counts, span, .. } => {
+                let dims = counts.len().clamp(1, 3);
+                let cells = (0..dims)
+                    .map(|d| u(counts.get(d).copied().unwrap_or(1)))
+                    .fold(1_u64, u64::saturating_mul);
+                // Half the (2 span + 1)^dims − 1 neighbours of each cell.
+                let side = u((*span).max(1)).saturating_mul(2).saturating_add(1);
+                let hood = (0..dims).fold(1_u64, |n, _| n.saturating_mul(side));
+                (cells, cells.saturating_mul(hood / 2))
+            }
+            Builder::ParticleBox {
+                min, max, radius, ..
+            } => {
+                let step = 2.0 * f64::from(radius.max(1e-6));
+                let dims = min.0.len().min(max.0.len());
+                let cells = (0..dims)
+                    .map(|d| {
+                        let n = (f64::from(max.0[d]) - f64::from(min.0[d])) / step;
+                        // Saturates at u64::MAX (and NaN to 0), like the expansion's counts.
+                        n.floor().max(0.0) as u64
+                    })
+                    .fold(1_u64, u64::saturating_mul);
+                (cells, 0)
+            }
+        }
+    }
+
     /// The masses and links this shape stands for. Builders never fail: what they produce is
     /// validated with the rest of the file (a wrong vector length is reported on the mass).
     pub fn expand(&self) -> (Vec<MassEntry>, Vec<LinkEntry>) {

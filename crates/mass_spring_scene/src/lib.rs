@@ -40,7 +40,7 @@ pub use format::{
 };
 pub use headless::HeadlessScene;
 pub use spawn::SpawnedScene;
-pub use validate::WorldSettings;
+pub use validate::{MAX_LINKS, MAX_MASSES, WorldSettings};
 
 /// RON as scene files use it: optional fields are written bare (`mass: 1.0`, not `Some(1.0)`).
 fn options() -> ron::Options {

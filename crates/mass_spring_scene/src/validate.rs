@@ -310,7 +310,45 @@ impl Checker<'_> {
     }
 }
 
+/// The most masses a scene may hold: the dense tables index masses with 32 bits, and at the
+/// command's ≈ 0.5 kB a mass (`docs/benchmarks.md`) this many fill 8 GB.
+pub const MAX_MASSES: u64 = 1 << 24;
+/// The most links a scene may hold (the incidence packs a link index and a side in 32 bits).
+pub const MAX_LINKS: u64 = 1 << 26;
+
 impl SceneFile {
+    /// Refuses, before expanding anything, a scene whose builders would produce more than
+    /// [`MAX_MASSES`] masses or [`MAX_LINKS`] links, naming the builder that passes the limit.
+    pub fn check_size(&self, file: &str) -> Result<(), SceneError> {
+        let check = Checker { file };
+        let (mut masses, mut links) = (self.masses.len() as u64, self.links.len() as u64);
+        for (i, b) in self.builders.iter().enumerate() {
+            let (m, l) = b.size();
+            masses = masses.saturating_add(m);
+            links = links.saturating_add(l);
+            let over = |what: &str, n: u64, max: u64| {
+                check.error(format!(
+                    "builder #{i} (\"{}\") brings the scene to {n} {what}: a scene holds at \
+                     most {max}; make the shape coarser or split the scene",
+                    b.name()
+                ))
+            };
+            if masses > MAX_MASSES {
+                return Err(over("masses", masses, MAX_MASSES));
+            }
+            if links > MAX_LINKS {
+                return Err(over("links", links, MAX_LINKS));
+            }
+        }
+        if masses > MAX_MASSES || links > MAX_LINKS {
+            return Err(check.error(format!(
+                "{masses} masses and {links} links: a scene holds at most {MAX_MASSES} masses \
+                 and {MAX_LINKS} links"
+            )));
+        }
+        Ok(())
+    }
+
     /// The same scene with its builders expanded into plain masses and links.
     pub fn expanded(&self) -> SceneFile {
         let mut out = self.clone();
@@ -345,6 +383,7 @@ impl SceneFile {
                 known.join(", ")
             ))
         })?;
+        self.check_size(file)?;
         let file = self.expanded();
         let mut names = HashMap::new();
         for (k, m) in file.masses.iter().enumerate() {

@@ -634,3 +634,49 @@ fn bad_obstacles_are_named_in_the_error() {
         .unwrap();
     assert!(e.to_string().contains("planes only"), "{e}");
 }
+
+#[test]
+fn a_scene_too_large_is_refused_before_it_is_built_naming_the_builder() {
+    // Each would take from gigabytes to more memory than exists; each is refused at once,
+    // before a single mass is made.
+    let law = "law: (stiffness: 10.0)";
+    for (builder, count) in [
+        (
+            format!(
+                "Rope(name: \"long\", from: (0.0, 0.0), to: (1.0, 0.0), segments: 4000000000, {law})"
+            ),
+            "4000000001 masses",
+        ),
+        (
+            format!(
+                "Lattice(name: \"long\", origin: (0.0, 0.0), counts: [5000, 5000], spacing: 0.1, {law})"
+            ),
+            "25000000 masses",
+        ),
+        (
+            "ParticleBox(name: \"long\", min: (0.0, 0.0), max: (1.0, 1.0), radius: 1e-12)".into(),
+            "masses",
+        ),
+        (
+            format!(
+                "Cloth(name: \"long\", origin: (0.0, 0.0), across: (0.1, 0.0), down: (0.0, -0.1), \
+                 columns: 4000, rows: 4000, {law}, shear: (stiffness: 1.0), bend: (stiffness: 1.0))"
+            ),
+            "96000000 links",
+        ),
+    ] {
+        let text = format!(
+            "(dimension: 2, sample_rate: 1000.0, masses: [], links: [], builders: [{builder}])"
+        );
+        let e = error(&text);
+        assert!(
+            e.starts_with("bad.ron: builder #0 (\"long\") brings the scene to")
+                && e.contains(count)
+                && e.contains("a scene holds at most"),
+            "{e}"
+        );
+    }
+    // The limits themselves: 2^24 masses, 2^26 links.
+    assert_eq!(mass_spring_scene::MAX_MASSES, 16_777_216);
+    assert_eq!(mass_spring_scene::MAX_LINKS, 67_108_864);
+}

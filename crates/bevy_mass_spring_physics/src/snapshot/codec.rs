@@ -9,7 +9,7 @@ use super::SnapshotError;
 pub(crate) const MAGIC: &[u8; 8] = b"MSSNAPSH";
 
 /// The format's version: bumped whenever a field is added, so an old file is refused by name.
-pub const SNAPSHOT_VERSION: u32 = 1;
+pub const SNAPSHOT_VERSION: u32 = 2;
 
 /// FNV-1a over `bytes` (64 bits): detects a flipped or missing byte.
 pub fn fnv1a(bytes: &[u8]) -> u64 {

@@ -285,8 +285,10 @@ impl<V: PhysicsVector> MassSpringSnapshot<V> {
             w.link(&l.link);
             w.bool(l.active);
         }
-        w.f32(self.watch_kinetic);
+        w.f64(self.watch_kinetic);
         w.u32(self.watch_streak);
+        w.f64(self.watch_supplied);
+        w.u32(self.watch_since_good);
         w.len(self.watch_good.len());
         for s in &self.watch_good {
             w.dense(s.position);
@@ -409,8 +411,10 @@ impl<V: PhysicsVector> MassSpringSnapshot<V> {
                 "table counts beyond the records".into(),
             ));
         }
-        let watch_kinetic = r.f32("watch")?;
+        let watch_kinetic = r.f64("watch")?;
         let watch_streak = r.u32("watch")?;
+        let watch_supplied = r.f64("watch")?;
+        let watch_since_good = r.u32("watch")?;
         let good_n = r.len(2 * V::DIM * 4, "watch states")?;
         let mut watch_good = Vec::with_capacity(good_n);
         for _ in 0..good_n {
@@ -491,6 +495,8 @@ impl<V: PhysicsVector> MassSpringSnapshot<V> {
             links_in_tables,
             watch_kinetic,
             watch_streak,
+            watch_supplied,
+            watch_since_good,
             watch_good,
             macro_links: MacroLinks {
                 gravity,

@@ -99,8 +99,11 @@ pub struct MassSpringSnapshot<V: PhysicsVector> {
     /// The solver's links in dense order, then the links it does not simulate.
     pub(crate) links: Vec<LinkRecord>,
     pub(crate) links_in_tables: usize,
-    pub(crate) watch_kinetic: f32,
+    pub(crate) watch_kinetic: f64,
     pub(crate) watch_streak: u32,
+    /// The watch's energy budget and the steps since its last good state.
+    pub(crate) watch_supplied: f64,
+    pub(crate) watch_since_good: u32,
     pub(crate) watch_good: Vec<State<V::Dense>>,
     pub(crate) macro_links: MacroLinks<V>,
 }
@@ -297,6 +300,8 @@ impl<V: PhysicsVector> MassSpringSnapshot<V> {
             links_in_tables,
             watch_kinetic: solver.watch.last_kinetic,
             watch_streak: solver.watch.streak,
+            watch_supplied: solver.watch.supplied,
+            watch_since_good: solver.watch.since_good,
             watch_good: solver.watch.good.clone(),
             macro_links: MacroLinks {
                 gravity: world.get_resource::<Gravity<V>>().copied(),
@@ -385,6 +390,8 @@ impl<V: PhysicsVector> MassSpringSnapshot<V> {
         }
         solver.watch.last_kinetic = self.watch_kinetic;
         solver.watch.streak = self.watch_streak;
+        solver.watch.supplied = self.watch_supplied;
+        solver.watch.since_good = self.watch_since_good;
         solver.watch.good.clone_from(&self.watch_good);
         solver.frozen = self.frozen;
         Ok(mass_entities)

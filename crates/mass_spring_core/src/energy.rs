@@ -1,0 +1,195 @@
+//! Energy bookkeeping for the divergence watch: what the model holds, and what was put in.
+//!
+//! A model without sources cannot gain energy: its links and passive macro-links (drag, ground,
+//! contacts) only store or dissipate it. So the energy it holds stays below what it started with
+//! plus the work done on it from outside — by gravity (counted as its potential `−m g·x`), by
+//! the active macro-links (wind, obstacles, external forces: their power `F·v`), and by the
+//! game's edits (a moved, driven or thrown mass: the energy change it made). The watch keeps
+//! that sum as a budget; a model whose motion holds many times its budget is diverging,
+//! however slowly it got there (`theory.md` §8).
+//!
+//! Sums are in `f64` and sequential in mass order, so they have the same bits on any thread
+//! count.
+
+use crate::macro_links::feels;
+use crate::model::{Activity, MassTable, Model};
+use crate::vector::Vector;
+
+/// Uniform gravity as the energy bookkeeping sees it: acceleration and group mask.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GravityField<V> {
+    /// `g`.
+    pub acceleration: V,
+    /// The groups it acts on.
+    pub groups: u32,
+}
+
+/// The energy of a model's motion, from one pass over its masses.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MotionEnergy {
+    /// `Σ m v² / 2` over the mobile masses.
+    pub kinetic: f64,
+    /// `−Σ m g·x` over the masses gravity acts on (its zero is the origin).
+    pub gravity_potential: f64,
+    /// `Σ m` over the masses gravity acts on.
+    pub gravity_mass: f64,
+}
+
+impl<V: Vector> MassTable<V> {
+    /// Kinetic energy and gravity's potential, in one pass.
+    pub fn motion_energy(&self, gravity: Option<GravityField<V>>) -> MotionEnergy {
+        let mut e = MotionEnergy::default();
+        for i in 0..self.len() {
+            e.kinetic += self.kinetic_energy_of(i);
+            if let Some(g) = gravity.filter(|g| feels(self.inv_mass[i], self.groups[i], g.groups)) {
+                let m = f64::from(self.mass[i]);
+                e.gravity_potential -= m * f64::from(g.acceleration.dot(self.state[i].position));
+                e.gravity_mass += m;
+            }
+        }
+        e
+    }
+
+    /// `m v² / 2` of mass `i` (0 for a fixed point).
+    #[inline]
+    fn kinetic_energy_of(&self, i: usize) -> f64 {
+        if self.inv_mass[i] > 0.0 {
+            0.5 * f64::from(self.mass[i]) * f64::from(self.state[i].velocity.length_squared())
+        } else {
+            0.0
+        }
+    }
+
+    /// `−m g·x` of mass `i` if gravity acts on it.
+    #[inline]
+    fn gravity_potential_of(&self, i: usize, gravity: Option<GravityField<V>>) -> f64 {
+        match gravity {
+            Some(g) if feels(self.inv_mass[i], self.groups[i], g.groups) => {
+                -f64::from(self.mass[i]) * f64::from(g.acceleration.dot(self.state[i].position))
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Work over a step of `h` of the forces accumulated so far on the mobile masses, gravity's
+    /// part left out (its potential counts it): called before the links add theirs, the work of
+    /// the macro-links and external forces. Each force `F` on a mass at `v` works
+    /// `h F·(v + h F / 2m)`: the kinetic energy it would give alone in one kick, so that a mass
+    /// pushed from rest is given, step by step, what it gains.
+    pub fn external_work(&self, h: f32, gravity: Option<GravityField<V>>) -> f64 {
+        let mut work = 0.0;
+        for i in 0..self.len() {
+            let w = self.inv_mass[i];
+            if w <= 0.0 {
+                continue;
+            }
+            let mut f = self.force[i];
+            if let Some(g) = gravity.filter(|g| feels(w, self.groups[i], g.groups)) {
+                f -= g.acceleration * self.mass[i];
+            }
+            let v = self.state[i].velocity + f * (0.5 * h * w);
+            work += f64::from(f.dot(v));
+        }
+        work * f64::from(h)
+    }
+}
+
+impl<V: Vector> Model<V> {
+    /// Everything the model holds: kinetic energy, gravity's potential and the potential of
+    /// the links that acted at the last step.
+    pub fn total_energy(&self, gravity: Option<GravityField<V>>) -> f64 {
+        let motion = self.masses.motion_energy(gravity);
+        let links: f64 = (0..self.links.len()).map(|l| self.link_energy(l)).sum();
+        motion.kinetic + motion.gravity_potential + links
+    }
+
+    /// The part of [`Model::total_energy`] that masses `around` take part in: their kinetic
+    /// energy and gravity potential, and the potential of every link touching one of them.
+    /// The energy an edit of those masses adds is this after the edit minus this before.
+    pub fn local_energy(&mut self, around: &[usize], gravity: Option<GravityField<V>>) -> f64 {
+        self.refresh_incidence();
+        let mut links: Vec<u32> = around
+            .iter()
+            .filter(|&&i| i < self.masses.len())
+            .flat_map(|&i| self.incidence.of(i).iter().map(|&entry| entry >> 1))
+            .collect();
+        links.sort_unstable();
+        links.dedup();
+        let masses: f64 = around
+            .iter()
+            .filter(|&&i| i < self.masses.len())
+            .map(|&i| {
+                self.masses.kinetic_energy_of(i) + self.masses.gravity_potential_of(i, gravity)
+            })
+            .sum();
+        masses
+            + links
+                .iter()
+                .map(|&l| self.link_energy(l as usize))
+                .sum::<f64>()
+    }
+
+    /// Potential energy of link `l` if it acted at the last step.
+    fn link_energy(&self, l: usize) -> f64 {
+        if !self.links.active[l] || self.links.activity[l] == Activity::Broken {
+            return 0.0;
+        }
+        let [a, b] = self.links.ends[l];
+        let s = &self.masses.state;
+        let delta = s[b as usize].position - s[a as usize].position;
+        f64::from(self.links.law[l].potential_energy(delta))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::GravityField;
+    use crate::law::LinkLaw;
+    use crate::model::Model;
+    use glam::Vec2;
+
+    /// A mass 2 m above the origin at rest on a stretched spring: `m g h + k s² / 2`.
+    #[test]
+    fn total_energy_counts_gravity_and_springs() {
+        let mut m = Model::<Vec2>::new();
+        let anchor = m.add_fixed(Vec2::new(0.0, 3.0)).unwrap();
+        let bob = m
+            .add_particle(0.5, Vec2::new(0.0, 2.0), Vec2::X * 4.0)
+            .unwrap();
+        m.add_link(anchor, bob, LinkLaw::spring(10.0, 0.8)).unwrap();
+        m.links.active[0] = true;
+        let g = Some(GravityField {
+            acceleration: Vec2::NEG_Y * 9.81,
+            groups: u32::MAX,
+        });
+        let expected = 0.5 * 0.5 * 16.0 + 0.5 * 9.81 * 2.0 + 0.5 * 10.0 * 0.2 * 0.2;
+        assert!((m.total_energy(g) - expected).abs() < 1e-5);
+        // The bob's own part is all of it (the anchor holds none).
+        assert!((m.local_energy(&[bob as usize], g) - expected).abs() < 1e-5);
+        assert!((m.local_energy(&[anchor as usize], g) - 0.5 * 10.0 * 0.2 * 0.2).abs() < 1e-6);
+    }
+
+    /// Gravity's own force is left out of the work (its potential counts it); what is left
+    /// works `h F·(v + h F / 2m)`, the kinetic energy one kick of it gives.
+    #[test]
+    fn external_work_leaves_gravity_out() {
+        let mut m = Model::<Vec2>::new();
+        m.add_particle(2.0, Vec2::ZERO, Vec2::new(1.0, -3.0))
+            .unwrap();
+        let g = GravityField {
+            acceleration: Vec2::NEG_Y * 9.81,
+            groups: u32::MAX,
+        };
+        let push = Vec2::new(5.0, 1.0);
+        m.masses.force[0] = g.acceleration * 2.0 + push;
+        let h = 0.01_f32;
+        let v = Vec2::new(1.0, -3.0);
+        let after = v + push * (h / 2.0);
+        let expected = 0.5 * 2.0 * (after.length_squared() - v.length_squared());
+        let work = m.masses.external_work(h, Some(g));
+        assert!(
+            (work - f64::from(expected)).abs() < 1e-5,
+            "{work} vs {expected}"
+        );
+    }
+}
