@@ -608,3 +608,39 @@ fn a_million_step_run_keeps_its_resident_memory_flat() {
     let rows = std::fs::read_to_string(&out).unwrap().lines().count();
     assert_eq!(rows, 1 + 9 * 11);
 }
+
+#[test]
+fn a_million_mass_scene_loads_and_runs_and_a_larger_one_is_refused_at_once() {
+    // A relaxed 1D rope of 1e6 masses (positions and rest lengths exact in f32): it loads,
+    // runs, and stays exactly at rest — no force, no motion, zero energy throughout.
+    let scene = tmp("million.ron");
+    let rope = |segments: u64| {
+        format!(
+            "(dimension: 1, sample_rate: 1000.0, masses: [], links: [], builders: [Rope(name: \"r\", \
+             from: (0.0), to: ({segments}.0), segments: {segments}, law: (stiffness: 100.0, damping: 0.1))])"
+        )
+    };
+    std::fs::write(&scene, rope(999_999)).unwrap();
+    let o = bin()
+        .args(["run", scene.to_str().unwrap(), "--steps", "10", "--summary"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((s["masses"].as_u64(), s["links"].as_u64()), (Some(1_000_000), Some(999_999)));
+    assert_eq!(s["diverged"], false, "{s}");
+    assert_eq!((s["energy_start"].as_f64(), s["energy_end"].as_f64()), (Some(0.0), Some(0.0)));
+    // Past the scene limit (2^24 masses), refused before a mass is made: exit 2, the builder
+    // named.
+    std::fs::write(&scene, rope(100_000_000)).unwrap();
+    let o = bin()
+        .args(["run", scene.to_str().unwrap(), "--steps", "10", "--summary"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(
+        err.contains("builder #0 (\"r\") brings the scene to 100000001 masses"),
+        "{err}"
+    );
+}
