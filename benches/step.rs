@@ -212,26 +212,30 @@ fn predictor(c: &Cloth) -> (f64, f64) {
     (time(H), time(H * 100.0))
 }
 
-/// Seconds a step for each of the divergence watch's passes over the masses (`theory.md` §8):
-/// the energy of motion (kinetic and gravity's potential, every step) and the power of the
-/// active macro-links (only in a step where wind, obstacles or external forces acted).
-fn watch_passes(c: &Cloth, steps: u32) -> (f64, f64) {
-    let m = core_model::<Vec3A>(c);
+/// The divergence watch's passes over the masses (`theory.md` §8), timed interleaved with the
+/// naive step as the others are: the energy of motion (kinetic and gravity's potential, every
+/// step), the work of the active macro-links (only in a step where wind, obstacles or external
+/// forces acted), and the kinetic energy alone (the watch before the energy budget).
+fn watch_passes(c: &Cloth, steps: u32) -> Vec<(f64, f64)> {
     let g = Some(GravityField {
         acceleration: Vec3A::NEG_Y * 9.81,
         groups: u32::MAX,
     });
-    let time = |pass: &dyn Fn() -> f64| {
-        let start = Instant::now();
-        for _ in 0..steps {
-            black_box(pass());
-        }
-        start.elapsed().as_secs_f64() / f64::from(steps)
+    let pass = |f: fn(&Model<Vec3A>, Option<GravityField<Vec3A>>) -> f64| -> Stepper<'static> {
+        let m = core_model::<Vec3A>(c);
+        Box::new(move |n| {
+            for _ in 0..n {
+                black_box(f(black_box(&m), g));
+            }
+        })
     };
-    (
-        time(&|| m.masses.motion_energy(g).kinetic),
-        time(&|| m.masses.external_work(H, g)),
-    )
+    let mut steppers = vec![
+        naive(c),
+        pass(|m, g| m.masses.motion_energy(g).kinetic),
+        pass(|m, g| m.masses.external_work(H, g)),
+        pass(|m, _| f64::from(m.kinetic_energy())),
+    ];
+    interleaved(&mut steppers, steps, 9)
 }
 
 /// Steps per frame in the plugin rows: 1 kHz physics in a 64 Hz game.
@@ -369,12 +373,9 @@ fn main() {
         );
         // The predictor, in the same units.
         let (gershgorin, lanczos) = predictor(&c);
-        let (energy, power) = watch_passes(&c, steps);
         for (name, t) in [
             ("stability predictor, Gershgorin only", gershgorin),
             ("stability predictor, Lanczos (80 iterations)", lanczos),
-            ("divergence watch: energy of motion, a step", energy),
-            ("divergence watch: active macro-links' work, a step", power),
         ] {
             println!(
                 "| {side}×{side} | {} | {} | {name} | {:.2} | {:.2} |",
@@ -382,6 +383,22 @@ fn main() {
                 c.links.len(),
                 t * 1e9 / links,
                 t / base
+            );
+        }
+        let watch = watch_passes(&c, steps);
+        for (name, &(t, ratio)) in [
+            "divergence watch: energy of motion, a step",
+            "divergence watch: active macro-links' work, a step",
+            "divergence watch before the budget: kinetic energy alone, a step",
+        ]
+        .iter()
+        .zip(&watch[1..])
+        {
+            println!(
+                "| {side}×{side} | {} | {} | {name} | {:.2} | {ratio:.2} |",
+                c.positions.len(),
+                c.links.len(),
+                t * 1e9 / links,
             );
         }
     }

@@ -250,8 +250,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// [`BUDGET_FACTOR`](mass_spring_core::divergence::BUDGET_FACTOR) (10).
     pub fn energy_budget_ratio(&self) -> f64 {
         let energy = self.model.masses.motion_energy(self.gravity);
-        let budget = (self.watch.supplied - energy.gravity_potential).max(0.0);
-        let scale = f64::from(self.watch.allowance) * budget;
+        let scale = f64::from(self.watch.allowance) * self.watch.budget(energy);
         if scale > 0.0 {
             energy.kinetic / scale
         } else if energy.kinetic > 0.0 {

@@ -27,7 +27,8 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
             // Explicit Euler moves a mass with the velocity from before gravity's kick: each
             // step gives `m (g h)² / 2` more kinetic energy than the potential it spends.
             let kick = f64::from(g.acceleration.length() * solver.h);
-            solver.watch.supply(0.5 * energy.gravity_mass * kick * kick);
+            let weighed = solver.model.masses.gravity_mass(g);
+            solver.watch.supply(0.5 * weighed * kick * kick);
         }
         let found = solver.watch.observe(energy, &solver.model.masses.state);
         if let Some(kind) = found {

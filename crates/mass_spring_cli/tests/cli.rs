@@ -627,9 +627,15 @@ fn a_million_mass_scene_loads_and_runs_and_a_larger_one_is_refused_at_once() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!((s["masses"].as_u64(), s["links"].as_u64()), (Some(1_000_000), Some(999_999)));
+    assert_eq!(
+        (s["masses"].as_u64(), s["links"].as_u64()),
+        (Some(1_000_000), Some(999_999))
+    );
     assert_eq!(s["diverged"], false, "{s}");
-    assert_eq!((s["energy_start"].as_f64(), s["energy_end"].as_f64()), (Some(0.0), Some(0.0)));
+    assert_eq!(
+        (s["energy_start"].as_f64(), s["energy_end"].as_f64()),
+        (Some(0.0), Some(0.0))
+    );
     // Past the scene limit (2^24 masses), refused before a mass is made: exit 2, the builder
     // named.
     std::fs::write(&scene, rope(100_000_000)).unwrap();

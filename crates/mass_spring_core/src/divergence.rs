@@ -126,9 +126,9 @@ impl<V: Vector> DivergenceWatch<V> {
         let kinetic = energy.kinetic;
         let growing = self.last_kinetic > 0.0 && kinetic > GROWTH * self.last_kinetic;
         self.last_kinetic = kinetic;
-        let budget = self.supplied - energy.gravity_potential;
-        let limit = BUDGET_FACTOR * f64::from(self.allowance) * budget.max(0.0);
-        // Below f32's resolution of the budget, energy is round-off, not motion.
+        let budget = self.budget(energy);
+        let limit = BUDGET_FACTOR * f64::from(self.allowance) * budget;
+        // Below f32's smallest normal number, energy is round-off, not motion.
         let floor = f64::from(f32::MIN_POSITIVE);
         if kinetic > limit && kinetic > floor {
             self.streak = 0;
@@ -137,9 +137,7 @@ impl<V: Vector> DivergenceWatch<V> {
         if !growing {
             self.streak = 0;
             self.since_good += 1;
-            if self.since_good >= GOOD_EVERY
-                && kinetic <= f64::from(self.allowance) * budget.max(0.0)
-            {
+            if self.since_good >= GOOD_EVERY && kinetic <= f64::from(self.allowance) * budget {
                 self.save_good(state);
             }
             return None;
@@ -149,6 +147,14 @@ impl<V: Vector> DivergenceWatch<V> {
         }
         self.streak += 1;
         (self.streak >= RUNAWAY_STEPS).then_some(Runaway::Fast)
+    }
+
+    /// The budget left for motion: what was supplied less gravity's potential now. Energies
+    /// are summed from f32 terms, so it is known to about 1e-6 of the energies it is the
+    /// difference of; that much is added.
+    pub fn budget(&self, energy: MotionEnergy) -> f64 {
+        let slack = 1e-6 * (self.supplied.abs() + energy.gravity_potential.abs());
+        (self.supplied - energy.gravity_potential).max(0.0) + slack
     }
 
     /// Keeps `state` as the last good state (the tables were just built from it, say).

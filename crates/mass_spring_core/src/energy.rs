@@ -15,6 +15,11 @@ use crate::macro_links::feels;
 use crate::model::{Activity, MassTable, Model};
 use crate::vector::Vector;
 
+/// Interleaved partial sums of the per-step passes.
+const SUMS: usize = 4;
+/// Masses a block of the energy pass sums in f32 before adding them in f64.
+const BLOCK: usize = 256;
+
 /// Uniform gravity as the energy bookkeeping sees it: acceleration and group mask.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GravityField<V> {
@@ -31,23 +36,44 @@ pub struct MotionEnergy {
     pub kinetic: f64,
     /// `−Σ m g·x` over the masses gravity acts on (its zero is the origin).
     pub gravity_potential: f64,
-    /// `Σ m` over the masses gravity acts on.
-    pub gravity_mass: f64,
 }
 
 impl<V: Vector> MassTable<V> {
     /// Kinetic energy and gravity's potential, in one pass.
     pub fn motion_energy(&self, gravity: Option<GravityField<V>>) -> MotionEnergy {
+        // In f32 along blocks of masses, each block's sums added in f64: the pass runs every
+        // step, and f32 chains over a block cost what the kinetic energy alone used to.
+        let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
         let mut e = MotionEnergy::default();
-        for i in 0..self.len() {
-            e.kinetic += self.kinetic_energy_of(i);
-            if let Some(g) = gravity.filter(|g| feels(self.inv_mass[i], self.groups[i], g.groups)) {
-                let m = f64::from(self.mass[i]);
-                e.gravity_potential -= m * f64::from(g.acceleration.dot(self.state[i].position));
-                e.gravity_mass += m;
+        let n = self.len();
+        for start in (0..n).step_by(BLOCK) {
+            let end = (start + BLOCK).min(n);
+            let rows = self.state[start..end]
+                .iter()
+                .zip(&self.mass[start..end])
+                .zip(&self.inv_mass[start..end])
+                .zip(&self.groups[start..end]);
+            let (mut t, mut u) = (0.0_f32, 0.0_f32);
+            for (((s, &m), &w), &groups) in rows {
+                if w > 0.0 {
+                    t += 0.5 * m * s.velocity.length_squared();
+                    if groups & mask != 0 {
+                        u -= m * g.dot(s.position);
+                    }
+                }
             }
+            e.kinetic += f64::from(t);
+            e.gravity_potential += f64::from(u);
         }
         e
+    }
+
+    /// `Σ m` over the mobile masses gravity acts on.
+    pub fn gravity_mass(&self, gravity: GravityField<V>) -> f64 {
+        (0..self.len())
+            .filter(|&i| feels(self.inv_mass[i], self.groups[i], gravity.groups))
+            .map(|i| f64::from(self.mass[i]))
+            .sum()
     }
 
     /// `m v² / 2` of mass `i` (0 for a fixed point).
@@ -77,20 +103,19 @@ impl<V: Vector> MassTable<V> {
     /// `h F·(v + h F / 2m)`: the kinetic energy it would give alone in one kick, so that a mass
     /// pushed from rest is given, step by step, what it gains.
     pub fn external_work(&self, h: f32, gravity: Option<GravityField<V>>) -> f64 {
-        let mut work = 0.0;
-        for i in 0..self.len() {
-            let w = self.inv_mass[i];
+        let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
+        let mut sums = [0.0_f64; SUMS];
+        let rows = self.state.iter().zip(&self.force).zip(&self.mass);
+        let rows = rows.zip(&self.inv_mass).zip(&self.groups);
+        for (i, ((((s, &f), &m), &w), &groups)) in rows.enumerate() {
             if w <= 0.0 {
                 continue;
             }
-            let mut f = self.force[i];
-            if let Some(g) = gravity.filter(|g| feels(w, self.groups[i], g.groups)) {
-                f -= g.acceleration * self.mass[i];
-            }
-            let v = self.state[i].velocity + f * (0.5 * h * w);
-            work += f64::from(f.dot(v));
+            let f = if groups & mask != 0 { f - g * m } else { f };
+            let v = s.velocity + f * (0.5 * h * w);
+            sums[i % SUMS] += f64::from(f.dot(v));
         }
-        work * f64::from(h)
+        sums.iter().sum::<f64>() * f64::from(h)
     }
 }
 
