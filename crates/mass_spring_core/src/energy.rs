@@ -3,13 +3,13 @@
 //! A model without sources cannot gain energy: its links and passive macro-links (drag, ground,
 //! contacts) only store or dissipate it. So the energy it holds stays below what it started with
 //! plus the work done on it from outside — by gravity (counted as its potential `−m g·x`), by
-//! the active macro-links (wind, obstacles, external forces: their power `F·v`), and by the
+//! the active macro-links (wind, obstacles, external forces: their work `h F·v`), and by the
 //! game's edits (a moved, driven or thrown mass: the energy change it made). The watch keeps
 //! that sum as a budget; a model whose motion holds many times its budget is diverging,
 //! however slowly it got there (`theory.md` §8).
 //!
-//! Sums are in `f64` and sequential in mass order, so they have the same bits on any thread
-//! count.
+//! Sums run in mass order (the per-step pass in f32 along blocks of masses, the blocks added in
+//! `f64`), so they have the same bits on any thread count.
 
 use crate::macro_links::feels;
 use crate::model::{Activity, MassTable, Model};
