@@ -8,6 +8,8 @@
 //! mass-spring run SCENE [--steps N | --seconds T] [--sample-rate HZ] [--integrator NAME]
 //!                       [--substeps N] [--threads N] [--record-every K] [--out FILE.csv]
 //!                       [--summary] [--checkpoint PATH [--checkpoint-every N]] [--resume PATH]
+//!                       [--wav OUT.wav --listen NAME[:x|y|z][:velocity] ... [--wav-gain G]
+//!                        [--wav-float]]
 //! mass-spring check SCENE [--json]
 //! ```
 //!
@@ -17,6 +19,7 @@
 
 mod checkpoint;
 mod run;
+mod wav;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -38,6 +41,8 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
+// Parsed once per process: the size of the `run` variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 enum Command {
     /// Simulates a scene; writes its states as CSV and a JSON summary.
     Run(RunArgs),
@@ -90,6 +95,20 @@ struct RunArgs {
     /// the summary are those of the run that was never interrupted.
     #[arg(long, value_name = "PATH")]
     resume: Option<PathBuf>,
+    /// Renders the listened masses to a WAV file at the world's sample rate, one sample a
+    /// clock step (16-bit PCM, normalised to a peak of 1 unless --wav-gain).
+    #[arg(long, value_name = "OUT.wav", requires = "listen", conflicts_with_all = ["resume", "checkpoint"])]
+    wav: Option<PathBuf>,
+    /// A mass to listen to, NAME[:x|y|z][:velocity]: its displacement from where it started
+    /// along the axis (x by default), or its velocity. Repeat to sum several.
+    #[arg(long, value_name = "NAME[:x|y|z][:velocity]", requires = "wav")]
+    listen: Vec<String>,
+    /// A fixed gain instead of normalising (clipped samples are counted and warned of).
+    #[arg(long, value_name = "G", requires = "wav")]
+    wav_gain: Option<f32>,
+    /// Writes 32-bit float samples instead of 16-bit PCM.
+    #[arg(long, requires = "wav")]
+    wav_float: bool,
 }
 
 #[derive(Args)]

@@ -1,7 +1,8 @@
 //! `mass-spring run`: a scene stepped headless through the plugin, its states written as CSV
 //! rows and its summary as JSON — with crash-safe checkpoints (`--checkpoint`,
 //! `--checkpoint-every`) and `--resume`, which continues a killed run so that its CSV and
-//! summary are those of the run that was never interrupted.
+//! summary are those of the run that was never interrupted, and offline rendering of listened
+//! masses to a WAV (`--wav`, [`crate::wav`]).
 
 use std::fs::File;
 use std::io::{BufWriter, Read as _, Write};
@@ -12,10 +13,12 @@ use bevy_mass_spring_physics::snapshot::{FNV_BASIS, fnv1a, fnv1a_extend};
 use bevy_mass_spring_physics::{
     LinkBroken, MassSpringSnapshot, PhysicsVector, SimulationDiverged, StabilityWarning,
 };
+use mass_spring_core::State;
 use mass_spring_scene::{HeadlessScene, SceneFile};
 use serde_json::json;
 
 use crate::checkpoint::Checkpoint;
+use crate::wav::{Listen, WavFormat, Written, write_wav};
 use crate::{RunArgs, refused, start};
 
 /// The CSV being written, with its length and running hash (what a checkpoint records).
@@ -214,6 +217,10 @@ pub(crate) fn run_scene<V: PhysicsVector>(
     {
         record(w, &scene, 0).map_err(|e| e.to_string())?;
     }
+    let mut ears = match &run.wav {
+        Some(_) => Some(Ears::new(&run.listen, &scene, name)?),
+        None => None,
+    };
     let every = run.checkpoint.as_ref().map(|_| {
         run.checkpoint_every
             .unwrap_or(file.sample_rate.round().max(1.0) as u64)
@@ -234,6 +241,9 @@ pub(crate) fn run_scene<V: PhysicsVector>(
         if let Some(k) = every {
             n = n.min(to_next(k));
         }
+        if ears.is_some() {
+            n = 1; // a sample every clock step
+        }
         let t = Instant::now();
         let ran = scene.run(n as u32);
         stepping += t.elapsed().as_secs_f64();
@@ -242,6 +252,9 @@ pub(crate) fn run_scene<V: PhysicsVector>(
         divergence = scene.drain::<SimulationDiverged>().into_iter().next();
         if divergence.is_some() {
             break;
+        }
+        if let Some(ears) = ears.as_mut() {
+            ears.hear(&scene);
         }
         if let Some(w) = csv.as_mut()
             && done % run.record_every == 0
@@ -280,6 +293,10 @@ pub(crate) fn run_scene<V: PhysicsVector>(
         drop(w);
         std::fs::rename(partial_of(out), out).map_err(|e| format!("{}: {e}", out.display()))?;
     }
+    let heard = match (ears, &run.wav) {
+        (Some(ears), Some(path)) => Some(ears.write(path, &scene, run)?),
+        _ => None,
+    };
     if run.summary {
         let finite = |e: f64| if e.is_finite() { json!(e) } else { json!(null) };
         let factor = |f: Option<f32>| f.map_or(json!(null), |x| json!(x));
@@ -304,7 +321,111 @@ pub(crate) fn run_scene<V: PhysicsVector>(
             "energy_start": finite(energy_start),
             "energy_end": finite(scene.energy()),
         });
+        let mut summary = summary;
+        if let Some((samples, w)) = heard {
+            summary["wav"] = json!({ "samples": samples, "gain": w.gain, "clipped": w.clipped });
+        }
         println!("{summary}");
     }
     Ok(())
+}
+
+/// The listened masses of a `--wav` run and the samples heard so far.
+struct Ears {
+    /// Mass index in file order, axis, velocity, and where it started.
+    points: Vec<(usize, Listen, f32)>,
+    samples: Vec<f32>,
+}
+
+impl Ears {
+    /// Resolves every `--listen` against the scene: an unknown mass or an axis beyond the
+    /// scene's dimension is an error naming it.
+    fn new<V: PhysicsVector>(
+        specs: &[String],
+        scene: &HeadlessScene<V>,
+        name: &str,
+    ) -> Result<Ears, String> {
+        let rate = scene.clock().sample_rate;
+        if !(rate.fract() == 0.0 && rate >= 1.0 && rate <= u32::MAX as f32) {
+            return Err(format!(
+                "--wav: the sample rate {rate} Hz is not a whole number of Hz (use --sample-rate)"
+            ));
+        }
+        let starts: Vec<Option<State<V>>> = scene.states().collect();
+        let mut points = Vec::new();
+        for spec in specs {
+            let listen = Listen::parse(spec)?;
+            let Some(i) = scene.spawned().names.iter().position(|n| *n == listen.mass) else {
+                return Err(format!(
+                    "--listen {spec}: {name} has no mass named \"{}\"",
+                    listen.mass
+                ));
+            };
+            if listen.axis >= V::DIM {
+                return Err(format!(
+                    "--listen {spec}: {name} is {}D (axes {})",
+                    V::DIM,
+                    ["x", "x, y", "x, y, z"][V::DIM - 1]
+                ));
+            }
+            let Some(start) = starts[i] else {
+                return Err(format!(
+                    "--listen {spec}: mass \"{}\" is left out of the simulation",
+                    listen.mass
+                ));
+            };
+            let x0 = start.position.to_vec3()[listen.axis];
+            points.push((i, listen, x0));
+        }
+        Ok(Ears {
+            points,
+            samples: Vec::new(),
+        })
+    }
+
+    /// One sample: the sum of the listened displacements or velocities now.
+    fn hear<V: PhysicsVector>(&mut self, scene: &HeadlessScene<V>) {
+        let states: Vec<Option<State<V>>> = scene.states().collect();
+        let sample = self
+            .points
+            .iter()
+            .map(|(i, l, x0)| match states[*i] {
+                Some(s) if l.velocity => s.velocity.to_vec3()[l.axis],
+                Some(s) => s.position.to_vec3()[l.axis] - x0,
+                None => 0.0,
+            })
+            .sum::<f32>();
+        // A diverged world never reaches the file as noise: non-finite samples are silence.
+        self.samples
+            .push(if sample.is_finite() { sample } else { 0.0 });
+    }
+
+    /// Writes the WAV; warns on stderr of every clipped sample. Returns the sample count.
+    fn write<V: PhysicsVector>(
+        self,
+        path: &Path,
+        scene: &HeadlessScene<V>,
+        run: &RunArgs,
+    ) -> Result<(usize, Written), String> {
+        let format = WavFormat {
+            float: run.wav_float,
+            gain: run.wav_gain,
+        };
+        let rate = scene.clock().sample_rate as u32;
+        let written = write_wav(path, rate, &self.samples, format)?;
+        if written.clipped > 0 {
+            eprintln!(
+                "mass-spring: warning: {} of {} samples beyond full scale at gain {} ({})",
+                written.clipped,
+                self.samples.len(),
+                written.gain,
+                if run.wav_float {
+                    "kept out of range"
+                } else {
+                    "clipped"
+                }
+            );
+        }
+        Ok((self.samples.len(), written))
+    }
 }

@@ -650,3 +650,179 @@ fn a_million_mass_scene_loads_and_runs_and_a_larger_one_is_refused_at_once() {
         "{err}"
     );
 }
+
+/// A 1D fixed–fixed string of `n` unit masses at 44.1 kHz, each link `Ka` (rest length 1),
+/// mass `m2` plucked by 0.01.
+fn string_scene(file: &str, n: usize, ka: f64) -> PathBuf {
+    let fe = 44_100.0_f64;
+    let k = ka * fe * fe;
+    let mut masses = vec!["(name: \"a\", fixed: true, position: (0.0))".to_string()];
+    for i in 1..=n {
+        let x = i as f64 + if i == 2 { 0.01 } else { 0.0 };
+        masses.push(format!("(name: \"m{i}\", mass: 1.0, position: ({x}))"));
+    }
+    masses.push(format!(
+        "(name: \"b\", fixed: true, position: ({}.0))",
+        n + 1
+    ));
+    let names: Vec<String> = std::iter::once("a".to_string())
+        .chain((1..=n).map(|i| format!("m{i}")))
+        .chain(std::iter::once("b".to_string()))
+        .collect();
+    let links: Vec<String> = names
+        .windows(2)
+        .map(|w| {
+            format!(
+                "(a: \"{}\", b: \"{}\", stiffness: {k}, rest_length: 1.0)",
+                w[0], w[1]
+            )
+        })
+        .collect();
+    let text = format!(
+        "(dimension: 1, sample_rate: {fe}, masses: [{}], links: [{}])",
+        masses.join(", "),
+        links.join(", ")
+    );
+    let path = tmp(file);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// |Σ w(t) x(t) e^{-i 2π f t}| with a Hann window, at `f` Hz.
+fn windowed_magnitude(x: &[f32], rate: f64, f: f64) -> f64 {
+    let n = x.len() as f64;
+    let (step_re, step_im) = {
+        let w = -2.0 * std::f64::consts::PI * f / rate;
+        (w.cos(), w.sin())
+    };
+    let (mut re, mut im) = (1.0_f64, 0.0_f64);
+    let (mut sum_re, mut sum_im) = (0.0, 0.0);
+    for (t, &s) in x.iter().enumerate() {
+        let hann = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * t as f64 / n).cos();
+        sum_re += hann * f64::from(s) * re;
+        sum_im += hann * f64::from(s) * im;
+        (re, im) = (re * step_re - im * step_im, re * step_im + im * step_re);
+    }
+    sum_re.hypot(sum_im)
+}
+
+/// The frequency of the spectrum's peak within ±`width` Hz of `guess`: a scan, then a
+/// golden-section search of the continuous (windowed) spectrum.
+fn peak_near(x: &[f32], rate: f64, guess: f64, width: f64) -> f64 {
+    let mag = |f| windowed_magnitude(x, rate, f);
+    let scan = (-12..=12).map(|k| guess + width * f64::from(k) / 12.0);
+    let best = scan.max_by(|a, b| mag(*a).total_cmp(&mag(*b))).unwrap();
+    let (mut lo, mut hi) = (best - width / 12.0, best + width / 12.0);
+    let r = (5.0_f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..40 {
+        let (a, b) = (hi - r * (hi - lo), lo + r * (hi - lo));
+        if mag(a) > mag(b) {
+            hi = b;
+        } else {
+            lo = a;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn a_plucked_string_rings_at_the_frequencies_leapfrog_predicts() {
+    // theory.md §10: mode j of a fixed–fixed string of n masses rings, under LeapFrog, at
+    // cos(ω_j h) = 1 − 2 Ka sin²(jπ / (2(n+1))). Rendered to a float WAV (one second at
+    // 44.1 kHz, listening to mass 5: every mode is heard there and at the pluck), each of the
+    // twenty peaks is where the formula says to < 0.05 %.
+    let (n, ka, rate) = (20, 0.1_f64, 44_100.0_f64);
+    let scene = string_scene("string.ron", n, ka);
+    let wav = tmp("string.wav");
+    let o = bin()
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--steps",
+            "44100",
+            "--summary",
+        ])
+        .args([
+            "--wav",
+            wav.to_str().unwrap(),
+            "--listen",
+            "m5",
+            "--wav-float",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(s["wav"]["samples"], 44_100, "{s}");
+    assert_eq!(s["wav"]["clipped"], 0, "{s}");
+    let bytes = std::fs::read(&wav).unwrap();
+    assert_eq!(&bytes[..4], b"RIFF");
+    assert_eq!(u16::from_le_bytes([bytes[20], bytes[21]]), 3, "IEEE float");
+    assert_eq!(
+        u32::from_le_bytes(bytes[24..28].try_into().unwrap()),
+        44_100
+    );
+    let x: Vec<f32> = bytes[44..]
+        .chunks(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    assert_eq!(x.len(), 44_100);
+    for j in 1..=n {
+        let s = (j as f64 * std::f64::consts::PI / (2.0 * (n as f64 + 1.0))).sin();
+        let predicted = (1.0 - 2.0 * ka * s * s).acos() * rate / (2.0 * std::f64::consts::PI);
+        let measured = peak_near(&x, rate, predicted, 3.0);
+        let error = (measured / predicted - 1.0).abs();
+        assert!(
+            error < 5e-4,
+            "mode {j}: predicted {predicted:.3} Hz, measured {measured:.3} Hz ({:.4} %)",
+            100.0 * error
+        );
+    }
+}
+
+#[test]
+fn wav_options_are_checked_before_anything_runs() {
+    let scene = string_scene("string_bad.ron", 4, 0.1);
+    let wav = tmp("bad.wav");
+    for (listen, message) in [
+        ("nobody", "has no mass named \"nobody\""),
+        ("m2:y", "is 1D (axes x)"),
+    ] {
+        let o = bin()
+            .args(["run", scene.to_str().unwrap(), "--steps", "10"])
+            .args(["--wav", wav.to_str().unwrap(), "--listen", listen])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8(o.stderr).unwrap();
+        assert!(err.contains(message), "{err}");
+        assert!(!wav.exists());
+    }
+    // A fixed gain that clips says so, and the summary counts the clipped samples.
+    let o = bin()
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--steps",
+            "100",
+            "--summary",
+        ])
+        .args([
+            "--wav",
+            wav.to_str().unwrap(),
+            "--listen",
+            "m2",
+            "--wav-gain",
+            "1000",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(
+        err.contains("samples beyond full scale at gain 1000 (clipped)"),
+        "{err}"
+    );
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(s["wav"]["clipped"].as_u64().unwrap() > 0, "{s}");
+}
