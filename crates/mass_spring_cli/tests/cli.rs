@@ -651,14 +651,14 @@ fn a_million_mass_scene_loads_and_runs_and_a_larger_one_is_refused_at_once() {
     );
 }
 
-/// A 1D fixed–fixed string of `n` unit masses at 44.1 kHz, each link `Ka` (rest length 1),
-/// mass `m2` plucked by 0.01.
-fn string_scene(file: &str, n: usize, ka: f64) -> PathBuf {
+/// A 1D fixed–fixed string of `n` unit masses at 44.1 kHz, each link `(Ka, Za)` (rest
+/// length 1), mass `m2` plucked by `pluck`.
+fn string_scene(file: &str, n: usize, ka: f64, za: f64, pluck: f64) -> PathBuf {
     let fe = 44_100.0_f64;
-    let k = ka * fe * fe;
+    let (k, z) = (ka * fe * fe, za * fe);
     let mut masses = vec!["(name: \"a\", fixed: true, position: (0.0))".to_string()];
     for i in 1..=n {
-        let x = i as f64 + if i == 2 { 0.01 } else { 0.0 };
+        let x = i as f64 + if i == 2 { pluck } else { 0.0 };
         masses.push(format!("(name: \"m{i}\", mass: 1.0, position: ({x}))"));
     }
     masses.push(format!(
@@ -673,7 +673,7 @@ fn string_scene(file: &str, n: usize, ka: f64) -> PathBuf {
         .windows(2)
         .map(|w| {
             format!(
-                "(a: \"{}\", b: \"{}\", stiffness: {k}, rest_length: 1.0)",
+                "(a: \"{}\", b: \"{}\", stiffness: {k}, damping: {z}, rest_length: 1.0)",
                 w[0], w[1]
             )
         })
@@ -725,21 +725,15 @@ fn peak_near(x: &[f32], rate: f64, guess: f64, width: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-#[test]
-fn a_plucked_string_rings_at_the_frequencies_leapfrog_predicts() {
-    // theory.md §10: mode j of a fixed–fixed string of n masses rings, under LeapFrog, at
-    // cos(ω_j h) = 1 − 2 Ka sin²(jπ / (2(n+1))). Rendered to a float WAV (one second at
-    // 44.1 kHz, listening to mass 5: every mode is heard there and at the pluck), each of the
-    // twenty peaks is where the formula says to < 0.05 %.
-    let (n, ka, rate) = (20, 0.1_f64, 44_100.0_f64);
-    let scene = string_scene("string.ron", n, ka);
-    let wav = tmp("string.wav");
+/// Renders `scene` for `steps` clock steps to a float WAV listening to `m5`, and reads it.
+fn rendered(scene: &Path, steps: u64) -> Vec<f32> {
+    let wav = scene.with_extension("wav");
     let o = bin()
         .args([
             "run",
             scene.to_str().unwrap(),
             "--steps",
-            "44100",
+            &steps.to_string(),
             "--summary",
         ])
         .args([
@@ -753,7 +747,7 @@ fn a_plucked_string_rings_at_the_frequencies_leapfrog_predicts() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(s["wav"]["samples"], 44_100, "{s}");
+    assert_eq!(s["wav"]["samples"], steps, "{s}");
     assert_eq!(s["wav"]["clipped"], 0, "{s}");
     let bytes = std::fs::read(&wav).unwrap();
     assert_eq!(&bytes[..4], b"RIFF");
@@ -766,10 +760,27 @@ fn a_plucked_string_rings_at_the_frequencies_leapfrog_predicts() {
         .chunks(4)
         .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
         .collect();
-    assert_eq!(x.len(), 44_100);
+    assert_eq!(x.len() as u64, steps);
+    x
+}
+
+/// `4 sin²(jπ / (2(n+1)))`: the eigenvalue of mode `j` of the fixed–fixed chain's Laplacian.
+fn chain_eigenvalue(j: usize, n: usize) -> f64 {
+    let s = (j as f64 * std::f64::consts::PI / (2.0 * (n as f64 + 1.0))).sin();
+    4.0 * s * s
+}
+
+#[test]
+fn a_plucked_string_rings_at_the_frequencies_leapfrog_predicts() {
+    // theory.md §10: mode j of a fixed–fixed string of n masses rings, under LeapFrog, at
+    // cos(ω_j h) = 1 − 2 Ka sin²(jπ / (2(n+1))). Rendered to a float WAV (one second at
+    // 44.1 kHz, listening to mass 5: every mode is heard there and at the pluck), each of the
+    // twenty peaks is where the formula says to < 0.05 % (0.0016 % at worst, mode 1).
+    let (n, ka, rate) = (20, 0.1_f64, 44_100.0_f64);
+    let x = rendered(&string_scene("string.ron", n, ka, 0.0, 0.01), 44_100);
     for j in 1..=n {
-        let s = (j as f64 * std::f64::consts::PI / (2.0 * (n as f64 + 1.0))).sin();
-        let predicted = (1.0 - 2.0 * ka * s * s).acos() * rate / (2.0 * std::f64::consts::PI);
+        let lambda = chain_eigenvalue(j, n);
+        let predicted = (1.0 - 0.5 * ka * lambda).acos() * rate / (2.0 * std::f64::consts::PI);
         let measured = peak_near(&x, rate, predicted, 3.0);
         let error = (measured / predicted - 1.0).abs();
         assert!(
@@ -781,8 +792,43 @@ fn a_plucked_string_rings_at_the_frequencies_leapfrog_predicts() {
 }
 
 #[test]
+fn a_damped_string_decays_at_the_rates_leapfrog_predicts() {
+    // theory.md §10: with dampers Za on the links, mode j's two roots have modulus
+    // sqrt(1 − Za λ_j): it decays at σ_j = −ln(1 − Za λ_j) / (2h), and rings at
+    // cos(ω_j h) = (2 − (Ka + Za) λ_j) / (2 sqrt(1 − Za λ_j)). The frequencies from one
+    // second; the decay from the peak's height over a window of T_j = 1/σ_j (at most half a
+    // second) against the window before it (Hann windows of the same shape T_j apart: exactly
+    // e^{−σ T_j} for a decaying tone). The pluck is large (0.3 of the rest length, still far
+    // from a crossing) and the windows follow each mode's decay: the f32 state's rounding
+    // drives every mode with a faint noise, which holds up a mode's height once it has decayed
+    // near it.
+    let (n, ka, za, rate) = (20, 0.1_f64, 2e-4_f64, 44_100.0_f64);
+    let x = rendered(&string_scene("damped.ron", n, ka, za, 0.3), 44_100);
+    for j in 1..=12 {
+        let lambda = chain_eigenvalue(j, n);
+        let modulus = (1.0 - za * lambda).sqrt();
+        let sigma = -(1.0 - za * lambda).ln() / 2.0 * rate;
+        let cos = (2.0 - (ka + za) * lambda) / (2.0 * modulus);
+        let f = cos.acos() * rate / (2.0 * std::f64::consts::PI);
+        let measured_f = peak_near(&x, rate, f, 3.0);
+        assert!(
+            (measured_f / f - 1.0).abs() < 5e-4,
+            "mode {j}: {measured_f:.3} Hz against {f:.3} Hz"
+        );
+        let window = ((rate / sigma) as usize).min(x.len() / 2);
+        let (first, second) = (&x[..window], &x[window..2 * window]);
+        let ratio = windowed_magnitude(second, rate, f) / windowed_magnitude(first, rate, f);
+        let measured_sigma = -ratio.ln() * rate / window as f64;
+        assert!(
+            (measured_sigma / sigma - 1.0).abs() < 0.01,
+            "mode {j}: decays at {measured_sigma:.4}/s against {sigma:.4}/s"
+        );
+    }
+}
+
+#[test]
 fn wav_options_are_checked_before_anything_runs() {
-    let scene = string_scene("string_bad.ron", 4, 0.1);
+    let scene = string_scene("string_bad.ron", 4, 0.1, 0.0, 0.01);
     let wav = tmp("bad.wav");
     for (listen, message) in [
         ("nobody", "has no mass named \"nobody\""),
