@@ -40,6 +40,12 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     /// What was last reported of each entity left out: reported again only when it changes.
     pub(crate) reported: EntityHashMap<crate::errors::ModelErrorKind>,
     pub(crate) watch: DivergenceWatch<V::Dense>,
+    /// The highest mode (integrator, `Ka`, `Za`) the watch's allowance was computed for.
+    pub(crate) allowance_mode: Option<(Integrator, f32, f32)>,
+    /// Energy gravity gives each step beyond the potential it spends (explicit Euler only,
+    /// which moves a mass with the velocity from before gravity's kick: `Σ m (g h)² / 2`);
+    /// set at every sync, added to the watch's budget every step.
+    pub(crate) gravity_kick: f64,
     /// Gravity as the watch counts it: its potential is part of the energy budget.
     pub(crate) gravity: Option<GravityField<V::Dense>>,
     /// True when an active macro-link (wind, obstacles, external forces) acted in this pass:
@@ -76,6 +82,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             rebuild: true,
             reported: EntityHashMap::default(),
             watch: DivergenceWatch::default(),
+            allowance_mode: None,
+            gravity_kick: 0.0,
             gravity: None,
             driven: false,
             stability: None,

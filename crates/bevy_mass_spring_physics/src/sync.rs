@@ -9,7 +9,7 @@
 use bevy::prelude::*;
 use mass_spring_core::energy::GravityField;
 use mass_spring_core::stability::energy_allowance;
-use mass_spring_core::{State, validate_mass};
+use mass_spring_core::{Integrator, State, Vector, validate_mass};
 
 use crate::clock::MassSpringClock;
 use crate::compile::{ModelComponents, is_foreign, valid_radius};
@@ -61,6 +61,13 @@ pub(crate) fn sync_in<V: PhysicsVector>(
         solver.watch.save_good(&solver.model.masses.state);
     }
     let recheck = core::mem::take(&mut solver.recheck);
+    solver.gravity_kick = match (solver.integrator, solver.gravity) {
+        (Integrator::ExplicitEuler, Some(g)) => {
+            let kick = f64::from(g.acceleration.length() * h);
+            0.5 * solver.model.masses.gravity_mass(g) * kick * kick
+        }
+        _ => 0.0,
+    };
     if rebuild || relaw || recheck {
         solver.rerun_predictor(clock.steps(), &mut warnings);
         // The model changed: what it holds now is at least what it was given.
@@ -194,11 +201,17 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                 report: report.clone(),
             });
         }
-        self.watch.allowance = energy_allowance(
+        // The allowance (≈ 1.6 ms for an undamped LeapFrog mode) depends on the highest mode
+        // only: a spawn or an edit that leaves it where it was reuses it.
+        let mode = (
             self.integrator,
             report.highest_mode_ka,
             report.highest_mode_za,
         );
+        if self.allowance_mode != Some(mode) {
+            self.watch.allowance = energy_allowance(mode.0, mode.1, mode.2);
+            self.allowance_mode = Some(mode);
+        }
         self.stability = Some(report);
         self.revision += 1;
     }

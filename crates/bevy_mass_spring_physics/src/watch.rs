@@ -5,8 +5,8 @@
 //! [`DivergenceWatch`]: mass_spring_core::divergence::DivergenceWatch
 
 use bevy::prelude::*;
+use mass_spring_core::Vector;
 use mass_spring_core::divergence::{Fix, Growth, cause_of, classify, fix, growth};
-use mass_spring_core::{Integrator, Vector};
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
@@ -23,13 +23,7 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
 ) -> Option<SimulationDiverged> {
     let runaway = finite && {
         let energy = solver.model.masses.motion_energy(solver.gravity);
-        if let (Integrator::ExplicitEuler, Some(g)) = (solver.integrator, solver.gravity) {
-            // Explicit Euler moves a mass with the velocity from before gravity's kick: each
-            // step gives `m (g h)² / 2` more kinetic energy than the potential it spends.
-            let kick = f64::from(g.acceleration.length() * solver.h);
-            let weighed = solver.model.masses.gravity_mass(g);
-            solver.watch.supply(0.5 * weighed * kick * kick);
-        }
+        solver.watch.supply(solver.gravity_kick);
         let found = solver.watch.observe(energy, &solver.model.masses.state);
         if let Some(kind) = found {
             info!(

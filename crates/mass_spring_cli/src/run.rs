@@ -385,11 +385,12 @@ impl Ears {
 
     /// One sample: the sum of the listened displacements or velocities now.
     fn hear<V: PhysicsVector>(&mut self, scene: &HeadlessScene<V>) {
-        let states: Vec<Option<State<V>>> = scene.states().collect();
+        // Only the listened masses are read: this runs every step.
+        let (solver, masses) = (scene.solver(), &scene.spawned().masses);
         let sample = self
             .points
             .iter()
-            .map(|(i, l, x0)| match states[*i] {
+            .map(|(i, l, x0)| match solver.state(masses[*i]) {
                 Some(s) if l.velocity => s.velocity.to_vec3()[l.axis],
                 Some(s) => s.position.to_vec3()[l.axis] - x0,
                 None => 0.0,

@@ -516,18 +516,23 @@ fn oscillator_scene(file: &str, k: f32, z: f32) -> PathBuf {
     path
 }
 
-fn summary_of_run(scene: &Path, extra: &[&str]) -> serde_json::Value {
-    let o = bin()
+/// `mass-spring run SCENE --steps STEPS --summary EXTRA…`, run to its end.
+fn run_for(scene: &Path, steps: u64, extra: &[&str]) -> std::process::Output {
+    bin()
         .args([
             "run",
             scene.to_str().unwrap(),
             "--steps",
-            "3000",
+            &steps.to_string(),
             "--summary",
         ])
         .args(extra)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+fn summary_of_run(scene: &Path, extra: &[&str]) -> serde_json::Value {
+    let o = run_for(scene, 3000, extra);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     serde_json::from_slice(&o.stdout).unwrap()
 }
@@ -621,10 +626,7 @@ fn a_million_mass_scene_loads_and_runs_and_a_larger_one_is_refused_at_once() {
         )
     };
     std::fs::write(&scene, rope(999_999)).unwrap();
-    let o = bin()
-        .args(["run", scene.to_str().unwrap(), "--steps", "10", "--summary"])
-        .output()
-        .unwrap();
+    let o = run_for(&scene, 10, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(
@@ -639,10 +641,7 @@ fn a_million_mass_scene_loads_and_runs_and_a_larger_one_is_refused_at_once() {
     // Past the scene limit (2^24 masses), refused before a mass is made: exit 2, the builder
     // named.
     std::fs::write(&scene, rope(100_000_000)).unwrap();
-    let o = bin()
-        .args(["run", scene.to_str().unwrap(), "--steps", "10", "--summary"])
-        .output()
-        .unwrap();
+    let o = run_for(&scene, 10, &[]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8(o.stderr).unwrap();
     assert!(
@@ -728,23 +727,12 @@ fn peak_near(x: &[f32], rate: f64, guess: f64, width: f64) -> f64 {
 /// Renders `scene` for `steps` clock steps to a float WAV listening to `m5`, and reads it.
 fn rendered(scene: &Path, steps: u64) -> Vec<f32> {
     let wav = scene.with_extension("wav");
-    let o = bin()
-        .args([
-            "run",
-            scene.to_str().unwrap(),
-            "--steps",
-            &steps.to_string(),
-            "--summary",
-        ])
-        .args([
-            "--wav",
-            wav.to_str().unwrap(),
-            "--listen",
-            "m5",
-            "--wav-float",
-        ])
-        .output()
-        .unwrap();
+    let wav_arg = wav.to_str().unwrap();
+    let o = run_for(
+        scene,
+        steps,
+        &["--wav", wav_arg, "--listen", "m5", "--wav-float"],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(s["wav"]["samples"], steps, "{s}");
@@ -834,35 +822,23 @@ fn wav_options_are_checked_before_anything_runs() {
         ("nobody", "has no mass named \"nobody\""),
         ("m2:y", "is 1D (axes x)"),
     ] {
-        let o = bin()
-            .args(["run", scene.to_str().unwrap(), "--steps", "10"])
-            .args(["--wav", wav.to_str().unwrap(), "--listen", listen])
-            .output()
-            .unwrap();
+        let o = run_for(
+            &scene,
+            10,
+            &["--wav", wav.to_str().unwrap(), "--listen", listen],
+        );
         assert_eq!(o.status.code(), Some(2));
         let err = String::from_utf8(o.stderr).unwrap();
         assert!(err.contains(message), "{err}");
         assert!(!wav.exists());
     }
     // A fixed gain that clips says so, and the summary counts the clipped samples.
-    let o = bin()
-        .args([
-            "run",
-            scene.to_str().unwrap(),
-            "--steps",
-            "100",
-            "--summary",
-        ])
-        .args([
-            "--wav",
-            wav.to_str().unwrap(),
-            "--listen",
-            "m2",
-            "--wav-gain",
-            "1000",
-        ])
-        .output()
-        .unwrap();
+    let wav_arg = wav.to_str().unwrap();
+    let o = run_for(
+        &scene,
+        100,
+        &["--wav", wav_arg, "--listen", "m2", "--wav-gain", "1000"],
+    );
     assert!(o.status.success());
     let err = String::from_utf8(o.stderr).unwrap();
     assert!(
