@@ -1,9 +1,16 @@
-//! Inter-particle contacts in 2D: cost of one contact pass (hash build + gather) for 10k, 100k
-//! and 1M particles with the grid, and for up to 20k with brute force, in one run. The grid's
-//! cost per particle should stay flat from 10k to 1M.
+//! Inter-particle contacts in 2D: cost of one contact pass (grid build + forces) on a settled
+//! pile of 10k, 100k and 1M particles, as ratios against a naive cell list timed in the same run
+//! (what a competent engineer writes first: particles counting-sorted into cells `2 r_max`
+//! wide, each particle testing the nine cells around it and summing its own forces, each pair
+//! thus computed from both sides). The grid's cost per particle should stay flat from 10k to 1M.
+//! Brute force (`O(n²)`) is timed once at 10k, as the reference the grid is tested against.
 //!
-//! `cargo bench -p bevy_mass_spring --no-default-features --bench contacts`
+//! Variants are timed in nine interleaved rounds and each ratio is the median of the per-round
+//! ratios (as `benches/step.rs`); the two-thread run is checked to give the one-thread bits.
+//!
+//! `cargo bench -p bevy_mass_spring --no-default-features --bench contacts [-- N ...]`
 
+use std::hint::black_box;
 use std::time::Instant;
 
 use bevy_mass_spring::mass_spring_core::macro_links::{
@@ -11,6 +18,11 @@ use bevy_mass_spring::mass_spring_core::macro_links::{
 };
 use bevy_mass_spring::mass_spring_core::{Model, Parallelism};
 use glam::Vec2;
+
+const LAW: ContactLaw = ContactLaw {
+    stiffness: 1e4,
+    damping: 1.0,
+};
 
 /// `n` particles of radius 0.5 on a jittered square lattice of spacing 0.9 (a settled pile: about
 /// four contacts each), in a deterministic order.
@@ -31,56 +43,194 @@ fn pile(n: usize) -> Model<Vec2> {
     m
 }
 
-fn median(mut f: impl FnMut() -> f64, reps: usize) -> f64 {
-    f();
-    let mut t: Vec<f64> = (0..reps).map(|_| f()).collect();
-    t.sort_by(f64::total_cmp);
-    t[reps / 2]
+/// The naive cell list: cells `2 r_max` wide over the bounding box, particle indices
+/// counting-sorted by cell, each particle summing the forces of the particles in its nine cells.
+struct NaiveCells {
+    start: Vec<u32>,
+    sorted: Vec<u32>,
+}
+
+impl NaiveCells {
+    fn apply(&mut self, x: &[Vec2], v: &[Vec2], r: &[f32], f: &mut [Vec2]) {
+        let r_max = r.iter().copied().fold(0.0, f32::max);
+        let size = 2.0 * r_max;
+        let (lo, hi) = x.iter().fold((Vec2::MAX, Vec2::MIN), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
+        let nx = ((hi.x - lo.x) / size) as usize + 1;
+        let ny = ((hi.y - lo.y) / size) as usize + 1;
+        let cell = |p: Vec2| {
+            let c = ((p - lo) / size).as_uvec2();
+            (c.x as usize, c.y as usize)
+        };
+        self.start.clear();
+        self.start.resize(nx * ny + 1, 0);
+        for &p in x {
+            let (i, j) = cell(p);
+            self.start[j * nx + i + 1] += 1;
+        }
+        for c in 0..nx * ny {
+            self.start[c + 1] += self.start[c];
+        }
+        let mut fill = self.start.clone();
+        self.sorted.resize(x.len(), 0);
+        for (k, &p) in x.iter().enumerate() {
+            let (i, j) = cell(p);
+            self.sorted[fill[j * nx + i] as usize] = k as u32;
+            fill[j * nx + i] += 1;
+        }
+        for (a, fa) in f.iter_mut().enumerate() {
+            let (i, j) = cell(x[a]);
+            let mut acc = Vec2::ZERO;
+            for cj in j.saturating_sub(1)..(j + 2).min(ny) {
+                for ci in i.saturating_sub(1)..(i + 2).min(nx) {
+                    let c = cj * nx + ci;
+                    for &b in &self.sorted[self.start[c] as usize..self.start[c + 1] as usize] {
+                        let b = b as usize;
+                        let d = x[b] - x[a];
+                        let reach = r[a] + r[b];
+                        let d2 = d.length_squared();
+                        if b == a || d2 >= reach * reach {
+                            continue;
+                        }
+                        let len = d2.sqrt();
+                        acc +=
+                            d * (LAW.stiffness * (len - reach) / len) + (v[b] - v[a]) * LAW.damping;
+                    }
+                }
+            }
+            *fa += acc;
+        }
+    }
+}
+
+type Pass<'a> = Box<dyn FnMut() + 'a>;
+
+/// Per variant, the median over nine interleaved rounds of its seconds per pass and of its
+/// ratio to variant 0 within the round.
+fn interleaved(passes: &mut [Pass], reps: usize) -> Vec<(f64, f64)> {
+    const ROUNDS: usize = 9;
+    for pass in passes.iter_mut() {
+        pass();
+    }
+    let mut times = vec![Vec::new(); passes.len()];
+    for _ in 0..ROUNDS {
+        for (v, pass) in passes.iter_mut().enumerate() {
+            let t = Instant::now();
+            for _ in 0..reps {
+                pass();
+            }
+            times[v].push(t.elapsed().as_secs_f64() / reps as f64);
+        }
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (0..passes.len())
+        .map(|v| {
+            let ratios = (0..ROUNDS).map(|r| times[v][r] / times[0][r]).collect();
+            (median(times[v].clone()), median(ratios))
+        })
+        .collect()
 }
 
 fn main() {
-    let law = ContactLaw {
-        stiffness: 1e4,
-        damping: 1.0,
+    let sizes: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let sizes = if sizes.is_empty() {
+        vec![10_000, 100_000, 1_000_000]
+    } else {
+        sizes
     };
-    println!("| particles | method | threads | ms/step | ns/particle | pairs tested/particle |");
-    println!("| ---: | --- | ---: | ---: | ---: | ---: |");
-    for n in [10_000usize, 20_000, 100_000, 1_000_000] {
-        for threads in [1usize, 2] {
-            let par = Parallelism::with_threads(threads).unwrap();
-            let mut m = pile(n);
-            let mut grid = ContactGrid::new();
-            let reps = if n >= 1_000_000 { 5 } else { 15 };
-            let t = median(
-                || {
-                    let start = Instant::now();
-                    grid.apply(&mut m.masses, law, u32::MAX, None, &par);
-                    start.elapsed().as_secs_f64()
-                },
-                reps,
-            );
-            println!(
-                "| {n} | grid | {threads} | {:.3} | {:.1} | {:.1} |",
-                t * 1e3,
-                t * 1e9 / n as f64,
-                grid.candidates as f64 / n as f64
-            );
-            if n <= 20_000 {
-                let t = median(
-                    || {
-                        let start = Instant::now();
-                        brute_force_contacts(&mut m.masses, law, u32::MAX, None, &par);
-                        start.elapsed().as_secs_f64()
-                    },
-                    3,
-                );
-                println!(
-                    "| {n} | brute force | {threads} | {:.3} | {:.1} | {} |",
-                    t * 1e3,
-                    t * 1e9 / n as f64,
-                    n - 1
-                );
+    let one: &'static Parallelism = Box::leak(Box::new(Parallelism::Sequential));
+    let two: &'static Parallelism =
+        Box::leak(Box::new(Parallelism::with_threads(2).expect("two threads")));
+    println!("| particles | variant | ns/particle | × naive | pairs tested/particle |");
+    println!("| ---: | --- | ---: | ---: | ---: |");
+    for n in sizes {
+        let reps = (200_000 / n).max(1);
+        let model = pile(n);
+        let x: Vec<Vec2> = model.masses.state.iter().map(|s| s.position).collect();
+        let v: Vec<Vec2> = model.masses.state.iter().map(|s| s.velocity).collect();
+        let r = model.masses.radius.clone();
+        let mut naive_force = vec![Vec2::ZERO; n];
+        let mut naive = NaiveCells {
+            start: Vec::new(),
+            sorted: Vec::new(),
+        };
+        let grid_pass = |par: &'static Parallelism| {
+            let (mut m, mut grid) = (model.clone(), ContactGrid::new());
+            move || {
+                m.masses.force.fill(Vec2::ZERO);
+                grid.apply(&mut m.masses, LAW, u32::MAX, None, par);
+                black_box(&m.masses.force);
             }
+        };
+        let mut passes: Vec<Pass> = vec![
+            Box::new(|| {
+                naive_force.fill(Vec2::ZERO);
+                naive.apply(&x, &v, &r, &mut naive_force);
+                black_box(&naive_force);
+            }),
+            Box::new(grid_pass(one)),
+            Box::new(grid_pass(two)),
+        ];
+        let results = interleaved(&mut passes, reps);
+        drop(passes);
+
+        // The two-thread pass gives the one-thread bits; the grid matches the naive sum.
+        let forces = |par: &Parallelism| {
+            let (mut m, mut grid) = (model.clone(), ContactGrid::new());
+            grid.apply(&mut m.masses, LAW, u32::MAX, None, par);
+            (m.masses.force, grid.candidates)
+        };
+        let (f1, candidates) = forces(one);
+        let (f2, _) = forces(two);
+        let same_bits = f1
+            .iter()
+            .zip(&f2)
+            .all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits));
+        let worst = f1
+            .iter()
+            .zip(&naive_force)
+            .map(|(a, b)| (*a - *b).length() / (1.0 + b.length()))
+            .fold(0.0, f32::max);
+        for ((label, tested), (seconds, ratio)) in [
+            (
+                "naive cell list, 1 thread (each pair from both sides)",
+                "–".to_string(),
+            ),
+            (
+                "grid, 1 thread",
+                format!("{:.1}", candidates as f64 / n as f64),
+            ),
+            ("grid, 2 threads", "–".to_string()),
+        ]
+        .into_iter()
+        .zip(results)
+        {
+            println!(
+                "| {n} | {label} | {:.1} | {ratio:.2} | {tested} |",
+                seconds * 1e9 / n as f64
+            );
+        }
+        println!(
+            "| {n} | check: two threads give one's bits: {same_bits}; largest relative difference to the naive sum: {worst:.1e} | – | – | – |"
+        );
+        assert!(same_bits, "two threads changed the bits");
+        if n <= 10_000 {
+            let mut m = model.clone();
+            let t = Instant::now();
+            brute_force_contacts(&mut m.masses, LAW, u32::MAX, None, one);
+            let seconds = t.elapsed().as_secs_f64();
+            println!(
+                "| {n} | brute force, 1 thread | {:.1} | – | {} |",
+                seconds * 1e9 / n as f64,
+                n - 1
+            );
         }
     }
 }

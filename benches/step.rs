@@ -158,6 +158,13 @@ fn core<V: Vector>(c: &Cloth, threads: usize) -> Stepper<'static> {
     core_stepper(core_model::<V>(c), threads)
 }
 
+/// The `Vec3A` cloth with the plain groups kept to the four-lane kernel (the same bits).
+fn core_four_lanes(c: &Cloth) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.links.keep_to_four_lanes();
+    core_stepper(m, 1)
+}
+
 /// The same cloth with one more link, a rupture link that never breaks (a scene that pays for
 /// one rupture should pay for one link, not for all).
 fn core_with_rupture(c: &Cloth) -> Stepper<'static> {
@@ -319,6 +326,7 @@ fn main() {
             "core Vec3, 1 thread",
             "core Vec3, 2 threads",
             "core Vec3A, 1 thread",
+            "core Vec3A, 1 thread, four lanes only (the kernel before the eight-lane one)",
             "core Vec3A, 2 threads",
             "core Vec3A, 2 threads, rayon (one job per stage)",
             "core Vec3A + 1 rupture link, 1 thread",
@@ -333,6 +341,7 @@ fn main() {
             core::<Vec3>(&c, 1),
             core::<Vec3>(&c, 2),
             core::<Vec3A>(&c, 1),
+            core_four_lanes(&c),
             core::<Vec3A>(&c, 2),
             core_rayon(&c, 2),
             core_with_rupture(&c),

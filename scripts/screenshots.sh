@@ -19,9 +19,11 @@ for tool in xvfb-run python3; do
     command -v "$tool" >/dev/null || { echo "screenshots: $tool not found" >&2; exit 1; }
 done
 
-cargo build --examples --quiet
-# The examples of the `avian` feature.
-cargo build --example trampoline --example crane --features avian --quiet
+# `--workspace` both times: bevy with the features `cargo test --workspace` built it with, so
+# the examples reuse that build (the root package alone would build bevy again, ≈ 15 min from
+# nothing). The second line adds the examples of the `avian` feature.
+cargo build --workspace --examples --quiet
+cargo build --workspace --example trampoline --example crane --features avian --quiet
 
 failed=0
 # shot FILE FRAMES EXAMPLE [ARGS...]: frames are fixed steps of 1/64 s of simulated time.

@@ -37,6 +37,9 @@ pub(crate) struct LinkPlan {
     pub(crate) shares: Option<Shares>,
     /// False when the table changed since the plan was built.
     built: bool,
+    /// True when two plain groups in a row run as one through the eight-lane kernel
+    /// ([`plain_octet`]: `Vec3A` states on a processor with AVX).
+    pub(crate) octets: bool,
 }
 
 impl LinkPlan {
@@ -132,6 +135,20 @@ fn is_plain(law: &LinkLaw, activity: Activity) -> bool {
 }
 
 impl<V: Vector> LinkTable<V> {
+    /// Whether pairs of plain groups run through the eight-lane kernel (`Vec3A` on a processor
+    /// with AVX), as of the last step.
+    pub fn eight_lane_kernel(&self) -> bool {
+        self.plan.octets
+    }
+
+    /// Runs the plain groups four links at a time even where the eight-lane kernel could run:
+    /// the baseline of `benches/step.rs`. The forces are the same to the bit either way; the
+    /// next change to the table restores the default.
+    pub fn keep_to_four_lanes(&mut self) {
+        self.refresh_plan();
+        self.plan.octets = false;
+    }
+
     /// Rebuilds the plan if the table changed since it was built.
     pub(crate) fn refresh_plan(&mut self) {
         if self.plan.built && self.plan.stiffness.len() == self.len() {
@@ -175,6 +192,7 @@ impl<V: Vector> LinkTable<V> {
                 .unwrap_or(0),
             shares: None,
             built: true,
+            octets: octets_available::<V>(),
         };
     }
 }
@@ -229,6 +247,80 @@ pub(crate) unsafe fn plain_group<V: Vector>(
             viscous
         }
     })
+}
+
+/// True when `V` is `Vec3A` and this processor runs the eight-lane kernel.
+fn octets_available<V: Vector>() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        core::any::TypeId::of::<V>() == core::any::TypeId::of::<glam::Vec3A>()
+            && crate::wide::available()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Adds the forces of the plain links `links` — whole pairs of plain groups — to their ends
+/// through the eight-lane kernel, link by link in order (all ends, or with `owned` the ends in
+/// that range of masses): the bits of [`plain_group`] and the scatter, group by group.
+///
+/// # Safety
+/// As [`plain_group`] for every group of `links`, `force` points to a table of every mass the
+/// links name, written by no one else (or, with `owned`, in that range), and `plan.octets` (so
+/// `V` is `Vec3A` and AVX runs).
+#[inline(always)]
+pub(crate) unsafe fn scatter_octets<V: Vector>(
+    state: &[State<V>],
+    force: *mut V,
+    ends: &[[u32; 2]],
+    plan: &LinkPlan,
+    links: core::ops::Range<usize>,
+    owned: Option<core::ops::Range<usize>>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        debug_assert!(
+            plan.octets && core::any::TypeId::of::<V>() == core::any::TypeId::of::<glam::Vec3A>()
+        );
+        // SAFETY: `V` is `Vec3A` (`plan.octets`), so the slice and the pointer are
+        // reinterpreted as their own type; AVX runs and the ends and parameters are in range
+        // (the caller's contract).
+        unsafe {
+            let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
+            crate::wide::scatter_octets(
+                state,
+                force.cast::<glam::Vec3A>(),
+                ends,
+                &plan.stiffness,
+                &plan.rest_length,
+                &plan.damping,
+                links,
+                owned,
+            );
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (state, force, ends, plan, links, owned);
+        unreachable!("no eight-lane kernel on this architecture")
+    }
+}
+
+impl LinkPlan {
+    /// The end (a group index) of the stretch of whole pairs of plain groups from group `g`,
+    /// below `groups`; `g` itself when the eight-lane kernel does not run there.
+    #[inline]
+    pub(crate) fn octet_run(&self, g: usize, groups: usize) -> usize {
+        let mut end = g;
+        if self.octets {
+            while end + 1 < groups && self.plain[end] && self.plain[end + 1] {
+                end += 2;
+            }
+        }
+        end
+    }
 }
 
 #[cfg(test)]
@@ -304,10 +396,23 @@ mod tests {
                 expected[a as usize] += f;
                 expected[b as usize] -= f;
             }
-            for par in [
-                Parallelism::Sequential,
-                Parallelism::with_threads(2).unwrap(),
+            // The eight-lane kernel runs for `Vec3A` wherever AVX does; on and off, same bits.
+            m.links.refresh_plan();
+            let octets = m.links.plan.octets;
+            #[cfg(target_arch = "x86_64")]
+            assert_eq!(
+                octets,
+                V::DIM == 3
+                    && core::mem::size_of::<V>() == 16
+                    && std::arch::is_x86_feature_detected!("avx")
+            );
+            for (par, octets) in [
+                (Parallelism::Sequential, octets),
+                (Parallelism::Sequential, false),
+                (Parallelism::with_threads(2).unwrap(), octets),
+                (Parallelism::with_threads(2).unwrap(), false),
             ] {
+                m.links.plan.octets = octets;
                 m.clear_forces(&par);
                 m.distribute_link_forces(&par);
                 let bits = |f: &[V]| -> Vec<u32> {

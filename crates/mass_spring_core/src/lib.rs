@@ -24,6 +24,8 @@ pub mod stages;
 pub mod team;
 pub mod units;
 pub mod vector;
+#[cfg(target_arch = "x86_64")]
+mod wide;
 
 pub use glam;
 pub use integrator::Integrator;

@@ -9,8 +9,10 @@ use crate::kernel::LinkPlan;
 use crate::law::LinkLaw;
 use crate::vector::Vector;
 
-/// Position and velocity of one mass, stored together because links read both.
+/// Position and velocity of one mass, stored together because links read both (in this order:
+/// the eight-lane kernel reads a `State<Vec3A>` as one 32-byte register).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
 pub struct State<V> {
     /// Position `x`.
     pub position: V,

@@ -9,7 +9,7 @@
 //! depend on the thread count.
 
 use crate::integrator::Integrator;
-use crate::kernel::plain_group;
+use crate::kernel::{plain_group, scatter_octets};
 use crate::lanes::LANES;
 use crate::macro_links::apply_gravity;
 use crate::model::{Activity, Model};
@@ -74,8 +74,19 @@ impl<V: Vector> Model<V> {
                 *force.get_unchecked_mut(a as usize) += f;
                 *force.get_unchecked_mut(b as usize) -= f;
             };
-            for g in 0..groups {
+            let mut g = 0;
+            while g < groups {
                 let l = g * LANES;
+                let run = plan.octet_run(g, groups);
+                if run > g {
+                    // SAFETY: as below, for whole groups; `octet_run` checked `octets`; the
+                    // force table is this loop's alone.
+                    unsafe {
+                        scatter_octets(state, force.as_mut_ptr(), ends, plan, l..run * LANES, None)
+                    };
+                    g = run;
+                    continue;
+                }
                 if plan.is_plain(g) {
                     // SAFETY: a fresh plan of this table, checked to fit it; a whole group.
                     let f = unsafe { plain_group(state, ends, plan, l) };
@@ -87,6 +98,7 @@ impl<V: Vector> Model<V> {
                         scatter(force, ends[l], link_force(l, &mut active[l]));
                     }
                 }
+                g += 1;
             }
             for l in groups * LANES..ends.len() {
                 scatter(force, ends[l], link_force(l, &mut active[l]));
@@ -127,6 +139,24 @@ impl<V: Vector> Model<V> {
                 let mut g = range.start / LANES;
                 while g * LANES < range.end {
                     let l = g * LANES;
+                    // Whole pairs of plain groups, up to the end of this member's links.
+                    let run = plan.octet_run(g, range.end.div_ceil(LANES).min(n_links / LANES));
+                    if run > g {
+                        // SAFETY: as in the one-thread loop; only this member's masses are
+                        // written.
+                        unsafe {
+                            scatter_octets(
+                                state,
+                                force.at(0),
+                                ends,
+                                plan,
+                                l..run * LANES,
+                                Some(mine.clone()),
+                            )
+                        };
+                        g = run;
+                        continue;
+                    }
                     if l + LANES <= n_links && plan.is_plain(g) {
                         // SAFETY: as in the one-thread loop.
                         let f = unsafe { plain_group(state, ends, plan, l) };

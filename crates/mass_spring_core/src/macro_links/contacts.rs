@@ -1,15 +1,27 @@
 //! Inter-particle contacts: the course notes' fully connected conditional link — every pair of masses
 //! with a radius interacts through a spring-damper of rest length `r_i + r_j` while
-//! `d < r_i + r_j` — made `O(n)` by a uniform grid stored as a spatial hash.
+//! `d < r_i + r_j` — made `O(n)` by a uniform grid.
 //!
 //! The grid's cells are `2 r_max` wide, so a pair in contact always lies in neighbouring cells.
-//! Masses are counting-sorted by hashed cell; each mass then gathers the forces of the masses in
-//! its own and neighbouring cells, in a fixed order: the result does not depend on the thread
-//! count, and equals the brute-force `O(n²)` sum up to float reassociation.
+//! Masses are counting-sorted by cell. Every mass then sums the forces of the masses in its own
+//! and neighbouring cells **in increasing sorted order**; that fixed order makes the result
+//! independent of the thread count, and equal to the brute-force `O(n²)` sum up to float
+//! reassociation.
+//!
+//! In the usual (dense) case each pair is computed once and applied to both masses (`+F`, `−F`:
+//! the two forces of a pair are exact opposites in floating point, so this gives the bits of the
+//! per-mass gather at half the cost). Threads own contiguous ranges of the sorted masses; a mass
+//! whose neighbours reach into the range below computes those pairs itself first, so no mass
+//! is written by two threads and the order of every sum stays the same.
 
+use core::ops::Range;
+use core::sync::atomic::{AtomicU64, Ordering};
+
+use crate::lanes::{LANES, tension_over_length};
 use crate::macro_links::exclusion::Exclusion;
 use crate::model::MassTable;
-use crate::parallel::Parallelism;
+use crate::parallel::{Parallelism, Shared};
+use crate::team::share;
 use crate::vector::Vector;
 
 /// The contact law: a spring-damper of rest length `r_i + r_j`, acting while `d < r_i + r_j`.
@@ -22,8 +34,9 @@ pub struct ContactLaw {
 }
 
 impl ContactLaw {
-    /// Force on `i` from `j`, if they touch.
-    #[inline]
+    /// Force on `i` from `j`, if they touch. Swapping `i` and `j` gives the exact opposite
+    /// (every operation is sign-symmetric), which lets a pair be computed once.
+    #[inline(always)]
     fn force<V: Vector>(&self, xi: V, vi: V, ri: f32, xj: V, vj: V, rj: f32) -> Option<V> {
         let delta = xj - xi;
         let reach = ri + rj;
@@ -62,25 +75,45 @@ fn takes_part<V: Vector>(masses: &MassTable<V>, i: usize, mask: u32) -> bool {
 /// that order, so that neighbours are close in memory. Cells are keyed densely (row-major over
 /// the bounding box, one empty cell of padding around it) when the box has at most 32 cells per
 /// participant, plus a few thousand (a cloth, a sheet across a 3D box, stays dense: twice as fast
-/// as the hash for the `drape` scene); a scattered set falls back to a spatial hash. In the dense case the three
-/// cells of a row are one contiguous range of the sorted arrays.
+/// as the hash for the `drape` scene); a scattered set falls back to a spatial hash. In the dense
+/// case the three cells of a row are one contiguous range of the sorted arrays.
 #[derive(Clone, Debug, Default)]
 pub struct ContactGrid {
+    /// Participants in mass order, and their cells (same order).
+    members: Vec<u32>,
+    member_cell: Vec<[i32; 3]>,
     /// Mass index of each participant, in cell order.
     sorted: Vec<u32>,
-    /// Per participant in cell order: position, velocity, radius, cell.
-    pos: Vec<[f32; 3]>,
-    vel: Vec<[f32; 3]>,
-    rad: Vec<f32>,
-    cell: Vec<[i32; 3]>,
+    /// Per participant in cell order: its cell's key, position and velocity (`DIM` floats
+    /// each), radius, whether it moves, and its cell (hashed keys only).
     key: Vec<u32>,
+    pos: Vec<f32>,
+    vel: Vec<f32>,
+    rad: Vec<f32>,
+    mobile: Vec<bool>,
+    cell: Vec<[i32; 3]>,
     /// Cell (or bucket) `c` holds sorted participants `start[c]..start[c + 1]`.
     start: Vec<u32>,
-    /// Force gathered by each participant, in cell order, and the pairs it tested.
-    acc: Vec<([f32; 3], u32)>,
-    /// Pairs tested at the last call (candidates in neighbouring cells), for benchmarks.
+    /// Force summed on each participant, in cell order (`DIM` floats each).
+    acc: Vec<f32>,
+    /// Pairs tested at the last call (candidates in neighbouring cells: each pair once in the
+    /// dense case, plus the pairs across two threads' ranges again; from both sides in the
+    /// hashed case), for benchmarks.
     pub candidates: u64,
 }
+
+/// A touching pair found by [`ContactGrid::pairs_once`], waiting for its force.
+struct Touching {
+    k: u32,
+    m: u32,
+    d2: f32,
+    reach: f32,
+    /// Whether `m` is in the finding thread's range (it then receives `−F`).
+    inside: bool,
+}
+
+/// Touching pairs computed together.
+const BATCH: usize = 64;
 
 /// How cells map to keys.
 #[derive(Clone, Copy)]
@@ -111,6 +144,43 @@ impl Keys {
     }
 }
 
+/// The rows of neighbouring cells, as `(dz, dy)` offsets in increasing key order, that come
+/// before a cell's own row (`BELOW`) and after it (`ABOVE`), in 2D and 3D.
+type Rows = &'static [(i32, i32)];
+const BELOW_2D: Rows = &[(0, -1)];
+const ABOVE_2D: Rows = &[(0, 1)];
+const BELOW_3D: Rows = &[(-1, -1), (-1, 0), (-1, 1), (0, -1)];
+const ABOVE_3D: Rows = &[(0, 1), (1, -1), (1, 0), (1, 1)];
+
+/// Vector `k` of a table of `V::DIM` floats per vector.
+///
+/// # Safety
+/// `p` points to a table of at least `(k + 1) V::DIM` floats that no one writes now.
+#[inline(always)]
+unsafe fn load<V: Vector>(p: *const f32, k: usize) -> V {
+    let at = |i: usize| {
+        if i < V::DIM {
+            // SAFETY: within vector `k` (the caller's contract).
+            unsafe { *p.add(k * V::DIM + i) }
+        } else {
+            0.0
+        }
+    };
+    V::from_vec3(glam::Vec3::new(at(0), at(1), at(2)))
+}
+
+/// Stores `v` as vector `k` of a table of `V::DIM` floats per vector.
+///
+/// # Safety
+/// `p` points to a table of at least `(k + 1) V::DIM` floats that no one else writes now.
+#[inline(always)]
+unsafe fn store<V: Vector>(p: *mut f32, k: usize, v: V) {
+    for i in 0..V::DIM {
+        // SAFETY: within vector `k` (the caller's contract).
+        unsafe { *p.add(k * V::DIM + i) = v.coord(i) };
+    }
+}
+
 impl ContactGrid {
     /// An empty grid.
     pub fn new() -> Self {
@@ -128,38 +198,90 @@ impl ContactGrid {
         exclude: Option<&Exclusion>,
         par: &Parallelism,
     ) {
-        let n = masses.len();
         self.candidates = 0;
+        let Some(keys) = self.sort(masses, mask) else {
+            return;
+        };
+        let count = self.sorted.len();
+        self.acc.clear();
+        self.acc.resize(count * V::DIM, 0.0);
+        let tested = AtomicU64::new(0);
+        let acc = Shared(self.acc.as_mut_ptr());
+        let this = &*self;
+        match keys {
+            Keys::Dense { stride, .. } => {
+                let run = |t: usize, threads: usize| {
+                    let mine = share(count, threads, t, 1);
+                    // SAFETY: `pairs_once` writes only the entries of its own range `mine`,
+                    // and the ranges of the members are disjoint.
+                    let n = unsafe { this.pairs_once::<V>(stride, law, exclude, mine, &acc) };
+                    tested.fetch_add(n, Ordering::Relaxed);
+                };
+                if par.splits(count) {
+                    par.members(run);
+                } else {
+                    run(0, 1);
+                }
+            }
+            Keys::Hashed { .. } => {
+                let run = |t: usize, threads: usize| {
+                    let mut n = 0;
+                    for k in share(count, threads, t, 1) {
+                        let (f, tested) = this.gather::<V>(keys, law, exclude, k);
+                        // SAFETY: each member writes its own share of the table.
+                        unsafe { store(acc.at(0), k, f) };
+                        n += u64::from(tested);
+                    }
+                    tested.fetch_add(n, Ordering::Relaxed);
+                };
+                if par.splits(count) {
+                    par.members(run);
+                } else {
+                    run(0, 1);
+                }
+            }
+        }
+        self.candidates = tested.into_inner();
+        for (k, (&i, &mobile)) in self.sorted.iter().zip(&self.mobile).enumerate() {
+            if mobile {
+                // SAFETY: `acc` holds `count` vectors.
+                masses.force[i as usize] += unsafe { load::<V>(self.acc.as_ptr(), k) };
+            }
+        }
+    }
+
+    /// Counting-sorts the participants by cell into the grid's tables; `None` when fewer than
+    /// two take part (or a radius is not finite).
+    fn sort<V: Vector>(&mut self, masses: &MassTable<V>, mask: u32) -> Option<Keys> {
+        let n = masses.len();
         let mut r_max = 0.0_f32;
-        let mut count = 0usize;
+        self.members.clear();
         for i in 0..n {
             if takes_part(masses, i, mask) {
                 r_max = r_max.max(masses.radius[i]);
-                count += 1;
+                self.members.push(i as u32);
             }
         }
+        let count = self.members.len();
         if count < 2 || !r_max.is_finite() {
-            return;
+            return None;
         }
         // Any pair in contact is closer than 2 r_max: it lies in neighbouring cells.
         let inv_cell = 1.0 / (2.0 * r_max);
-        let cell_of = |x: V| {
+        let (mut lo, mut hi) = ([0i32; 3], [0i32; 3]);
+        lo[..V::DIM].fill(i32::MAX);
+        hi[..V::DIM].fill(i32::MIN);
+        self.member_cell.clear();
+        for &i in &self.members {
+            let x = masses.state[i as usize].position;
             let mut c = [0i32; 3];
             for (d, cd) in c.iter_mut().enumerate().take(V::DIM) {
                 // `as` saturates: far-away masses share the extreme cells, still correct.
                 *cd = floor_to_i32(x.coord(d) * inv_cell).clamp(-(1 << 28), 1 << 28);
+                lo[d] = lo[d].min(*cd);
+                hi[d] = hi[d].max(*cd);
             }
-            c
-        };
-        let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
-        for i in 0..n {
-            if takes_part(masses, i, mask) {
-                let c = cell_of(masses.state[i].position);
-                for d in 0..3 {
-                    lo[d] = lo[d].min(c[d]);
-                    hi[d] = hi[d].max(c[d]);
-                }
-            }
+            self.member_cell.push(c);
         }
         let ext: [i64; 3] = core::array::from_fn(|d| i64::from(hi[d]) - i64::from(lo[d]) + 3);
         let cells = ext[0].saturating_mul(ext[1]).saturating_mul(ext[2]);
@@ -173,117 +295,280 @@ impl ContactGrid {
                 mask: (count * 2).next_power_of_two() - 1,
             }
         };
-        let buckets = match keys {
-            Keys::Dense { .. } => cells as usize,
-            Keys::Hashed { mask } => mask + 1,
+        let (buckets, hashed) = match keys {
+            Keys::Dense { .. } => (cells as usize, false),
+            Keys::Hashed { mask } => (mask + 1, true),
         };
 
-        // Counting sort by key (stable: mass order within a cell).
-        self.key.clear();
+        // Counting sort by key (stable: mass order within a cell). The keys go in `key` in
+        // mass order first, and are then put in cell order in place of the histogram's reads.
         self.start.clear();
         self.start.resize(buckets + 1, 0);
-        let mut members = Vec::with_capacity(count);
-        for i in 0..n {
-            if takes_part(masses, i, mask) {
-                let k = keys.of(cell_of(masses.state[i].position));
-                self.key.push(k as u32);
-                self.start[k + 1] += 1;
-                members.push(i as u32);
-            }
+        let mut member_key = core::mem::take(&mut self.key);
+        member_key.clear();
+        for &c in &self.member_cell {
+            let k = keys.of(c);
+            member_key.push(k as u32);
+            self.start[k + 1] += 1;
         }
-        for b in 0..buckets {
-            self.start[b + 1] += self.start[b];
+        // The running sum in a register: through memory, each bucket would wait for the
+        // store of the one before (15 % of a pass, measured).
+        let mut total = 0;
+        for s in &mut self.start {
+            total += *s;
+            *s = total;
         }
+        let d = V::DIM;
         self.sorted.resize(count, 0);
-        let mut fill = self.start.clone();
-        for (&i, &k) in members.iter().zip(&self.key) {
-            self.sorted[fill[k as usize] as usize] = i;
-            fill[k as usize] += 1;
-        }
-        let at = |i: u32| {
-            let s = masses.state[i as usize];
-            (
-                s.position.to_vec3().to_array(),
-                s.velocity.to_vec3().to_array(),
-            )
-        };
-        self.pos.clear();
-        self.vel.clear();
-        self.rad.clear();
+        self.pos.resize(count * d, 0.0);
+        self.vel.resize(count * d, 0.0);
+        self.rad.resize(count, 0.0);
+        self.mobile.resize(count, false);
+        let mut key = vec![0u32; count];
         self.cell.clear();
-        for &i in &self.sorted {
-            let (p, v) = at(i);
-            self.pos.push(p);
-            self.vel.push(v);
-            self.rad.push(masses.radius[i as usize]);
-            self.cell.push(cell_of(masses.state[i as usize].position));
+        if hashed {
+            self.cell.resize(count, [0; 3]);
         }
-
-        // Gather, in cell order: each participant sums its neighbours' forces, row by row.
-        self.acc.clear();
-        self.acc.resize(count, ([0.0; 3], 0));
-        let (sorted, pos, vel, rad, cell, start) = (
-            &self.sorted,
-            &self.pos,
-            &self.vel,
-            &self.rad,
-            &self.cell,
-            &self.start,
-        );
-        let inv_mass = &masses.inv_mass;
-        let span = |d: usize| if d < V::DIM { -1..=1 } else { 0..=0 };
-        let vec = |a: [f32; 3]| V::from_vec3(a.into());
-        par.for_each(&mut self.acc, |k, out| {
-            let i = sorted[k];
-            if inv_mass[i as usize] <= 0.0 {
-                return;
+        // `start` itself is the fill pointer, then shifted back by one bucket.
+        for (q, &i) in self.members.iter().enumerate() {
+            let k = member_key[q] as usize;
+            let p = self.start[k] as usize;
+            self.start[k] += 1;
+            let s = masses.state[i as usize];
+            self.sorted[p] = i;
+            key[p] = k as u32;
+            for c in 0..d {
+                self.pos[p * d + c] = s.position.coord(c);
+                self.vel[p * d + c] = s.velocity.coord(c);
             }
-            let (xi, vi, ri, ci) = (vec(pos[k]), vec(vel[k]), rad[k], cell[k]);
-            let mut acc = V::ZERO;
-            let mut local = 0u32;
-            let mut visit = |range: core::ops::Range<usize>, check: Option<[i32; 3]>| {
+            self.rad[p] = masses.radius[i as usize];
+            self.mobile[p] = masses.inv_mass[i as usize] > 0.0;
+            if hashed {
+                self.cell[p] = self.member_cell[q];
+            }
+        }
+        self.key = key;
+        self.start.copy_within(0..buckets, 1);
+        self.start[0] = 0;
+        Some(keys)
+    }
+
+    /// The force on sorted participant `k` from `m`, if they touch and are not excluded.
+    ///
+    /// # Safety
+    /// `k` and `m` are below the number of participants.
+    #[inline(always)]
+    unsafe fn pair<V: Vector>(
+        &self,
+        law: ContactLaw,
+        exclude: Option<&Exclusion>,
+        k: usize,
+        m: usize,
+    ) -> Option<V> {
+        // SAFETY: `k` and `m` index the sorted tables (the caller's contract).
+        let f = unsafe {
+            law.force(
+                load::<V>(self.pos.as_ptr(), k),
+                load::<V>(self.vel.as_ptr(), k),
+                *self.rad.get_unchecked(k),
+                load::<V>(self.pos.as_ptr(), m),
+                load::<V>(self.vel.as_ptr(), m),
+                *self.rad.get_unchecked(m),
+            )
+        }?;
+        match exclude {
+            Some(x) if x.excludes(self.sorted[k] as usize, self.sorted[m]) => None,
+            _ => Some(f),
+        }
+    }
+
+    /// Dense keys: the contact forces on the sorted participants `mine`, each pair computed
+    /// once. Pairs within `mine` add `+F` to the lower and `−F` to the upper participant; pairs
+    /// with a participant below `mine` are computed first, by the upper one, and pairs with one
+    /// above it add to the lower one only. Every participant thus sums its neighbours in
+    /// increasing sorted order, as [`ContactGrid::gather`] would. Returns the pairs tested.
+    ///
+    /// # Safety
+    /// `acc` points to `self.acc`, `V::DIM` floats for each participant; no other thread
+    /// writes the entries `mine`.
+    unsafe fn pairs_once<V: Vector>(
+        &self,
+        stride: [i64; 3],
+        law: ContactLaw,
+        exclude: Option<&Exclusion>,
+        mine: Range<usize>,
+        acc: &Shared<f32>,
+    ) -> u64 {
+        let (below, above): (Rows, Rows) = match V::DIM {
+            1 => (&[], &[]),
+            2 => (BELOW_2D, ABOVE_2D),
+            _ => (BELOW_3D, ABOVE_3D),
+        };
+        // A row's key offset from its cell's.
+        let offset = |(dz, dy): (i32, i32)| i64::from(dy) * stride[1] + i64::from(dz) * stride[2];
+        let start = &self.start;
+        // The three cells `x - 1 ..= x + 1` of the row at `offset` from key `key`: one range.
+        let row = |key: u32, offset: i64| {
+            let k = (i64::from(key) + offset) as usize;
+            start[k - 1] as usize..start[k + 2] as usize
+        };
+        let lower: Vec<i64> = below.iter().map(|&r| offset(r)).collect();
+        let upper: Vec<i64> = above.iter().map(|&r| offset(r)).collect();
+        // SAFETY: the table's first float.
+        let acc = unsafe { acc.at(0) };
+        let pos = self.pos.as_ptr();
+        let mut tested = 0u64;
+        let mut touching = Vec::with_capacity(BATCH);
+        // Participants whose neighbours reach below `mine`: those pairs first, in order.
+        if mine.start > 0 {
+            for k in mine.clone() {
+                let key = self.key[k];
+                if row(key, lower.first().copied().unwrap_or(0)).start >= mine.start {
+                    // Keys grow with `k`, and with them the lowest neighbour.
+                    break;
+                }
+                if !self.mobile[k] {
+                    continue;
+                }
+                let mut sum = V::ZERO;
+                for &o in lower.iter().chain([&0]) {
+                    let range = row(key, o);
+                    for m in range.start..range.end.min(mine.start) {
+                        tested += 1;
+                        // SAFETY: both are participants.
+                        if let Some(f) = unsafe { self.pair::<V>(law, exclude, k, m) } {
+                            sum += f;
+                        }
+                    }
+                }
+                // SAFETY: `k` is in `mine`.
+                unsafe { store(acc, k, sum) };
+            }
+        }
+        for k in mine.clone() {
+            let key = self.key[k];
+            let k_moves = self.mobile[k];
+            // SAFETY: `k` is a participant.
+            let (xk, rk) = unsafe { (load::<V>(pos, k), *self.rad.get_unchecked(k)) };
+            let own = row(key, 0);
+            for range in core::iter::once(k + 1..own.end).chain(upper.iter().map(|&o| row(key, o)))
+            {
                 for m in range {
-                    if m == k || check.is_some_and(|c| cell[m] != c) {
+                    let inside = m < mine.end;
+                    if !(k_moves || inside && self.mobile[m]) {
                         continue;
                     }
-                    local += 1;
-                    let Some(f) = law.force(xi, vi, ri, vec(pos[m]), vec(vel[m]), rad[m]) else {
-                        continue;
-                    };
-                    if let Some(exclusion) = exclude
-                        && exclusion.excludes(i as usize, sorted[m])
+                    tested += 1;
+                    // SAFETY: `m` is a participant.
+                    let (xm, rm) = unsafe { (load::<V>(pos, m), *self.rad.get_unchecked(m)) };
+                    let reach = rk + rm;
+                    let d2 = (xm - xk).length_squared();
+                    if d2 >= reach * reach
+                        || exclude
+                            .is_some_and(|x| x.excludes(self.sorted[k] as usize, self.sorted[m]))
                     {
                         continue;
                     }
-                    acc += f;
+                    touching.push(Touching {
+                        k: k as u32,
+                        m: m as u32,
+                        d2,
+                        reach,
+                        inside,
+                    });
+                    if touching.len() == BATCH {
+                        // SAFETY: the pairs' participants are in the tables; `acc` as above.
+                        unsafe { self.apply_touching::<V>(law, &mut touching, acc) };
+                    }
                 }
-            };
-            for oz in span(2) {
-                for oy in span(1) {
-                    match keys {
-                        Keys::Dense { .. } => {
-                            // Cells x-1, x, x+1 of this row are consecutive keys.
-                            let row = keys.of([ci[0], ci[1] + oy, ci[2] + oz]);
-                            visit(start[row - 1] as usize..start[row + 2] as usize, None);
+            }
+        }
+        // SAFETY: as above.
+        unsafe { self.apply_touching::<V>(law, &mut touching, acc) };
+        tested
+    }
+
+    /// Applies the touching pairs found, in the order found (`+F` on `k`, and `−F` on `m` when
+    /// it is in this thread's range), and empties the list. Their square roots and divisions
+    /// go four at a time ([`tension_over_length`], the same bits as one at a time): found one
+    /// by one, each would wait for the last.
+    ///
+    /// # Safety
+    /// Every `k` and `m` is a participant; `acc` as in [`ContactGrid::pairs_once`], and every
+    /// `k`, and every `m` marked inside, is this thread's.
+    #[inline(always)]
+    unsafe fn apply_touching<V: Vector>(
+        &self,
+        law: ContactLaw,
+        touching: &mut Vec<Touching>,
+        acc: *mut f32,
+    ) {
+        let (pos, vel) = (self.pos.as_ptr(), self.vel.as_ptr());
+        for four in touching.chunks(LANES) {
+            let mut x = [1.0_f32; LANES];
+            let mut reach = [0.0_f32; LANES];
+            for (j, t) in four.iter().enumerate() {
+                // Coincident masses have no direction: computed on 1, discarded below.
+                x[j] = if t.d2 > 0.0 { t.d2 } else { 1.0 };
+                reach[j] = t.reach;
+            }
+            let s = tension_over_length::<true>(x, &[law.stiffness; LANES], &reach);
+            for (t, &s) in four.iter().zip(&s) {
+                let (k, m) = (t.k as usize, t.m as usize);
+                // SAFETY: participants (the caller's contract).
+                let f = unsafe {
+                    let delta = load::<V>(pos, m) - load::<V>(pos, k);
+                    let spring = if t.d2 > 0.0 { delta * s } else { V::ZERO };
+                    spring + (load::<V>(vel, m) - load::<V>(vel, k)) * law.damping
+                };
+                // SAFETY: this thread's entries (the caller's contract).
+                unsafe {
+                    store(acc, k, load::<V>(acc, k) + f);
+                    if t.inside {
+                        store(acc, m, load::<V>(acc, m) - f);
+                    }
+                }
+            }
+        }
+        touching.clear();
+    }
+
+    /// The contact force on sorted participant `k` from every neighbour, in the order of the
+    /// neighbouring cells (the hashed keys, whose buckets are in no spatial order), and the
+    /// pairs tested.
+    fn gather<V: Vector>(
+        &self,
+        keys: Keys,
+        law: ContactLaw,
+        exclude: Option<&Exclusion>,
+        k: usize,
+    ) -> (V, u32) {
+        if !self.mobile[k] {
+            return (V::ZERO, 0);
+        }
+        let ci = self.cell[k];
+        let span = |d: usize| if d < V::DIM { -1..=1 } else { 0..=0 };
+        let (mut acc, mut tested) = (V::ZERO, 0u32);
+        for oz in span(2) {
+            for oy in span(1) {
+                for ox in span(0) {
+                    let c = [ci[0] + ox, ci[1] + oy, ci[2] + oz];
+                    let b = keys.of(c);
+                    // Another cell may share the bucket: check it.
+                    for m in self.start[b] as usize..self.start[b + 1] as usize {
+                        if m == k || self.cell[m] != c {
+                            continue;
                         }
-                        Keys::Hashed { .. } => {
-                            for ox in span(0) {
-                                let c = [ci[0] + ox, ci[1] + oy, ci[2] + oz];
-                                let b = keys.of(c);
-                                // Another cell may share the bucket: check it.
-                                visit(start[b] as usize..start[b + 1] as usize, Some(c));
-                            }
+                        tested += 1;
+                        // SAFETY: both are participants.
+                        if let Some(f) = unsafe { self.pair::<V>(law, exclude, k, m) } {
+                            acc += f;
                         }
                     }
                 }
             }
-            *out = (acc.to_vec3().to_array(), local);
-        });
-        self.candidates = 0;
-        for (&i, &(f, tested)) in self.sorted.iter().zip(&self.acc) {
-            masses.force[i as usize] += vec(f);
-            self.candidates += u64::from(tested);
         }
+        (acc, tested)
     }
 }
 
@@ -406,6 +691,74 @@ mod tests {
             let (worst, _) = compare::<Vec3>(1000, 0.4, outlier);
             assert!(worst < 1e-5, "relative difference {worst}");
         }
+    }
+
+    /// Each pair computed once, over any split of the sorted masses into ranges, gives the
+    /// per-mass gather's bits: the same sums in the same order (the two forces of a pair being
+    /// exact opposites). Fixed masses and excluded pairs among them.
+    fn pairs_once_is_the_gather<V: Vector>(n: usize, side: f32) {
+        let law = ContactLaw {
+            stiffness: 1000.0,
+            damping: 0.5,
+        };
+        let mut m = random_model::<V>(n, side, 11);
+        for i in (0..n).step_by(7) {
+            m.masses.inv_mass[i] = 0.0;
+        }
+        let ends: Vec<[u32; 2]> = (0..n as u32 - 1).step_by(3).map(|i| [i, i + 1]).collect();
+        let exclusion = Exclusion::within_links(n, &ends, 1);
+        let mut grid = ContactGrid::new();
+        let keys = grid.sort(&m.masses, u32::MAX).expect("participants");
+        // The gather on the same sort, with hashed keys' cells (the dense keys need none).
+        grid.cell = (0..n)
+            .map(|k| {
+                let x = unsafe { load::<V>(grid.pos.as_ptr(), k) };
+                let inv_cell = 1.0 / (2.0 * grid.rad.iter().copied().fold(0.0, f32::max));
+                core::array::from_fn(|d| {
+                    if d < V::DIM {
+                        floor_to_i32(x.coord(d) * inv_cell)
+                    } else {
+                        0
+                    }
+                })
+            })
+            .collect();
+        assert!(matches!(keys, Keys::Dense { .. }), "dense keys");
+        let gathered: Vec<[u32; 3]> = (0..n)
+            .map(|k| {
+                let (f, _) = grid.gather::<V>(keys, law, Some(&exclusion), k);
+                f.to_vec3().to_array().map(f32::to_bits)
+            })
+            .collect();
+        let touching = gathered.iter().filter(|f| **f != [0; 3]).count();
+        assert!(touching > n / 5, "the test has contacts ({touching})");
+        let Keys::Dense { stride, .. } = keys else {
+            unreachable!()
+        };
+        for parts in [1, 2, 3, 7] {
+            grid.acc = vec![0.0; n * V::DIM];
+            let acc = Shared(grid.acc.as_mut_ptr());
+            for t in 0..parts {
+                let mine = share(n, parts, t, 1);
+                // SAFETY: one range at a time, within the table.
+                unsafe { grid.pairs_once::<V>(stride, law, Some(&exclusion), mine, &acc) };
+            }
+            for (k, expected) in gathered.iter().enumerate() {
+                if grid.mobile[k] {
+                    // SAFETY: `n` vectors.
+                    let f = unsafe { load::<V>(grid.acc.as_ptr(), k) };
+                    let bits = f.to_vec3().to_array().map(f32::to_bits);
+                    assert_eq!(bits, *expected, "{parts} parts, {k}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn each_pair_once_gives_the_gathers_bits() {
+        pairs_once_is_the_gather::<f32>(300, 3.0);
+        pairs_once_is_the_gather::<Vec2>(2000, 1.5);
+        pairs_once_is_the_gather::<Vec3>(2000, 0.5);
     }
 
     #[test]

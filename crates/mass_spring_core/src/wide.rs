@@ -1,0 +1,195 @@
+//! Eight plain links at once for 3D models stored as `Vec3A`, on processors with AVX (detected
+//! at run time; the four-lane kernel of [`crate::kernel`] runs everywhere else).
+//!
+//! A `State<Vec3A>` is 32 bytes — position and velocity side by side — which is one AVX
+//! register. The kernel loads the two end states of each of eight links and subtracts them
+//! whole (one instruction gives a link's `Δ` and `Δv`), transposes the eight differences into
+//! coordinates (`Δx` of the eight links in one register, and so on), computes
+//! `s = k (d − l0) / d` and the eight forces at once, and transposes the forces back. Subtracting
+//! before transposing halves the shuffles of a kernel that transposes positions and velocities
+//! separately (tried first: its shuffles cost what the wider divider saved, `docs/perf/`).
+//!
+//! Every arithmetic operation is the scalar kernel's, in the same order and without fused
+//! multiply-add — `(Δx² + Δy²) + Δz²`, `√`, `k (d − l0) / d`, `Δ s + Δv z`, the viscous force
+//! alone for coincident ends — so the forces are, to the bit, those of
+//! [`crate::kernel::plain_group`] on the same links: which kernel ran never shows in a result,
+//! on any machine (tested in `kernel.rs`).
+
+use core::arch::x86_64::*;
+
+use glam::Vec3A;
+
+use crate::model::State;
+
+// The kernel reads a state as eight floats: x y z _ (position), x y z _ (velocity).
+const _: () = assert!(core::mem::size_of::<State<Vec3A>>() == 32);
+const _: () = assert!(core::mem::offset_of!(State<Vec3A>, velocity) == 16);
+
+/// Links per call.
+pub(crate) const WIDTH: usize = 8;
+
+/// True when this processor runs the eight-lane kernel.
+pub(crate) fn available() -> bool {
+    std::arch::is_x86_feature_detected!("avx")
+}
+
+/// Adds the forces of the plain links `links` (a multiple of eight long) to their ends, link
+/// by link in order (`+F` at end `a`, `−F` at end `b`), or, with `owned`, to the ends in that
+/// range of masses only (one thread's share). One call runs a whole stretch of plain groups,
+/// so that the kernel and the scatter stay in one function compiled for AVX.
+///
+/// # Safety
+/// AVX is available ([`available`]); `links.end <= ends.len()`, `k.len()`, `l0.len()`,
+/// `z.len()`; every end of these links is below `state.len()` and `force.len()`; with
+/// `owned`, no other thread writes those masses' forces, and without it, none writes any.
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn scatter_octets(
+    state: &[State<Vec3A>],
+    force: *mut Vec3A,
+    ends: &[[u32; 2]],
+    k: &[f32],
+    l0: &[f32],
+    z: &[f32],
+    links: core::ops::Range<usize>,
+    owned: Option<core::ops::Range<usize>>,
+) {
+    let mut l = links.start;
+    while l < links.end {
+        // SAFETY: the caller's contract, for the eight links from `l`.
+        let f = unsafe { plain_octet(state, ends, k, l0, z, l) };
+        for (j, f) in f.into_iter().enumerate() {
+            // SAFETY: the ends index the force table; with `owned`, only owned masses are
+            // written.
+            unsafe {
+                let [a, b] = *ends.get_unchecked(l + j);
+                let (a, b) = (a as usize, b as usize);
+                match &owned {
+                    None => {
+                        *force.add(a) += f;
+                        *force.add(b) -= f;
+                    }
+                    Some(mine) => {
+                        if mine.contains(&a) {
+                            *force.add(a) += f;
+                        }
+                        if mine.contains(&b) {
+                            *force.add(b) -= f;
+                        }
+                    }
+                }
+            }
+        }
+        l += WIDTH;
+    }
+}
+
+/// The forces on end `a` of the plain links `l .. l + 8` (end `b` receives the opposite);
+/// `k`, `l0` and `z` are the links' stiffnesses, rest lengths and viscosities.
+///
+/// # Safety
+/// AVX is available ([`available`]); `l + 8 <= ends.len()`, `k.len()`, `l0.len()`, `z.len()`;
+/// every end of the eight links is below `state.len()`.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn plain_octet(
+    state: &[State<Vec3A>],
+    ends: &[[u32; 2]],
+    k: &[f32],
+    l0: &[f32],
+    z: &[f32],
+    l: usize,
+) -> [Vec3A; WIDTH] {
+    let s = state.as_ptr().cast::<f32>();
+    // Row j: [Δx Δy Δz _ Δvx Δvy Δvz _] of link l + j.
+    let mut r = [_mm256_setzero_ps(); WIDTH];
+    for (j, r) in r.iter_mut().enumerate() {
+        // SAFETY: `l + j < ends.len()`, and both ends index `state` (the caller's contract):
+        // each load reads the 32 bytes of one state.
+        unsafe {
+            let [a, b] = *ends.get_unchecked(l + j);
+            let sa = _mm256_loadu_ps(s.add(8 * a as usize));
+            let sb = _mm256_loadu_ps(s.add(8 * b as usize));
+            *r = _mm256_sub_ps(sb, sa);
+        }
+    }
+    // Transpose: coordinate c of the eight links in one register.
+    let u0 = _mm256_unpacklo_ps(r[0], r[1]);
+    let u1 = _mm256_unpackhi_ps(r[0], r[1]);
+    let u2 = _mm256_unpacklo_ps(r[2], r[3]);
+    let u3 = _mm256_unpackhi_ps(r[2], r[3]);
+    let u4 = _mm256_unpacklo_ps(r[4], r[5]);
+    let u5 = _mm256_unpackhi_ps(r[4], r[5]);
+    let u6 = _mm256_unpacklo_ps(r[6], r[7]);
+    let u7 = _mm256_unpackhi_ps(r[6], r[7]);
+    // Links 0–3 then 4–7, per 128-bit half: [Δx | Δvx], [Δy | Δvy], [Δz | Δvz].
+    let x03 = _mm256_shuffle_ps::<0x44>(u0, u2);
+    let y03 = _mm256_shuffle_ps::<0xEE>(u0, u2);
+    let z03 = _mm256_shuffle_ps::<0x44>(u1, u3);
+    let x47 = _mm256_shuffle_ps::<0x44>(u4, u6);
+    let y47 = _mm256_shuffle_ps::<0xEE>(u4, u6);
+    let z47 = _mm256_shuffle_ps::<0x44>(u5, u7);
+    let dx = _mm256_permute2f128_ps::<0x20>(x03, x47);
+    let dvx = _mm256_permute2f128_ps::<0x31>(x03, x47);
+    let dy = _mm256_permute2f128_ps::<0x20>(y03, y47);
+    let dvy = _mm256_permute2f128_ps::<0x31>(y03, y47);
+    let dz = _mm256_permute2f128_ps::<0x20>(z03, z47);
+    let dvz = _mm256_permute2f128_ps::<0x31>(z03, z47);
+
+    // SAFETY: `l + 8` floats of each parameter table (the caller's contract).
+    let (k, l0, z) = unsafe {
+        (
+            _mm256_loadu_ps(k.as_ptr().add(l)),
+            _mm256_loadu_ps(l0.as_ptr().add(l)),
+            _mm256_loadu_ps(z.as_ptr().add(l)),
+        )
+    };
+    let d2 = _mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+        _mm256_mul_ps(dz, dz),
+    );
+    // Coincident ends have no direction: their lanes compute on 1 and keep the viscous force.
+    let apart = _mm256_cmp_ps::<_CMP_GT_OQ>(d2, _mm256_setzero_ps());
+    let d = _mm256_sqrt_ps(_mm256_blendv_ps(_mm256_set1_ps(1.0), d2, apart));
+    let t = _mm256_div_ps(_mm256_mul_ps(k, _mm256_sub_ps(d, l0)), d);
+    // Macros, not closures: a closure would not inherit this function's target feature.
+    macro_rules! force {
+        ($delta:expr, $delta_v:expr) => {{
+            let viscous = _mm256_mul_ps($delta_v, z);
+            let total = _mm256_add_ps(_mm256_mul_ps($delta, t), viscous);
+            _mm256_blendv_ps(viscous, total, apart)
+        }};
+    }
+    let (fx, fy, fz) = (force!(dx, dvx), force!(dy, dvy), force!(dz, dvz));
+
+    // Back to one vector a link: [fx fy fz 0].
+    let zero = _mm256_setzero_ps();
+    let xy_lo = _mm256_unpacklo_ps(fx, fy);
+    let xy_hi = _mm256_unpackhi_ps(fx, fy);
+    let z0_lo = _mm256_unpacklo_ps(fz, zero);
+    let z0_hi = _mm256_unpackhi_ps(fz, zero);
+    let f04 = _mm256_shuffle_ps::<0x44>(xy_lo, z0_lo);
+    let f15 = _mm256_shuffle_ps::<0xEE>(xy_lo, z0_lo);
+    let f26 = _mm256_shuffle_ps::<0x44>(xy_hi, z0_hi);
+    let f37 = _mm256_shuffle_ps::<0xEE>(xy_hi, z0_hi);
+    macro_rules! low {
+        ($v:expr) => {
+            Vec3A::from(_mm256_castps256_ps128($v))
+        };
+    }
+    macro_rules! high {
+        ($v:expr) => {
+            Vec3A::from(_mm256_extractf128_ps::<1>($v))
+        };
+    }
+    [
+        low!(f04),
+        low!(f15),
+        low!(f26),
+        low!(f37),
+        high!(f04),
+        high!(f15),
+        high!(f26),
+        high!(f37),
+    ]
+}
