@@ -8,6 +8,9 @@
 //! and the four square roots and divisions in one SIMD operation ([`crate::lanes`]). Any other
 //! group runs each link's general law.
 //!
+//! Where the states are `Vec3A` and the processor has AVX, stretches of plain groups run eight
+//! links at a time instead ([`crate::wide`], detected at run time), with the same bits.
+//!
 //! The plain kernel computes, link by link, exactly the operations of
 //! [`crate::LinkLaw::force`] (`Δ · (k (d − l0) / d) + z Δv`, viscous force alone when `d = 0`), and
 //! groups keep the link order, so the bits are those of the general path: which kernel ran never
