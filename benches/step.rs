@@ -188,6 +188,13 @@ fn core_2d(c: &Cloth, threads: usize) -> Stepper<'static> {
     core_stepper(m, threads)
 }
 
+/// The 2D cloth with the plain groups kept to the four-lane kernel (the same bits).
+fn core_2d_four_lanes(c: &Cloth) -> Stepper<'static> {
+    let mut m = core_model_placed(c, |p| Vec2::new(p.x, p.z));
+    m.links.keep_to_four_lanes();
+    core_stepper(m, 1)
+}
+
 /// The core on a rayon pool, one job per stage: the baseline the team is measured against.
 fn core_rayon(c: &Cloth, threads: usize) -> Stepper<'static> {
     core_on(core_model::<Vec3A>(c), Parallelism::rayon(threads).unwrap())
@@ -331,6 +338,7 @@ fn main() {
             "core Vec3A, 2 threads, rayon (one job per stage)",
             "core Vec3A + 1 rupture link, 1 thread",
             "core Vec2 (the cloth in 2D), 1 thread",
+            "core Vec2 (the cloth in 2D), 1 thread, four lanes only",
             "core Vec2 (the cloth in 2D), 2 threads",
             "plugin, 1 thread",
             "plugin, 2 threads",
@@ -346,6 +354,7 @@ fn main() {
             core_rayon(&c, 2),
             core_with_rupture(&c),
             core_2d(&c, 1),
+            core_2d_four_lanes(&c),
             core_2d(&c, 2),
             plugin(&c, 1, false),
             plugin(&c, 2, false),

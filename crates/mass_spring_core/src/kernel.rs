@@ -8,8 +8,8 @@
 //! and the four square roots and divisions in one SIMD operation ([`crate::lanes`]). Any other
 //! group runs each link's general law.
 //!
-//! Where the states are `Vec3A` and the processor has AVX, stretches of plain groups run eight
-//! links at a time instead ([`crate::wide`], detected at run time), with the same bits.
+//! Where the states are `Vec3A` or `Vec2` and the processor has AVX, stretches of plain groups
+//! run eight links at a time instead ([`crate::wide`], detected at run time), with the same bits.
 //!
 //! The plain kernel computes, link by link, exactly the operations of
 //! [`crate::LinkLaw::force`] (`Δ · (k (d − l0) / d) + z Δv`, viscous force alone when `d = 0`), and
@@ -40,8 +40,8 @@ pub(crate) struct LinkPlan {
     pub(crate) shares: Option<Shares>,
     /// False when the table changed since the plan was built.
     built: bool,
-    /// True when two plain groups in a row run as one through the eight-lane kernel
-    /// ([`plain_octet`]: `Vec3A` states on a processor with AVX).
+    /// True when pairs of plain groups run through the eight-lane kernel
+    /// ([`scatter_octets`]: `Vec3A` or `Vec2` states on a processor with AVX).
     pub(crate) octets: bool,
 }
 
@@ -138,8 +138,8 @@ fn is_plain(law: &LinkLaw, activity: Activity) -> bool {
 }
 
 impl<V: Vector> LinkTable<V> {
-    /// Whether pairs of plain groups run through the eight-lane kernel (`Vec3A` on a processor
-    /// with AVX), as of the last step.
+    /// Whether pairs of plain groups run through the eight-lane kernel (`Vec3A` or `Vec2` on a
+    /// processor with AVX), as of the last step.
     pub fn eight_lane_kernel(&self) -> bool {
         self.plan.octets
     }
@@ -252,11 +252,13 @@ pub(crate) unsafe fn plain_group<V: Vector>(
     })
 }
 
-/// True when `V` is `Vec3A` and this processor runs the eight-lane kernel.
+/// True when `V` is `Vec3A` or `Vec2` and this processor runs the eight-lane kernel.
 fn octets_available<V: Vector>() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        core::any::TypeId::of::<V>() == core::any::TypeId::of::<glam::Vec3A>()
+        use core::any::TypeId;
+        let v = TypeId::of::<V>();
+        (v == TypeId::of::<glam::Vec3A>() || v == TypeId::of::<glam::Vec2>())
             && crate::wide::available()
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -272,7 +274,7 @@ fn octets_available<V: Vector>() -> bool {
 /// # Safety
 /// As [`plain_group`] for every group of `links`, `force` points to a table of every mass the
 /// links name, written by no one else (or, with `owned`, in that range), and `plan.octets` (so
-/// `V` is `Vec3A` and AVX runs).
+/// `V` is `Vec3A` or `Vec2` and AVX runs).
 #[inline(always)]
 pub(crate) unsafe fn scatter_octets<V: Vector>(
     state: &[State<V>],
@@ -284,24 +286,24 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        debug_assert!(
-            plan.octets && core::any::TypeId::of::<V>() == core::any::TypeId::of::<glam::Vec3A>()
-        );
-        // SAFETY: `V` is `Vec3A` (`plan.octets`), so the slice and the pointer are
-        // reinterpreted as their own type; AVX runs and the ends and parameters are in range
-        // (the caller's contract).
+        use core::any::TypeId;
+        debug_assert!(plan.octets);
+        let (k, l0, z) = (&plan.stiffness, &plan.rest_length, &plan.damping);
+        // SAFETY: `V` is the type compared with, so the slice and the pointer are
+        // reinterpreted as their own type; AVX runs (`plan.octets`) and the ends and parameters
+        // are in range (the caller's contract).
         unsafe {
-            let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
-            crate::wide::scatter_octets(
-                state,
-                force.cast::<glam::Vec3A>(),
-                ends,
-                &plan.stiffness,
-                &plan.rest_length,
-                &plan.damping,
-                links,
-                owned,
-            );
+            if TypeId::of::<V>() == TypeId::of::<glam::Vec3A>() {
+                let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
+                let force = force.cast::<glam::Vec3A>();
+                crate::wide::scatter_octets_3d(state, force, ends, k, l0, z, links, owned);
+            } else if TypeId::of::<V>() == TypeId::of::<glam::Vec2>() {
+                let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
+                let force = force.cast::<glam::Vec2>();
+                crate::wide::scatter_octets_2d(state, force, ends, k, l0, z, links, owned);
+            } else {
+                unreachable!("the eight-lane kernel runs for Vec3A and Vec2 only");
+            }
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -405,8 +407,7 @@ mod tests {
             #[cfg(target_arch = "x86_64")]
             assert_eq!(
                 octets,
-                V::DIM == 3
-                    && core::mem::size_of::<V>() == 16
+                (V::DIM == 2 || V::DIM == 3 && core::mem::size_of::<V>() == 16)
                     && std::arch::is_x86_feature_detected!("avx")
             );
             for (par, octets) in [

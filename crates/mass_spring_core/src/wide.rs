@@ -1,8 +1,9 @@
-//! Eight plain links at once for 3D models stored as `Vec3A`, on processors with AVX (detected
-//! at run time; the four-lane kernel of [`crate::kernel`] runs everywhere else).
+//! Eight plain links at once for 3D models stored as `Vec3A` and 2D models (`Vec2`), on
+//! processors with AVX (detected at run time; the four-lane kernel of [`crate::kernel`] runs
+//! everywhere else).
 //!
 //! A `State<Vec3A>` is 32 bytes — position and velocity side by side — which is one AVX
-//! register. The kernel loads the two end states of each of eight links and subtracts them
+//! register (a `State<Vec2>` is 16 bytes, half of one: two links' states share a register). The kernel loads the two end states of each of eight links and subtracts them
 //! whole (one instruction gives a link's `Δ` and `Δv`), transposes the eight differences into
 //! coordinates (`Δx` of the eight links in one register, and so on), computes
 //! `s = k (d − l0) / d` and the eight forces at once, and transposes the forces back. Subtracting
@@ -17,13 +18,17 @@
 
 use core::arch::x86_64::*;
 
-use glam::Vec3A;
+use core::ops::{AddAssign, Range, SubAssign};
+
+use glam::{Vec2, Vec3A};
 
 use crate::model::State;
 
 // The kernel reads a state as eight floats: x y z _ (position), x y z _ (velocity).
 const _: () = assert!(core::mem::size_of::<State<Vec3A>>() == 32);
 const _: () = assert!(core::mem::offset_of!(State<Vec3A>, velocity) == 16);
+const _: () = assert!(core::mem::size_of::<State<Vec2>>() == 16);
+const _: () = assert!(core::mem::offset_of!(State<Vec2>, velocity) == 8);
 
 /// Links per call.
 pub(crate) const WIDTH: usize = 8;
@@ -33,55 +38,179 @@ pub(crate) fn available() -> bool {
     std::arch::is_x86_feature_detected!("avx")
 }
 
-/// Adds the forces of the plain links `links` (a multiple of eight long) to their ends, link
-/// by link in order (`+F` at end `a`, `−F` at end `b`), or, with `owned`, to the ends in that
-/// range of masses only (one thread's share). One call runs a whole stretch of plain groups,
-/// so that the kernel and the scatter stay in one function compiled for AVX.
+/// Adds the forces `f` of the links `l .. l + 8` to their ends, link by link in order (`+F` at
+/// end `a`, `−F` at end `b`), or, with `owned`, to the ends in that range of masses only.
+///
+/// # Safety
+/// The ends index the table behind `force`; with `owned`, no other thread writes those masses,
+/// and without it, none writes any.
+#[inline(always)]
+unsafe fn scatter<T: Copy + AddAssign + SubAssign>(
+    force: *mut T,
+    ends: &[[u32; 2]],
+    l: usize,
+    f: [T; WIDTH],
+    owned: &Option<Range<usize>>,
+) {
+    for (j, f) in f.into_iter().enumerate() {
+        // SAFETY: the caller's contract.
+        unsafe {
+            let [a, b] = *ends.get_unchecked(l + j);
+            let (a, b) = (a as usize, b as usize);
+            match owned {
+                None => {
+                    *force.add(a) += f;
+                    *force.add(b) -= f;
+                }
+                Some(mine) => {
+                    if mine.contains(&a) {
+                        *force.add(a) += f;
+                    }
+                    if mine.contains(&b) {
+                        *force.add(b) -= f;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Adds the forces of the plain links `links` (a multiple of eight long) of a `Vec3A` model to
+/// their ends, link by link in order (`+F` at end `a`, `−F` at end `b`), or, with `owned`, to
+/// the ends in that range of masses only (one thread's share). One call runs a whole stretch of
+/// plain groups, so that the kernel and the scatter stay in one function compiled for AVX.
 ///
 /// # Safety
 /// AVX is available ([`available`]); `links.end <= ends.len()`, `k.len()`, `l0.len()`,
-/// `z.len()`; every end of these links is below `state.len()` and `force.len()`; with
-/// `owned`, no other thread writes those masses' forces, and without it, none writes any.
+/// `z.len()`; every end of these links is below `state.len()` and the length of the table
+/// behind `force`; with `owned`, no other thread writes those masses' forces, and without it,
+/// none writes any.
 #[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx")]
-pub(crate) unsafe fn scatter_octets(
+pub(crate) unsafe fn scatter_octets_3d(
     state: &[State<Vec3A>],
     force: *mut Vec3A,
     ends: &[[u32; 2]],
     k: &[f32],
     l0: &[f32],
     z: &[f32],
-    links: core::ops::Range<usize>,
-    owned: Option<core::ops::Range<usize>>,
+    links: Range<usize>,
+    owned: Option<Range<usize>>,
 ) {
-    let mut l = links.start;
-    while l < links.end {
+    for l in links.step_by(WIDTH) {
         // SAFETY: the caller's contract, for the eight links from `l`.
-        let f = unsafe { plain_octet(state, ends, k, l0, z, l) };
-        for (j, f) in f.into_iter().enumerate() {
-            // SAFETY: the ends index the force table; with `owned`, only owned masses are
-            // written.
-            unsafe {
-                let [a, b] = *ends.get_unchecked(l + j);
-                let (a, b) = (a as usize, b as usize);
-                match &owned {
-                    None => {
-                        *force.add(a) += f;
-                        *force.add(b) -= f;
-                    }
-                    Some(mine) => {
-                        if mine.contains(&a) {
-                            *force.add(a) += f;
-                        }
-                        if mine.contains(&b) {
-                            *force.add(b) -= f;
-                        }
-                    }
-                }
-            }
+        unsafe {
+            let f = plain_octet(state, ends, k, l0, z, l);
+            scatter(force, ends, l, f, &owned);
         }
-        l += WIDTH;
     }
+}
+
+/// [`scatter_octets_3d`] for a `Vec2` model.
+///
+/// # Safety
+/// As [`scatter_octets_3d`].
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn scatter_octets_2d(
+    state: &[State<Vec2>],
+    force: *mut Vec2,
+    ends: &[[u32; 2]],
+    k: &[f32],
+    l0: &[f32],
+    z: &[f32],
+    links: Range<usize>,
+    owned: Option<Range<usize>>,
+) {
+    for l in links.step_by(WIDTH) {
+        // SAFETY: the caller's contract, for the eight links from `l`.
+        unsafe {
+            let f = plain_octet_2d(state, ends, k, l0, z, l);
+            scatter(force, ends, l, f, &owned);
+        }
+    }
+}
+
+/// The forces on end `a` of the plain links `l .. l + 8` of a `Vec2` model: the operations of
+/// the scalar kernel in 2D (`Δx² + Δy²`, `√`, `k (d − l0) / d`, `Δ s + Δv z`, the viscous force
+/// alone for coincident ends). Link `j`'s state difference `[Δx Δy Δvx Δvy]` shares a register
+/// with link `j + 4`'s, so one in-lane 4 × 4 transpose gives the eight links' coordinates.
+///
+/// # Safety
+/// As [`plain_octet`].
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn plain_octet_2d(
+    state: &[State<Vec2>],
+    ends: &[[u32; 2]],
+    k: &[f32],
+    l0: &[f32],
+    z: &[f32],
+    l: usize,
+) -> [Vec2; WIDTH] {
+    let s = state.as_ptr().cast::<f32>();
+    // Row j: [Δx Δy Δvx Δvy] of link l + j | the same of link l + j + 4.
+    let mut r = [_mm256_setzero_ps(); 4];
+    for (j, r) in r.iter_mut().enumerate() {
+        // SAFETY: the eight links are in `ends`, their ends index `state` (the caller's
+        // contract): each load reads the 16 bytes of one state.
+        unsafe {
+            let [a0, b0] = *ends.get_unchecked(l + j);
+            let [a1, b1] = *ends.get_unchecked(l + j + 4);
+            // A macro, not a closure: a closure would not inherit the target feature.
+            macro_rules! pair {
+                ($x:expr, $y:expr) => {
+                    _mm256_insertf128_ps::<1>(
+                        _mm256_castps128_ps256(_mm_loadu_ps(s.add(4 * $x as usize))),
+                        _mm_loadu_ps(s.add(4 * $y as usize)),
+                    )
+                };
+            }
+            *r = _mm256_sub_ps(pair!(b0, b1), pair!(a0, a1));
+        }
+    }
+    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    let dx = _mm256_shuffle_ps::<0x44>(t0, t2);
+    let dy = _mm256_shuffle_ps::<0xEE>(t0, t2);
+    let dvx = _mm256_shuffle_ps::<0x44>(t1, t3);
+    let dvy = _mm256_shuffle_ps::<0xEE>(t1, t3);
+
+    // SAFETY: `l + 8` floats of each parameter table (the caller's contract).
+    let (k, l0, z) = unsafe {
+        (
+            _mm256_loadu_ps(k.as_ptr().add(l)),
+            _mm256_loadu_ps(l0.as_ptr().add(l)),
+            _mm256_loadu_ps(z.as_ptr().add(l)),
+        )
+    };
+    let d2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
+    let apart = _mm256_cmp_ps::<_CMP_GT_OQ>(d2, _mm256_setzero_ps());
+    let d = _mm256_sqrt_ps(_mm256_blendv_ps(_mm256_set1_ps(1.0), d2, apart));
+    let t = _mm256_div_ps(_mm256_mul_ps(k, _mm256_sub_ps(d, l0)), d);
+    macro_rules! force {
+        ($delta:expr, $delta_v:expr) => {{
+            let viscous = _mm256_mul_ps($delta_v, z);
+            let total = _mm256_add_ps(_mm256_mul_ps($delta, t), viscous);
+            _mm256_blendv_ps(viscous, total, apart)
+        }};
+    }
+    let (fx, fy) = (force!(dx, dvx), force!(dy, dvy));
+    // [fx fy] of links 0, 1 | 4, 5, and of links 2, 3 | 6, 7.
+    let lo = _mm256_unpacklo_ps(fx, fy);
+    let hi = _mm256_unpackhi_ps(fx, fy);
+    let mut out = [Vec2::ZERO; WIDTH];
+    let p = out.as_mut_ptr().cast::<f32>();
+    // SAFETY: four 16-byte stores into the 64 bytes of `out`.
+    unsafe {
+        _mm_storeu_ps(p, _mm256_castps256_ps128(lo));
+        _mm_storeu_ps(p.add(4), _mm256_castps256_ps128(hi));
+        _mm_storeu_ps(p.add(8), _mm256_extractf128_ps::<1>(lo));
+        _mm_storeu_ps(p.add(12), _mm256_extractf128_ps::<1>(hi));
+    }
+    out
 }
 
 /// The forces on end `a` of the plain links `l .. l + 8` (end `b` receives the opposite);
