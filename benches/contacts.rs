@@ -10,8 +10,12 @@
 //!
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench contacts [-- N ...]`
 
+mod common;
+
 use std::hint::black_box;
 use std::time::Instant;
+
+use common::{Pass, interleaved};
 
 use bevy_mass_spring::mass_spring_core::macro_links::{
     ContactGrid, ContactLaw, brute_force_contacts,
@@ -104,37 +108,6 @@ impl NaiveCells {
     }
 }
 
-type Pass<'a> = Box<dyn FnMut() + 'a>;
-
-/// Per variant, the median over nine interleaved rounds of its seconds per pass and of its
-/// ratio to variant 0 within the round.
-fn interleaved(passes: &mut [Pass], reps: usize) -> Vec<(f64, f64)> {
-    const ROUNDS: usize = 9;
-    for pass in passes.iter_mut() {
-        pass();
-    }
-    let mut times = vec![Vec::new(); passes.len()];
-    for _ in 0..ROUNDS {
-        for (v, pass) in passes.iter_mut().enumerate() {
-            let t = Instant::now();
-            for _ in 0..reps {
-                pass();
-            }
-            times[v].push(t.elapsed().as_secs_f64() / reps as f64);
-        }
-    }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    (0..passes.len())
-        .map(|v| {
-            let ratios = (0..ROUNDS).map(|r| times[v][r] / times[0][r]).collect();
-            (median(times[v].clone()), median(ratios))
-        })
-        .collect()
-}
-
 fn main() {
     let sizes: Vec<usize> = std::env::args()
         .skip(1)
@@ -178,7 +151,7 @@ fn main() {
             Box::new(grid_pass(one)),
             Box::new(grid_pass(two)),
         ];
-        let results = interleaved(&mut passes, reps);
+        let results = interleaved(&mut passes, reps, 9);
         drop(passes);
 
         // The two-thread pass gives the one-thread bits; the grid matches the naive sum.

@@ -13,8 +13,12 @@
 //!
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench particles`
 
+mod common;
+
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+
+use common::{Pass, interleaved};
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
@@ -90,39 +94,8 @@ fn poured() -> (App, f64, u64, u64) {
     (app, seconds, rebuilds, steps)
 }
 
-type Stepper = Box<dyn FnMut()>;
-
-/// Per variant, the median over nine interleaved rounds of its seconds per call and of its
-/// ratio to variant 0 within the round.
-fn interleaved(steppers: &mut [Stepper], reps: usize) -> Vec<(f64, f64)> {
-    const ROUNDS: usize = 9;
-    for s in steppers.iter_mut() {
-        s();
-    }
-    let mut times = vec![Vec::new(); steppers.len()];
-    for _ in 0..ROUNDS {
-        for (v, s) in steppers.iter_mut().enumerate() {
-            let t = Instant::now();
-            for _ in 0..reps {
-                s();
-            }
-            times[v].push(t.elapsed().as_secs_f64() / reps as f64);
-        }
-    }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    (0..steppers.len())
-        .map(|v| {
-            let ratios = (0..ROUNDS).map(|r| times[v][r] / times[0][r]).collect();
-            (median(times[v].clone()), median(ratios))
-        })
-        .collect()
-}
-
 /// The core's stages on `model`, one frame (16 steps): what the plugin runs, by hand.
-fn core_frame(mut model: Model<Vec2>) -> Stepper {
+fn core_frame(mut model: Model<Vec2>) -> Pass<'static> {
     let par = Parallelism::Sequential;
     let mut grid = ContactGrid::new();
     let contact = ContactLaw {
@@ -180,12 +153,12 @@ fn main() {
 
     // The 10-mass rope: the fixed cost of a plugin step.
     let mut rope = app_rope();
-    let mut steppers: Vec<Stepper> = vec![
+    let mut steppers: Vec<Pass> = vec![
         core_frame(model),
         Box::new(move || app.update()),
         Box::new(move || rope.update()),
     ];
-    let results = interleaved(&mut steppers, 20);
+    let results = interleaved(&mut steppers, 20, 9);
     let per_step = |s: f64| s / f64::from(STEPS_PER_FRAME);
     for ((label, grains), (seconds, ratio)) in [
         ("core stages by hand, 1 thread", GRAINS),

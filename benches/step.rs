@@ -14,6 +14,8 @@
 //!
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench step [-- SIDE ...]`
 
+mod common;
+
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -70,30 +72,17 @@ fn cloth(side: usize) -> Cloth {
 /// Advances a variant by `n` steps.
 type Stepper<'a> = Box<dyn FnMut(u32) + 'a>;
 
-/// Times every variant in rounds, interleaved (one batch of `steps` each per round), so that the
-/// host's drift hits them alike; returns, per variant, the median over rounds of its seconds per
-/// step and of its ratio to variant 0 within the same round.
+/// Times every variant in `rounds` interleaved rounds, one batch of `steps` each per round
+/// ([`common::interleaved`]); returns, per variant, the median seconds per step and the median
+/// ratio to variant 0.
 fn interleaved(steppers: &mut [Stepper], steps: u32, rounds: usize) -> Vec<(f64, f64)> {
-    for step in steppers.iter_mut() {
-        step(steps); // warm-up
-    }
-    let mut times = vec![Vec::with_capacity(rounds); steppers.len()];
-    for _ in 0..rounds {
-        for (v, step) in steppers.iter_mut().enumerate() {
-            let t = Instant::now();
-            step(steps);
-            times[v].push(t.elapsed().as_secs_f64() / f64::from(steps));
-        }
-    }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    (0..steppers.len())
-        .map(|v| {
-            let ratios = (0..rounds).map(|r| times[v][r] / times[0][r]).collect();
-            (median(times[v].clone()), median(ratios))
-        })
+    let mut passes: Vec<common::Pass> = steppers
+        .iter_mut()
+        .map(|step| Box::new(move || step(steps)) as common::Pass)
+        .collect();
+    common::interleaved(&mut passes, 1, rounds)
+        .into_iter()
+        .map(|(seconds, ratio)| (seconds / f64::from(steps), ratio))
         .collect()
 }
 

@@ -79,9 +79,10 @@ fn takes_part<V: Vector>(masses: &MassTable<V>, i: usize, mask: u32) -> bool {
 /// case the three cells of a row are one contiguous range of the sorted arrays.
 #[derive(Clone, Debug, Default)]
 pub struct ContactGrid {
-    /// Participants in mass order, and their cells (same order).
+    /// Participants in mass order, and their cells and keys (same order).
     members: Vec<u32>,
     member_cell: Vec<[i32; 3]>,
+    member_key: Vec<u32>,
     /// Mass index of each participant, in cell order.
     sorted: Vec<u32>,
     /// Per participant in cell order: its cell's key, position and velocity (`DIM` floats
@@ -300,15 +301,13 @@ impl ContactGrid {
             Keys::Hashed { mask } => (mask + 1, true),
         };
 
-        // Counting sort by key (stable: mass order within a cell). The keys go in `key` in
-        // mass order first, and are then put in cell order in place of the histogram's reads.
+        // Counting sort by key (stable: mass order within a cell).
         self.start.clear();
         self.start.resize(buckets + 1, 0);
-        let mut member_key = core::mem::take(&mut self.key);
-        member_key.clear();
+        self.member_key.clear();
         for &c in &self.member_cell {
             let k = keys.of(c);
-            member_key.push(k as u32);
+            self.member_key.push(k as u32);
             self.start[k + 1] += 1;
         }
         // The running sum in a register: through memory, each bucket would wait for the
@@ -324,19 +323,19 @@ impl ContactGrid {
         self.vel.resize(count * d, 0.0);
         self.rad.resize(count, 0.0);
         self.mobile.resize(count, false);
-        let mut key = vec![0u32; count];
+        self.key.resize(count, 0);
         self.cell.clear();
         if hashed {
             self.cell.resize(count, [0; 3]);
         }
         // `start` itself is the fill pointer, then shifted back by one bucket.
         for (q, &i) in self.members.iter().enumerate() {
-            let k = member_key[q] as usize;
+            let k = self.member_key[q] as usize;
             let p = self.start[k] as usize;
             self.start[k] += 1;
             let s = masses.state[i as usize];
             self.sorted[p] = i;
-            key[p] = k as u32;
+            self.key[p] = k as u32;
             for c in 0..d {
                 self.pos[p * d + c] = s.position.coord(c);
                 self.vel[p * d + c] = s.velocity.coord(c);
@@ -347,7 +346,6 @@ impl ContactGrid {
                 self.cell[p] = self.member_cell[q];
             }
         }
-        self.key = key;
         self.start.copy_within(0..buckets, 1);
         self.start[0] = 0;
         Some(keys)
@@ -412,8 +410,15 @@ impl ContactGrid {
             let k = (i64::from(key) + offset) as usize;
             start[k - 1] as usize..start[k + 2] as usize
         };
-        let lower: Vec<i64> = below.iter().map(|&r| offset(r)).collect();
-        let upper: Vec<i64> = above.iter().map(|&r| offset(r)).collect();
+        // At most four rows each side (3D).
+        let (mut lower, mut upper) = ([0i64; 4], [0i64; 4]);
+        for (o, &r) in lower.iter_mut().zip(below) {
+            *o = offset(r);
+        }
+        for (o, &r) in upper.iter_mut().zip(above) {
+            *o = offset(r);
+        }
+        let (lower, upper) = (&lower[..below.len()], &upper[..above.len()]);
         // SAFETY: the table's first float.
         let acc = unsafe { acc.at(0) };
         let pos = self.pos.as_ptr();

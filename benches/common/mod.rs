@@ -1,0 +1,37 @@
+//! The timing harness the benchmarks share: variants timed in interleaved rounds, so that a
+//! shared host's drift over a run hits every variant of a round alike, and each ratio taken
+//! within its round against variant 0 (the baseline).
+
+use std::time::Instant;
+
+/// One call of a variant: a batch of work (a pass, a frame, a number of steps).
+pub type Pass<'a> = Box<dyn FnMut() + 'a>;
+
+/// Times every variant in `rounds` interleaved rounds of `reps` calls each (after one warm-up
+/// call); returns, per variant, the median over rounds of its seconds per call and of its ratio
+/// to variant 0 within the same round.
+pub fn interleaved(passes: &mut [Pass], reps: usize, rounds: usize) -> Vec<(f64, f64)> {
+    for pass in passes.iter_mut() {
+        pass();
+    }
+    let mut times = vec![Vec::with_capacity(rounds); passes.len()];
+    for _ in 0..rounds {
+        for (v, pass) in passes.iter_mut().enumerate() {
+            let t = Instant::now();
+            for _ in 0..reps {
+                pass();
+            }
+            times[v].push(t.elapsed().as_secs_f64() / reps as f64);
+        }
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (0..passes.len())
+        .map(|v| {
+            let ratios = (0..rounds).map(|r| times[v][r] / times[0][r]).collect();
+            (median(times[v].clone()), median(ratios))
+        })
+        .collect()
+}
