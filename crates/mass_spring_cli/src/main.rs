@@ -11,14 +11,18 @@
 //!                       [--wav OUT.wav --listen NAME[:x|y|z][:velocity] ... [--wav-gain G]
 //!                        [--wav-float]]
 //! mass-spring check SCENE [--json]
+//! mass-spring tune SCENE --tolerance E [--seconds T] [--metric position|energy|frequency]
+//!                        [--chart PNG] [--write] [--json] [--repeats N] [--threads N]
 //! ```
 //!
-//! Exit status: 0 success; 1 `check` found the model unstable; 2 bad input (a malformed scene,
+//! Exit status: 0 success; 1 `check` found the model unstable, or `tune` found nothing within
+//! the tolerance; 2 bad input (a malformed scene,
 //! a wrong option, a checkpoint that is corrupt or of another run), with one message naming the
 //! file and where. No partial output file is left, except the one a checkpoint can resume.
 
 mod checkpoint;
 mod run;
+mod tune;
 mod wav;
 
 use std::path::{Path, PathBuf};
@@ -48,6 +52,9 @@ enum Command {
     Run(RunArgs),
     /// Predicts whether a scene is stable under its integrator and sample rate (exit 1 if not).
     Check(CheckArgs),
+    /// Finds the cheapest integrator, sample rate and substeps that run a scene within an
+    /// accuracy, against a converged reference (exit 1 if nothing meets it).
+    Tune(TuneArgs),
 }
 
 #[derive(Args)]
@@ -119,6 +126,39 @@ struct CheckArgs {
     /// advice.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Args)]
+struct TuneArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// The error not to exceed, in the metric's unit (m, J, or relative for frequency).
+    #[arg(long, value_name = "E")]
+    tolerance: f64,
+    /// Simulated seconds of every run.
+    #[arg(long, value_name = "T", default_value_t = 1.0)]
+    seconds: f64,
+    /// What the error measures: the largest distance of any mass from its reference position
+    /// at any step (m), the largest energy difference (J), or the relative error of the
+    /// frequency of the coordinate that moves most.
+    #[arg(long, value_enum, default_value_t = tune::Metric::Position)]
+    metric: tune::Metric,
+    /// Draws the scene's work-precision diagram (error against cost) to PNG, its CSV beside.
+    #[arg(long, value_name = "PNG")]
+    chart: Option<PathBuf>,
+    /// Writes the choice into the scene file (comments and layout kept; ka and za rescaled to
+    /// the new rate), or refuses and leaves it as it is.
+    #[arg(long)]
+    write: bool,
+    /// Prints one JSON object: reference, table, choice.
+    #[arg(long)]
+    json: bool,
+    /// Timed runs of each configuration; its cost is their median.
+    #[arg(long, value_name = "N", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    repeats: u32,
+    /// Worker threads of the solver.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    threads: usize,
 }
 
 fn load(path: &Path) -> Result<SceneFile, String> {
@@ -240,6 +280,80 @@ fn cmd_check(args: CheckArgs) -> Result<bool, String> {
     Ok(report.stable)
 }
 
+/// The scene's mass names, in file order (validates it too).
+fn names<V: PhysicsVector>(
+    file: &SceneFile,
+    name: &str,
+    threads: usize,
+) -> Result<Vec<String>, String> {
+    let mut scene = start::<V>(file, name, threads)?;
+    refused(&mut scene, name)?;
+    Ok(scene.spawned().names.clone())
+}
+
+fn tune_scene<V: PhysicsVector>(
+    args: &TuneArgs,
+    file: &SceneFile,
+    name: &str,
+) -> Result<tune::Tuning, String> {
+    let request = tune::Request {
+        tolerance: args.tolerance,
+        seconds: args.seconds,
+        metric: args.metric,
+        repeats: args.repeats,
+        threads: args.threads,
+    };
+    let names = names::<V>(file, name, args.threads)?;
+    tune::tune::<V>(file, &names, name, &request)
+}
+
+fn cmd_tune(args: TuneArgs) -> Result<bool, String> {
+    let name = args.scene.display().to_string();
+    if !(args.tolerance.is_finite() && args.tolerance > 0.0) {
+        return Err(format!(
+            "--tolerance {}: must be a number > 0",
+            args.tolerance
+        ));
+    }
+    if !(args.seconds.is_finite() && args.seconds > 0.0) {
+        return Err(format!("--seconds {}: must be a number > 0", args.seconds));
+    }
+    let text =
+        std::fs::read_to_string(&args.scene).map_err(|e| format!("{name}: cannot read: {e}"))?;
+    let file = mass_spring_scene::parse(&text, &name).map_err(|e| e.to_string())?;
+    let tuning = match file.dimension {
+        1 => tune_scene::<f32>(&args, &file, &name),
+        2 => tune_scene::<Vec2>(&args, &file, &name),
+        3 => tune_scene::<Vec3>(&args, &file, &name),
+        d => Err(format!("{name}: dimension {d} (must be 1, 2 or 3)")),
+    }?;
+    if args.json {
+        println!("{}", tuning.to_json());
+    } else {
+        print!("{}", tuning.to_text(&name));
+    }
+    if let Some(png) = &args.chart {
+        tune::chart(png, &tuning, &name)?;
+        eprintln!("wrote {} and its CSV", png.display());
+    }
+    if args.write {
+        let Some(row) = tuning.chosen() else {
+            eprintln!("{name}: --write: no configuration to write; the file is unchanged");
+            return Ok(false);
+        };
+        let said = tune::write_choice(
+            &args.scene,
+            &text,
+            &file,
+            row.sample_rate,
+            row.integrator,
+            row.rung.substeps,
+        )?;
+        eprintln!("{said}");
+    }
+    Ok(tuning.choice.is_some())
+}
+
 fn main() -> ExitCode {
     // Usage errors: clap's message (with a suggestion for a misspelt flag), exit 2.
     let cli = Cli::parse();
@@ -247,6 +361,13 @@ fn main() -> ExitCode {
         Command::Run(run) => cmd_run(run).map(|()| ExitCode::SUCCESS),
         Command::Check(args) => cmd_check(args).map(|stable| {
             if stable {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            }
+        }),
+        Command::Tune(args) => cmd_tune(args).map(|found| {
+            if found {
                 ExitCode::SUCCESS
             } else {
                 ExitCode::from(1)

@@ -13,15 +13,16 @@
 //! `cargo run --release -p mass_spring_lab [-- --out DIR]` (default `docs/lab`, under the current
 //! directory: run it from the repository's root to regenerate the committed charts).
 
-mod charts;
 mod problems;
 
 use std::path::PathBuf;
 
-use charts::{Legend, Series, StabilityPanel, loglog, loglog_with, stability_map, write_csv};
 use indicatif::{ProgressBar, ProgressStyle};
 use mass_spring_core::Integrator;
 use mass_spring_core::stability::oscillator_stable;
+use mass_spring_lab::charts::{
+    Legend, Series, StabilityPanel, loglog, loglog_with, stability_map, write_csv,
+};
 use problems::{Chain, DampedOscillator, HangingCloth, Problem, diverges, energy_error};
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
@@ -140,12 +141,7 @@ fn perf_chart(csv: &std::path::Path) -> Result<()> {
 
 fn main() -> Result<()> {
     let args = <Args as clap::Parser>::parse();
-    plotters::style::register_font(
-        "sans-serif",
-        plotters::style::FontStyle::Normal,
-        include_bytes!("../../../assets/fonts/DejaVuSans.ttf"),
-    )
-    .map_err(|_| "cannot load the font")?;
+    mass_spring_lab::register_font()?;
     if let Some(csv) = &args.perf_csv {
         return perf_chart(csv);
     }
@@ -346,13 +342,7 @@ mod tests {
     /// predictor rows left to the table); a malformed row is refused with its line.
     #[test]
     fn the_perf_chart_reads_the_benchmarks_csv() {
-        plotters::style::register_font(
-            "sans-serif",
-            plotters::style::FontStyle::Normal,
-            include_bytes!("../../../assets/fonts/DejaVuSans.ttf"),
-        )
-        .map_err(|_| "font")
-        .unwrap();
+        mass_spring_lab::register_font().unwrap();
         let dir = std::env::temp_dir().join(format!("perf-chart-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let csv = dir.join("step.csv");

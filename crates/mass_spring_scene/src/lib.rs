@@ -29,6 +29,7 @@ mod coords;
 mod error;
 mod format;
 mod headless;
+mod retime;
 mod spawn;
 mod validate;
 
@@ -39,6 +40,7 @@ pub use format::{
     ObstacleEntry, PiecewiseEntry, Pin, PlaneEntry, SceneFile, ShapeEntry, WindEntry,
 };
 pub use headless::HeadlessScene;
+pub use retime::{retimed_ka, retimed_za};
 pub use spawn::SpawnedScene;
 pub use validate::{MAX_LINKS, MAX_MASSES, WorldSettings};
 
