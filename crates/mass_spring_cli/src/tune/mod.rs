@@ -72,6 +72,8 @@ pub struct Tuning {
     pub rows: Vec<Row>,
     /// The cheapest row within the tolerance, if any (and if the reference converged).
     pub choice: Option<usize>,
+    /// Parameters the file gives as `ka` or `za` (rescaled in every configuration).
+    pub algorithmic: usize,
 }
 
 /// Runs the whole search on `file` (named `name`, its masses `names`).
@@ -145,6 +147,7 @@ pub fn tune<V: PhysicsVector>(
         reference,
         rows,
         choice,
+        algorithmic: file.algorithmic_parameters().len(),
     })
 }
 
@@ -242,6 +245,13 @@ impl Tuning {
                 self.tolerance / reference::AGREEMENT
             )
         };
+        if self.algorithmic > 0 {
+            let _ = writeln!(
+                out,
+                "{} parameters are given as ka/za: each configuration rescales them to keep k and z (as --write does; run --sample-rate alone keeps ka, another spring)",
+                self.algorithmic
+            );
+        }
         let _ = writeln!(
             out,
             "{:<17} {:>12} {:>9} {:>11} {:>12}  stable",
