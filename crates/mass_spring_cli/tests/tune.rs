@@ -155,6 +155,55 @@ fn holds_to_the_exact_answer(
     );
 }
 
+/// The chart's CSV has a point for every measured row, the tolerance line and the choice; the
+/// PNG is the lab's size (its pixels are checked by `scripts/check_png.py` in CI).
+fn chart_carries_the_table(png: &Path, answer: &Value) {
+    let bytes = std::fs::read(png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let width = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+    let height = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+    assert_eq!((width, height), (1230, 620));
+    let csv = std::fs::read_to_string(png.with_extension("csv")).unwrap();
+    let points: Vec<(String, f64, f64)> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].to_string(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            )
+        })
+        .collect();
+    let measured: Vec<&Value> = answer["table"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["error"].is_f64() && r["cost"].is_f64())
+        .collect();
+    for row in &measured {
+        let (e, c) = (
+            row["error"].as_f64().unwrap(),
+            row["cost"].as_f64().unwrap(),
+        );
+        let name = row["integrator"].as_str().unwrap();
+        // serde_json's float parsing is within an ulp or two, not exact.
+        let same = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+        assert!(
+            points
+                .iter()
+                .any(|p| p.0 == name && same(p.1, c) && same(p.2, e)),
+            "{row} not charted"
+        );
+    }
+    assert_eq!(
+        points.len(),
+        measured.len() + 2 + 1,
+        "points, the tolerance line, the choice"
+    );
+}
+
 const OSCILLATOR: &str = "// 1 kg on 400 N/m (ω = 20 rad/s), released 0.1 m from rest.
 (
     dimension: 1,
@@ -171,8 +220,13 @@ const OSCILLATOR: &str = "// 1 kg on 400 N/m (ω = 20 rad/s), released 0.1 m fro
 fn an_undamped_oscillator_gets_the_cheapest_run_within_the_tolerance() {
     let path = scene("oscillator.ron", OSCILLATOR);
     let tolerance = 1e-3;
-    let (code, answer) = tune(&path, &["--tolerance", "1e-3"]);
+    let png = tmp("oscillator.png");
+    let (code, answer) = tune(
+        &path,
+        &["--tolerance", "1e-3", "--chart", png.to_str().unwrap()],
+    );
     assert_eq!(code, 0);
+    chart_carries_the_table(&png, &answer);
     assert_eq!(answer["reference"]["metric"], "position");
     // The predictor calls explicit Euler unstable on an undamped spring at every rate: skipped.
     let table = answer["table"].as_array().unwrap();
