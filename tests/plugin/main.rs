@@ -20,6 +20,7 @@ mod obstacles;
 mod oscillator;
 mod parameters;
 mod properties;
+mod report;
 mod rupture;
 mod slow_divergence;
 mod snapshot;

@@ -36,6 +36,7 @@ pub mod macro_links;
 pub mod obstacles;
 pub mod plugin;
 pub mod pmat;
+pub mod report;
 pub mod schedule;
 pub mod snapshot;
 pub mod solver;
@@ -61,6 +62,7 @@ pub use obstacles::{
 };
 pub use plugin::{MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d, MassSpringPlugin3d};
 pub use pmat::{MacroLinkGroups, MassIndex, PMat};
+pub use report::{Finding, FindingKind, ModelReport};
 pub use schedule::{
     MassSpringSchedule, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
     StepSimulation, compile, run_steps,
@@ -71,14 +73,15 @@ pub use solver::MassSpringSolver;
 /// Everything a game needs to build and run a model.
 pub mod prelude {
     pub use crate::{
-        Condition, Contacts, DivergenceCause, DivergencePolicy, Drag, ExternalForce, ForceFn,
-        Gravity, Ground, Gust, Integrator, Link, LinkBroken, LinkIndex, MacroLinkGroups, MassIndex,
-        MassSpringClock, MassSpringPlugin, MassSpringPlugin1d, MassSpringPlugin2d,
-        MassSpringPlugin3d, MassSpringSchedule, MassSpringSnapshot, MassSpringSolver,
-        MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems, ModelError,
-        ModelErrorKind, Obstacle, ObstacleReaction, ObstacleVelocity, OnBreak, PMat, Param,
-        PhysicsVector, Plane, Response, Rupture, Shape, SimulationBehind, SimulationDiverged,
-        StabilityWarning, StepMode, StepSimulation, TriMesh, Wind, WindField, WindSurface,
+        Condition, Contacts, DivergenceCause, DivergencePolicy, Drag, ExternalForce, Finding,
+        FindingKind, ForceFn, Gravity, Ground, Gust, Integrator, Link, LinkBroken, LinkIndex,
+        MacroLinkGroups, MassIndex, MassSpringClock, MassSpringPlugin, MassSpringPlugin1d,
+        MassSpringPlugin2d, MassSpringPlugin3d, MassSpringSchedule, MassSpringSnapshot,
+        MassSpringSolver, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
+        ModelError, ModelErrorKind, ModelReport, Obstacle, ObstacleReaction, ObstacleVelocity,
+        OnBreak, PMat, Param, PhysicsVector, Plane, Response, Rupture, Shape, SimulationBehind,
+        SimulationDiverged, StabilityWarning, StepMode, StepSimulation, TriMesh, Wind, WindField,
+        WindSurface,
     };
     pub use mass_spring_core::{BreakCause, StabilityReport, Vector};
 }

@@ -298,6 +298,7 @@ impl Contacts {
 pub(crate) fn apply_contacts_system<V: PhysicsVector>(
     contacts: Res<Contacts>,
     mut solver: ResMut<MassSpringSolver<V>>,
+    report: Option<ResMut<crate::report::ModelReport<V>>>,
     mut grid: Local<ContactGrid>,
     // The exclusion table and the (rebuild, hops) it was made for.
     mut exclusion: Local<Option<(Exclusion, u64, u32)>>,
@@ -325,6 +326,14 @@ pub(crate) fn apply_contacts_system<V: PhysicsVector>(
         exclude,
         &solver.par,
     );
+    // Only a report pays for looking.
+    if let Some(mut report) = report {
+        if grid.touched() {
+            report.contacts_acted();
+        } else {
+            report.contacts_present();
+        }
+    }
 }
 
 pub(crate) fn apply_external_forces<V: PhysicsVector>(

@@ -232,6 +232,10 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
                         .in_set(MassSpringSystems::SyncIn)
                         .run_if(|clock: Res<MassSpringClock>| clock.syncs_components()),
                     write_reactions::<V>.in_set(MassSpringSystems::Writeback),
+                    crate::report::gather_report::<V>
+                        .after(MassSpringSystems::Substeps)
+                        .before(MassSpringSystems::Writeback)
+                        .run_if(resource_exists::<crate::report::ModelReport<V>>),
                     writeback::<V>
                         .in_set(MassSpringSystems::Writeback)
                         .run_if(|clock: Res<MassSpringClock>| clock.writes_components()),

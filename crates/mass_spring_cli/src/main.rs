@@ -11,6 +11,7 @@
 //!                       [--wav OUT.wav --listen NAME[:x|y|z][:velocity] ... [--wav-gain G]
 //!                        [--wav-float]]
 //! mass-spring check SCENE [--json]
+//! mass-spring report SCENE [--seconds T] [--json] [--threads N]
 //! mass-spring tune SCENE --tolerance E [--seconds T] [--metric position|energy|frequency]
 //!                        [--chart PNG] [--write] [--json] [--repeats N] [--threads N]
 //! ```
@@ -21,6 +22,7 @@
 //! file and where. No partial output file is left, except the one a checkpoint can resume.
 
 mod checkpoint;
+mod report;
 mod run;
 mod tune;
 mod wav;
@@ -52,6 +54,9 @@ enum Command {
     Run(RunArgs),
     /// Predicts whether a scene is stable under its integrator and sample rate (exit 1 if not).
     Check(CheckArgs),
+    /// Runs a scene and reports what it does not need: a lower dimension, links and
+    /// macro-links that never acted, masses that never moved, negligible links.
+    Report(ReportArgs),
     /// Finds the cheapest integrator, sample rate and substeps that run a scene within an
     /// accuracy, against a converged reference (exit 1 if nothing meets it).
     Tune(TuneArgs),
@@ -126,6 +131,21 @@ struct CheckArgs {
     /// advice.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// Simulated seconds to run.
+    #[arg(long, value_name = "T", default_value_t = 1.0)]
+    seconds: f64,
+    /// Prints one JSON object: steps, seconds, masses, links, diverged, findings.
+    #[arg(long)]
+    json: bool,
+    /// Worker threads of the solver.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    threads: usize,
 }
 
 #[derive(Args)]
@@ -354,6 +374,27 @@ fn cmd_tune(args: TuneArgs) -> Result<bool, String> {
     Ok(tuning.choice.is_some())
 }
 
+fn cmd_report(args: ReportArgs) -> Result<(), String> {
+    let name = args.scene.display().to_string();
+    if !(args.seconds.is_finite() && args.seconds > 0.0) {
+        return Err(format!("--seconds {}: must be a number > 0", args.seconds));
+    }
+    let file = load(&args.scene)?;
+    let (seconds, threads) = (args.seconds, args.threads);
+    let report = match file.dimension {
+        1 => report::report_scene::<f32>(&file, &name, seconds, threads),
+        2 => report::report_scene::<Vec2>(&file, &name, seconds, threads),
+        3 => report::report_scene::<Vec3>(&file, &name, seconds, threads),
+        d => Err(format!("{name}: dimension {d} (must be 1, 2 or 3)")),
+    }?;
+    if args.json {
+        println!("{report}");
+    } else {
+        print!("{}", report::to_text(&name, &report));
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     // Usage errors: clap's message (with a suggestion for a misspelt flag), exit 2.
     let cli = Cli::parse();
@@ -366,6 +407,7 @@ fn main() -> ExitCode {
                 ExitCode::from(1)
             }
         }),
+        Command::Report(args) => cmd_report(args).map(|()| ExitCode::SUCCESS),
         Command::Tune(args) => cmd_tune(args).map(|found| {
             if found {
                 ExitCode::SUCCESS

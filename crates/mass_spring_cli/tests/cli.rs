@@ -848,3 +848,69 @@ fn wav_options_are_checked_before_anything_runs() {
     let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(s["wav"]["clipped"].as_u64().unwrap() > 0, "{s}");
 }
+
+#[test]
+fn report_names_what_the_scene_does_not_need() {
+    // A 3D rope swinging in its vertical plane, a ground it never reaches, a stop that never
+    // closes, and a mass out of gravity's groups that never moves.
+    let path = tmp("report.ron");
+    std::fs::write(
+        &path,
+        r#"(
+            dimension: 3,
+            sample_rate: 1000.0,
+            masses: [
+                (name: "idle", position: (3.0, 3.0, 0.0), groups: 2),
+                (name: "probe", position: (-1.0, 0.0, 0.0), groups: 1),
+            ],
+            links: [(a: "probe", b: "rope/8", stiffness: 10.0, active_below: 0.01)],
+            builders: [Rope(name: "rope", from: (0.0, 0.0, 0.0), to: (2.0, 0.0, 0.0), segments: 8,
+                            mass: 0.1, law: (stiffness: 200.0, damping: 0.05))],
+            gravity: (0.0, -9.81, 0.0),
+            gravity_groups: 1,
+            ground: (height: -50.0, stiffness: 1e4, damping: 1.0),
+        )"#,
+    )
+    .unwrap();
+    let o = bin()
+        .args(["report", path.to_str().unwrap(), "--seconds", "1", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(report["steps"], 1000);
+    assert_eq!(
+        (report["masses"].as_u64(), report["links"].as_u64()),
+        (Some(11), Some(9))
+    );
+    let findings = report["findings"].as_array().unwrap();
+    let kind = |k: &str| {
+        findings
+            .iter()
+            .find(|f| f["kind"] == k)
+            .unwrap_or_else(|| panic!("{k}: {report:#}"))
+    };
+    assert_eq!(kind("lower-dimension")["dimension"], 2);
+    assert_eq!(kind("macro-link-idle")["macro_link"], "ground");
+    assert_eq!(
+        kind("conditional-never-active")["links"],
+        serde_json::json!([0])
+    );
+    // The probe hangs out of everything's way too: gravity pulls it, nothing else.
+    assert_eq!(
+        kind("motionless-masses")["masses"],
+        serde_json::json!(["idle"])
+    );
+    assert_eq!(findings.len(), 4, "{report:#}");
+    // And in words.
+    let o = bin()
+        .args(["report", path.to_str().unwrap(), "--seconds", "1"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("ground never acted"), "{text}");
+    assert!(
+        text.contains("never moved farther than") && text.contains(": idle"),
+        "{text}"
+    );
+}

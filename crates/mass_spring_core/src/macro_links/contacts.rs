@@ -188,6 +188,12 @@ impl ContactGrid {
         Self::default()
     }
 
+    /// True when the last [`ContactGrid::apply`] found a pair touching (a contact force that is
+    /// not zero).
+    pub fn touched(&self) -> bool {
+        self.acc.iter().any(|&f| f != 0.0)
+    }
+
     /// Adds the contact forces to every mobile mass with a radius in `mask`. With `exclude`,
     /// the pairs it lists do not touch (masses joined by a link, or by a chain of `k` links:
     /// [`Exclusion::within_links`]).
