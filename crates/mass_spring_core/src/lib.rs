@@ -10,6 +10,7 @@
 //!
 //! The model is generic over its [`Vector`] type: `f32` (1D), `glam::Vec2`, `glam::Vec3`.
 
+pub mod audio;
 pub mod divergence;
 pub mod energy;
 pub mod integrator;
