@@ -24,6 +24,7 @@ mod report;
 mod rupture;
 mod slow_divergence;
 mod snapshot;
+mod stage_times;
 mod stages;
 mod topology;
 mod two_worlds;

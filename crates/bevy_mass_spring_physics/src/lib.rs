@@ -40,6 +40,7 @@ pub mod report;
 pub mod schedule;
 pub mod snapshot;
 pub mod solver;
+pub mod stage_times;
 mod stages;
 mod sync;
 mod topology;
@@ -69,6 +70,7 @@ pub use schedule::{
 };
 pub use snapshot::{MassSpringSnapshot, SnapshotError, restore_snapshot, save_snapshot};
 pub use solver::MassSpringSolver;
+pub use stage_times::{Stage, StageTimes};
 
 /// Everything a game needs to build and run a model.
 pub mod prelude {
@@ -80,8 +82,8 @@ pub mod prelude {
         MassSpringSolver, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
         ModelError, ModelErrorKind, ModelReport, Obstacle, ObstacleReaction, ObstacleVelocity,
         OnBreak, PMat, Param, PhysicsVector, Plane, Response, Rupture, Shape, SimulationBehind,
-        SimulationDiverged, StabilityWarning, StepMode, StepSimulation, TriMesh, Wind, WindField,
-        WindSurface,
+        SimulationDiverged, StabilityWarning, Stage, StageTimes, StepMode, StepSimulation, TriMesh,
+        Wind, WindField, WindSurface,
     };
     pub use mass_spring_core::{BreakCause, StabilityReport, Vector};
 }

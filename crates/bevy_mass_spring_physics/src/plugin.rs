@@ -185,6 +185,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             )
                 .chain(),
         );
+        crate::stage_times::add_laps(&mut step, &mut pass);
         app.insert_resource(clock)
             .add_schedule(step)
             .add_schedule(pass)

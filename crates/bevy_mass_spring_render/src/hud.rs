@@ -7,7 +7,8 @@ use core::marker::PhantomData;
 use bevy::platform::collections::HashMap;
 use bevy::prelude::*;
 use bevy_mass_spring_physics::{
-    Contacts, MassSpringClock, MassSpringSolver, PhysicsVector, SimulationDiverged,
+    Contacts, MassSpringClock, MassSpringSolver, PhysicsVector, SimulationDiverged, Stage,
+    StageTimes,
 };
 use mass_spring_core::units::reference_mass;
 use mass_spring_core::{Model, Vector};
@@ -78,6 +79,8 @@ impl<V: PhysicsVector> Plugin for MassSpringHudPlugin<V> {
         app.init_resource::<HudExtra>()
             .init_resource::<Tuning>()
             .init_resource::<HudState>()
+            // What each stage costs, for the HUD's split (two clock reads a stage).
+            .init_resource::<StageTimes>()
             .add_systems(Startup, spawn_hud)
             .add_systems(Update, (watch_divergence, update_hud::<V>).chain());
     }
@@ -98,6 +101,9 @@ struct HudState {
     revision: Option<u64>,
     diverged: Option<String>,
     frame_seconds: f32,
+    /// The last split of a step's cost by stage, refreshed every quarter second.
+    stages: String,
+    stages_age: f32,
 }
 
 fn spawn_hud(mut commands: Commands) {
@@ -155,6 +161,7 @@ fn update_hud<V: PhysicsVector>(
     tuning: Res<Tuning>,
     extra: Res<HudExtra>,
     contacts: Option<Res<Contacts>>,
+    times: Option<ResMut<StageTimes>>,
     mut state: ResMut<HudState>,
     mut text: Query<(&mut Text, &ChildOf), With<HudText>>,
     mut alert: Query<&mut Text, (With<HudAlert>, Without<HudText>)>,
@@ -271,6 +278,30 @@ fn update_hud<V: PhysicsVector>(
         }
     });
     let ms_step = 1e3 * clock.seconds_per_step();
+    // The split by stage, averaged over a quarter second of frames so that it can be read.
+    state.stages_age += dt;
+    if let Some(mut times) = times
+        && times.steps() > 0
+        && (state.stages_age >= 0.25 || state.stages.is_empty())
+    {
+        // Short names: the line fits the HUD's width.
+        let short = |s: Stage| match s {
+            Stage::SyncIn => "sync",
+            Stage::MacroLinks => "macro",
+            Stage::Links => "links",
+            Stage::Integrate => "integrate",
+            Stage::Topology => "topology",
+            Stage::Writeback => "write",
+        };
+        let parts: Vec<String> = Stage::ALL
+            .iter()
+            .map(|&s| format!("{} {:.3}", short(s), 1e3 * times.per_step(s)))
+            .collect();
+        state.stages = format!("ms/step: {}\n", parts.join("  "));
+        state.stages_age = 0.0;
+        times.reset();
+    }
+    let stages = state.stages.clone();
     let status = if clock.paused {
         "  PAUSED"
     } else if clock.is_behind() {
@@ -288,6 +319,7 @@ fn update_hud<V: PhysicsVector>(
          {family}{tuned}\n\
          {verdict}\n\
          {:.4} ms/step x {} steps this frame  |  frame {:.1} ms  |  t = {:.2} s{status}\n\
+         {stages}\
          energy {:.5} J (kinetic + links)\n\
          Space pause  S step  R reset  K/D/F (+Shift) stiffness/damping/Fe  I integrator  H hide  drag: mouse",
         solver.integrator().name(),
