@@ -95,12 +95,64 @@ pub struct ContactGrid {
     cell: Vec<[i32; 3]>,
     /// Cell (or bucket) `c` holds sorted participants `start[c]..start[c + 1]`.
     start: Vec<u32>,
+    /// On several threads: each thread's count of its participants in each bucket, then its
+    /// fill pointer there (`threads × buckets`).
+    thread_start: Vec<u32>,
     /// Force summed on each participant, in cell order (`DIM` floats each).
     acc: Vec<f32>,
     /// Pairs tested at the last call (candidates in neighbouring cells: each pair once in the
     /// dense case, plus the pairs across two threads' ranges again; from both sides in the
     /// hashed case), for benchmarks.
     pub candidates: u64,
+}
+
+/// Where the counting sort writes each participant (the grid's sorted tables, sized for every
+/// participant), so that threads can write disjoint slots at once.
+struct SortedTables {
+    sorted: Shared<u32>,
+    key: Shared<u32>,
+    pos: Shared<f32>,
+    vel: Shared<f32>,
+    rad: Shared<f32>,
+    mobile: Shared<bool>,
+    /// With hashed keys only.
+    cell: Option<Shared<[i32; 3]>>,
+}
+
+impl SortedTables {
+    /// Writes participant `q` (in mass order) at slot `p`.
+    ///
+    /// # Safety
+    /// `q` and `p` are below the number of participants the tables were sized for, and no
+    /// other thread writes slot `p` meanwhile.
+    #[inline(always)]
+    unsafe fn place<V: Vector>(
+        &self,
+        masses: &MassTable<V>,
+        members: &[u32],
+        member_key: &[u32],
+        member_cell: &[[i32; 3]],
+        q: usize,
+        p: usize,
+    ) {
+        let d = V::DIM;
+        let i = members[q];
+        let s = masses.state[i as usize];
+        // SAFETY: the caller's contract.
+        unsafe {
+            *self.sorted.at(p) = i;
+            *self.key.at(p) = member_key[q];
+            for c in 0..d {
+                *self.pos.at(p * d + c) = s.position.coord(c);
+                *self.vel.at(p * d + c) = s.velocity.coord(c);
+            }
+            *self.rad.at(p) = masses.radius[i as usize];
+            *self.mobile.at(p) = masses.inv_mass[i as usize] > 0.0;
+            if let Some(cell) = &self.cell {
+                *cell.at(p) = member_cell[q];
+            }
+        }
+    }
 }
 
 /// A touching pair found by [`ContactGrid::pairs_once`], waiting for its force.
@@ -206,7 +258,7 @@ impl ContactGrid {
         par: &Parallelism,
     ) {
         self.candidates = 0;
-        let Some(keys) = self.sort(masses, mask) else {
+        let Some(keys) = self.sort(masses, mask, par) else {
             return;
         };
         let count = self.sorted.len();
@@ -249,17 +301,34 @@ impl ContactGrid {
             }
         }
         self.candidates = tested.into_inner();
-        for (k, (&i, &mobile)) in self.sorted.iter().zip(&self.mobile).enumerate() {
-            if mobile {
-                // SAFETY: `acc` holds `count` vectors.
-                masses.force[i as usize] += unsafe { load::<V>(self.acc.as_ptr(), k) };
+        // Each participant is one mass: its force is added by whichever thread owns its slot.
+        let force = Shared(masses.force.as_mut_ptr());
+        let (sorted, mobile, acc) = (&self.sorted, &self.mobile, &self.acc);
+        let add = |range: Range<usize>| {
+            for k in range {
+                if mobile[k] {
+                    // SAFETY: `acc` holds `count` vectors; `sorted` names each mass once, below
+                    // the table's length, so no two slots write the same force.
+                    unsafe { *force.at(sorted[k] as usize) += load::<V>(acc.as_ptr(), k) };
+                }
             }
+        };
+        if par.splits(count) {
+            par.members(|t, n| add(share(count, n, t, 1)));
+        } else {
+            add(0..count);
         }
     }
 
     /// Counting-sorts the participants by cell into the grid's tables; `None` when fewer than
-    /// two take part (or a radius is not finite).
-    fn sort<V: Vector>(&mut self, masses: &MassTable<V>, mask: u32) -> Option<Keys> {
+    /// two take part (or a radius is not finite). On several threads each phase is split by
+    /// ranges of participants, and a participant lands where the one-thread sort puts it.
+    fn sort<V: Vector>(
+        &mut self,
+        masses: &MassTable<V>,
+        mask: u32,
+        par: &Parallelism,
+    ) -> Option<Keys> {
         let n = masses.len();
         let mut r_max = 0.0_f32;
         self.members.clear();
@@ -273,23 +342,10 @@ impl ContactGrid {
         if count < 2 || !r_max.is_finite() {
             return None;
         }
+        let threads = if par.splits(count) { par.threads() } else { 1 };
         // Any pair in contact is closer than 2 r_max: it lies in neighbouring cells.
         let inv_cell = 1.0 / (2.0 * r_max);
-        let (mut lo, mut hi) = ([0i32; 3], [0i32; 3]);
-        lo[..V::DIM].fill(i32::MAX);
-        hi[..V::DIM].fill(i32::MIN);
-        self.member_cell.clear();
-        for &i in &self.members {
-            let x = masses.state[i as usize].position;
-            let mut c = [0i32; 3];
-            for (d, cd) in c.iter_mut().enumerate().take(V::DIM) {
-                // `as` saturates: far-away masses share the extreme cells, still correct.
-                *cd = floor_to_i32(x.coord(d) * inv_cell).clamp(-(1 << 28), 1 << 28);
-                lo[d] = lo[d].min(*cd);
-                hi[d] = hi[d].max(*cd);
-            }
-            self.member_cell.push(c);
-        }
+        let (lo, hi) = self.cells(masses, inv_cell, threads, par);
         let ext: [i64; 3] = core::array::from_fn(|d| i64::from(hi[d]) - i64::from(lo[d]) + 3);
         let cells = ext[0].saturating_mul(ext[1]).saturating_mul(ext[2]);
         let keys = if cells <= 32 * count as i64 + 4096 {
@@ -306,23 +362,6 @@ impl ContactGrid {
             Keys::Dense { .. } => (cells as usize, false),
             Keys::Hashed { mask } => (mask + 1, true),
         };
-
-        // Counting sort by key (stable: mass order within a cell).
-        self.start.clear();
-        self.start.resize(buckets + 1, 0);
-        self.member_key.clear();
-        for &c in &self.member_cell {
-            let k = keys.of(c);
-            self.member_key.push(k as u32);
-            self.start[k + 1] += 1;
-        }
-        // The running sum in a register: through memory, each bucket would wait for the
-        // store of the one before (15 % of a pass, measured).
-        let mut total = 0;
-        for s in &mut self.start {
-            total += *s;
-            *s = total;
-        }
         let d = V::DIM;
         self.sorted.resize(count, 0);
         self.pos.resize(count * d, 0.0);
@@ -334,27 +373,182 @@ impl ContactGrid {
         if hashed {
             self.cell.resize(count, [0; 3]);
         }
+        self.start.clear();
+        self.start.resize(buckets + 1, 0);
+        self.member_key.clear();
+        self.member_key.resize(count, 0);
+        if threads > 1 {
+            self.place_parallel(masses, keys, buckets, threads, par);
+            return Some(keys);
+        }
+
+        // Counting sort by key (stable: mass order within a cell).
+        for (q, &c) in self.member_cell.iter().enumerate() {
+            let k = keys.of(c);
+            self.member_key[q] = k as u32;
+            self.start[k + 1] += 1;
+        }
+        // The running sum in a register: through memory, each bucket would wait for the
+        // store of the one before (15 % of a pass, measured).
+        let mut total = 0;
+        for s in &mut self.start {
+            total += *s;
+            *s = total;
+        }
         // `start` itself is the fill pointer, then shifted back by one bucket.
-        for (q, &i) in self.members.iter().enumerate() {
+        let out = self.sorted_tables();
+        for q in 0..count {
             let k = self.member_key[q] as usize;
             let p = self.start[k] as usize;
             self.start[k] += 1;
-            let s = masses.state[i as usize];
-            self.sorted[p] = i;
-            self.key[p] = k as u32;
-            for c in 0..d {
-                self.pos[p * d + c] = s.position.coord(c);
-                self.vel[p * d + c] = s.velocity.coord(c);
-            }
-            self.rad[p] = masses.radius[i as usize];
-            self.mobile[p] = masses.inv_mass[i as usize] > 0.0;
-            if hashed {
-                self.cell[p] = self.member_cell[q];
-            }
+            // SAFETY: `p < count`, and every table was sized for `count` participants above.
+            unsafe {
+                out.place(
+                    masses,
+                    &self.members,
+                    &self.member_key,
+                    &self.member_cell,
+                    q,
+                    p,
+                )
+            };
         }
         self.start.copy_within(0..buckets, 1);
         self.start[0] = 0;
         Some(keys)
+    }
+
+    /// Each participant's cell into `member_cell`, and the lowest and highest cell coordinates.
+    fn cells<V: Vector>(
+        &mut self,
+        masses: &MassTable<V>,
+        inv_cell: f32,
+        threads: usize,
+        par: &Parallelism,
+    ) -> ([i32; 3], [i32; 3]) {
+        let count = self.members.len();
+        self.member_cell.clear();
+        self.member_cell.resize(count, [0; 3]);
+        let cell_of = |i: u32| {
+            let x = masses.state[i as usize].position;
+            let mut c = [0i32; 3];
+            for (d, cd) in c.iter_mut().enumerate().take(V::DIM) {
+                // `as` saturates: far-away masses share the extreme cells, still correct.
+                *cd = floor_to_i32(x.coord(d) * inv_cell).clamp(-(1 << 28), 1 << 28);
+            }
+            c
+        };
+        let mut empty = ([0i32; 3], [0i32; 3]);
+        empty.0[..V::DIM].fill(i32::MAX);
+        empty.1[..V::DIM].fill(i32::MIN);
+        let widen = |(mut lo, mut hi): ([i32; 3], [i32; 3]), c: [i32; 3]| {
+            for d in 0..V::DIM {
+                lo[d] = lo[d].min(c[d]);
+                hi[d] = hi[d].max(c[d]);
+            }
+            (lo, hi)
+        };
+        let mut bounds = vec![empty; threads];
+        let out = Shared(bounds.as_mut_ptr());
+        let cell = Shared(self.member_cell.as_mut_ptr());
+        let members = &self.members;
+        let run = |t: usize, n: usize| {
+            let mut b = empty;
+            for q in share(count, n, t, 1) {
+                let c = cell_of(members[q]);
+                b = widen(b, c);
+                // SAFETY: `q < count`; each member writes its own range.
+                unsafe { *cell.at(q) = c };
+            }
+            // SAFETY: `t < threads`, each member its own entry.
+            unsafe { *out.at(t) = b };
+        };
+        if threads > 1 {
+            par.members(|t, n| {
+                assert!(n == threads && t < threads, "a team of {threads}");
+                run(t, n);
+            });
+        } else {
+            run(0, 1);
+        }
+        bounds
+            .into_iter()
+            .fold(empty, |a, (lo, hi)| widen(widen(a, lo), hi))
+    }
+
+    /// The counting sort on `threads` threads: each counts its range of participants into its
+    /// own buckets; one running sum gives, bucket by bucket, each thread's first slot after
+    /// the threads before it (so that a cell keeps mass order); each then places its own.
+    fn place_parallel<V: Vector>(
+        &mut self,
+        masses: &MassTable<V>,
+        keys: Keys,
+        buckets: usize,
+        threads: usize,
+        par: &Parallelism,
+    ) {
+        let count = self.members.len();
+        self.thread_start.clear();
+        self.thread_start.resize(threads * buckets, 0);
+        {
+            let counts = Shared(self.thread_start.as_mut_ptr());
+            let key = Shared(self.member_key.as_mut_ptr());
+            let member_cell = &self.member_cell;
+            par.members(|t, n| {
+                assert!(n == threads && t < threads, "a team of {threads}");
+                for q in share(count, n, t, 1) {
+                    let k = keys.of(member_cell[q]);
+                    // SAFETY: `q < count`, `k < buckets`; each member its own range of
+                    // participants and its own row of counts.
+                    unsafe {
+                        *key.at(q) = k as u32;
+                        *counts.at(t * buckets + k) += 1;
+                    }
+                }
+            });
+        }
+        let mut total = 0u32;
+        for k in 0..buckets {
+            self.start[k] = total;
+            for t in 0..threads {
+                let slot = &mut self.thread_start[t * buckets + k];
+                let c = *slot;
+                *slot = total;
+                total += c;
+            }
+        }
+        self.start[buckets] = total;
+        let fill = Shared(self.thread_start.as_mut_ptr());
+        let out = self.sorted_tables();
+        let (members, member_key, member_cell) =
+            (&self.members, &self.member_key, &self.member_cell);
+        par.members(|t, n| {
+            assert!(n == threads && t < threads, "a team of {threads}");
+            for q in share(count, n, t, 1) {
+                let k = member_key[q] as usize;
+                // SAFETY: each member writes only its own fill pointers, and the slots they
+                // hand out, which no other member is handed; `p < count`.
+                unsafe {
+                    let slot = fill.at(t * buckets + k);
+                    let p = *slot as usize;
+                    *slot += 1;
+                    out.place(masses, members, member_key, member_cell, q, p);
+                }
+            }
+        });
+    }
+
+    /// Pointers to the sorted tables, for [`SortedTables::place`].
+    fn sorted_tables(&mut self) -> SortedTables {
+        SortedTables {
+            sorted: Shared(self.sorted.as_mut_ptr()),
+            key: Shared(self.key.as_mut_ptr()),
+            pos: Shared(self.pos.as_mut_ptr()),
+            vel: Shared(self.vel.as_mut_ptr()),
+            rad: Shared(self.rad.as_mut_ptr()),
+            mobile: Shared(self.mobile.as_mut_ptr()),
+            cell: (!self.cell.is_empty()).then_some(Shared(self.cell.as_mut_ptr())),
+        }
     }
 
     /// The force on sorted participant `k` from `m`, if they touch and are not excluded.
@@ -719,7 +913,9 @@ mod tests {
         let ends: Vec<[u32; 2]> = (0..n as u32 - 1).step_by(3).map(|i| [i, i + 1]).collect();
         let exclusion = Exclusion::within_links(n, &ends, 1);
         let mut grid = ContactGrid::new();
-        let keys = grid.sort(&m.masses, u32::MAX).expect("participants");
+        let keys = grid
+            .sort(&m.masses, u32::MAX, &Parallelism::Sequential)
+            .expect("participants");
         // The gather on the same sort, with hashed keys' cells (the dense keys need none).
         grid.cell = (0..n)
             .map(|k| {
@@ -788,6 +984,57 @@ mod tests {
         ] {
             assert_eq!(floor_to_i32(x), x.floor() as i32, "{x}");
         }
+    }
+
+    /// The counting sort on 2 or 3 threads places every participant where the one-thread sort
+    /// does, with dense keys and with hashed ones (a far-away mass), in 2D and 3D.
+    fn sorts_alike<V: Vector>(n: usize, side: f32, outlier: bool) {
+        let mut m = random_model::<V>(n, side, 11);
+        if outlier {
+            let far = V::from_vec3(Vec3::splat(1e5));
+            let i = m.add_particle(1.0, far, V::ZERO).unwrap() as usize;
+            m.masses.radius[i] = 0.01;
+        }
+        // A few fixed and a few left out (no radius): the sort keeps them apart.
+        for i in (0..n).step_by(97) {
+            m.masses.inv_mass[i] = 0.0;
+            m.masses.mass[i] = f32::INFINITY;
+        }
+        for i in (5..n).step_by(89) {
+            m.masses.radius[i] = 0.0;
+        }
+        let tables = |par: &Parallelism| {
+            let mut grid = ContactGrid::new();
+            let keys = grid.sort(&m.masses, u32::MAX, par).expect("participants");
+            let hashed = matches!(keys, Keys::Hashed { .. });
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            (
+                hashed,
+                grid.sorted.clone(),
+                grid.key.clone(),
+                bits(&grid.pos),
+                bits(&grid.vel),
+                bits(&grid.rad),
+                grid.mobile.clone(),
+                grid.cell.clone(),
+                grid.start.clone(),
+            )
+        };
+        let one = tables(&Parallelism::Sequential);
+        assert_eq!(one.0, outlier, "the keys the test means");
+        for threads in [2, 3] {
+            let par = Parallelism::with_threads(threads).unwrap();
+            assert!(par.splits(n), "large enough to split");
+            assert!(tables(&par) == one, "{threads} threads, {n} participants");
+        }
+    }
+
+    #[test]
+    fn the_parallel_sort_places_every_participant_where_one_thread_does() {
+        sorts_alike::<Vec2>(30_000, 4.0, false);
+        sorts_alike::<Vec2>(30_000, 4.0, true);
+        sorts_alike::<Vec3>(20_000, 1.5, false);
+        sorts_alike::<Vec3>(20_000, 1.5, true);
     }
 
     #[test]
