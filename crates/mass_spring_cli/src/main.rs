@@ -395,26 +395,23 @@ fn cmd_report(args: ReportArgs) -> Result<(), String> {
     Ok(())
 }
 
+fn success_or_1(ok: bool) -> ExitCode {
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
 fn main() -> ExitCode {
     // Usage errors: clap's message (with a suggestion for a misspelt flag), exit 2.
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(run) => cmd_run(run).map(|()| ExitCode::SUCCESS),
-        Command::Check(args) => cmd_check(args).map(|stable| {
-            if stable {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            }
-        }),
+        // Exit 1: `check` found the model unstable, `tune` nothing within the tolerance.
+        Command::Check(args) => cmd_check(args).map(success_or_1),
         Command::Report(args) => cmd_report(args).map(|()| ExitCode::SUCCESS),
-        Command::Tune(args) => cmd_tune(args).map(|found| {
-            if found {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            }
-        }),
+        Command::Tune(args) => cmd_tune(args).map(success_or_1),
     };
     result.unwrap_or_else(|message| {
         eprintln!("mass-spring: {message}");

@@ -175,29 +175,26 @@ impl Tuning {
     /// the tolerance or the reference did not converge).
     pub fn to_json(&self) -> Value {
         let r = &self.reference;
-        let table: Vec<Value> = self
-            .rows
-            .iter()
-            .map(|row| {
-                json!({
-                    "integrator": row.integrator,
-                    "sample_rate": row.sample_rate,
-                    "substeps": row.rung.substeps,
-                    "error": number(row.error),
-                    "cost": number(row.cost),
-                    "stable": row.stable,
-                })
-            })
-            .collect();
-        let choice = self.chosen().map_or(Value::Null, |row| {
+        // A row as the table and the choice share it.
+        let config = |row: &Row| {
             json!({
                 "integrator": row.integrator,
                 "sample_rate": row.sample_rate,
                 "substeps": row.rung.substeps,
                 "error": number(row.error),
                 "cost": number(row.cost),
-                "margin": number(row.error.map(|e| self.tolerance / e)),
             })
+        };
+        let with = |mut v: Value, key: &str, value: Value| {
+            v[key] = value;
+            v
+        };
+        let table: Vec<Value> = (self.rows.iter())
+            .map(|row| with(config(row), "stable", json!(row.stable)))
+            .collect();
+        let choice = self.chosen().map_or(Value::Null, |row| {
+            let margin = number(row.error.map(|e| self.tolerance / e));
+            with(config(row), "margin", margin)
         });
         json!({
             "reference": {

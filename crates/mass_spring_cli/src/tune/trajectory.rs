@@ -8,7 +8,7 @@ use glam::Vec3;
 use mass_spring_scene::{HeadlessScene, SceneFile};
 
 use super::ladder::Rung;
-use crate::refused;
+use crate::{refused, start};
 
 /// A run's record at the scene's clock steps it shares with the scene.
 #[derive(Clone)]
@@ -60,7 +60,7 @@ fn spawned<V: PhysicsVector>(
     name: &str,
     threads: usize,
 ) -> Result<Option<HeadlessScene<V>>, String> {
-    let mut scene = HeadlessScene::<V>::new(file, name, threads).map_err(|e| e.to_string())?;
+    let mut scene = start::<V>(file, name, threads)?;
     refused(&mut scene, name)?;
     let stable = scene.solver().stability().is_none_or(|r| r.stable);
     Ok(stable.then_some(scene))
