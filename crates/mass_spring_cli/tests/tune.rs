@@ -1,6 +1,6 @@
 //! `mass-spring tune` held to closed forms: on scenes whose exact motion is known, the
-//! configuration it chooses is within the tolerance of the *exact* answer and the rung one
-//! cheaper is not; a stiff scene is steered to a stable choice; `--write` keeps the physics.
+//! configuration it chooses is within the tolerance of the *exact* answer, the errors it reports
+//! are the true ones, and nothing measured cheaper meets the tolerance; a stiff scene is steered to a stable choice; `--write` keeps the physics.
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -132,8 +132,12 @@ fn chosen(answer: &Value, tolerance: f64) -> Config {
     Config::of(choice)
 }
 
-/// The chosen configuration is within `tolerance` of the exact motion; the rung one cheaper is
-/// not (when the ladder has one).
+/// The chosen configuration is within `tolerance` of the exact motion, and the rung one cheaper
+/// of the same scheme is honestly reported: its error in the table is its true error (within
+/// a tenth of the tolerance), so when it was measured cheaper than the choice it truly misses.
+///
+/// Costs are timings, so which of two close rungs is cheaper can change from run to run (on a
+/// busy machine RK4 at 62.5 Hz has been timed above RK4 at 125 Hz); the errors cannot.
 fn holds_to_the_exact_answer(
     path: &Path,
     answer: &Value,
@@ -148,11 +152,24 @@ fn holds_to_the_exact_answer(
         "{choice:?}: true error {e} > {tolerance}\n{answer:#}"
     );
     let cheaper = choice.cheaper();
+    let table = answer["table"].as_array().unwrap();
+    let Some(row) = table.iter().find(|r| Config::of(r) == cheaper) else {
+        return; // the bottom of the ladder: nothing cheaper was run
+    };
+    let (Some(reported), Some(cost)) = (row["error"].as_f64(), row["cost"].as_f64()) else {
+        return; // skipped as unstable, or diverged
+    };
     let e = true_error(&trajectory(path, &cheaper, seconds));
     assert!(
-        e > tolerance,
-        "{cheaper:?}: true error {e} ≤ {tolerance}\n{answer:#}"
+        (e - reported).abs() <= tolerance / 10.0,
+        "{cheaper:?}: true error {e}, reported {reported}\n{answer:#}"
     );
+    if cost < answer["choice"]["cost"].as_f64().unwrap() {
+        assert!(
+            e > tolerance,
+            "{cheaper:?}: true error {e} ≤ {tolerance}, and cheaper\n{answer:#}"
+        );
+    }
 }
 
 /// The chart's CSV has a point for every measured row, the tolerance line and the choice; the
