@@ -22,6 +22,7 @@ mod parameters;
 mod properties;
 mod report;
 mod rupture;
+mod sleeping;
 mod slow_divergence;
 mod snapshot;
 mod stage_times;

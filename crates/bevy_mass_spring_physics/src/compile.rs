@@ -13,6 +13,7 @@ use crate::errors::{ModelError, ModelErrorKind};
 use crate::link::{Link, LinkIndex, Param};
 use crate::macro_links::WindSurface;
 use crate::pmat::{MacroLinkGroups, MassIndex, PMat};
+use crate::sleep::Awake;
 use crate::solver::MassSpringSolver;
 
 /// The PMat query a rebuild reads.
@@ -53,16 +54,21 @@ pub(crate) struct ModelComponents<'w, 's, V: PhysicsVector> {
         'w,
         's,
         (
-            Query<'w, 's, (Entity, &'static PMat<V>, &'static MassIndex), Changed<PMat<V>>>,
-            Query<'w, 's, PMatRow<'static, V>>,
+            Query<
+                'w,
+                's,
+                (Entity, &'static PMat<V>, &'static MassIndex),
+                (Changed<PMat<V>>, Awake),
+            >,
+            Query<'w, 's, PMatRow<'static, V>, Awake>,
         ),
     >,
     pub(crate) links: ParamSet<
         'w,
         's,
         (
-            Query<'w, 's, (Entity, &'static LinkIndex), Changed<Link>>,
-            Query<'w, 's, (Entity, &'static mut Link, &'static mut LinkIndex)>,
+            Query<'w, 's, (Entity, &'static LinkIndex), (Changed<Link>, Awake)>,
+            Query<'w, 's, (Entity, &'static mut Link, &'static mut LinkIndex), Awake>,
         ),
     >,
     pub(crate) extras: TopologyExtras<'w, 's>,
@@ -157,7 +163,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// Every PMat becomes a mass; an invalid one becomes an inert placeholder, reported.
     fn compile_masses(
         &mut self,
-        pmats: &mut Query<PMatRow<V>>,
+        pmats: &mut Query<PMatRow<V>, Awake>,
         errors: &mut MessageWriter<ModelError>,
     ) {
         // The masses already simulated keep their order (and LeapFrog's half-step flag); new
@@ -226,7 +232,11 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     }
 
     /// The triangles of the wind surfaces whose three corners are simulated masses.
-    fn compile_surfaces(&mut self, pmats: &Query<PMatRow<V>>, surfaces: &Query<Ref<WindSurface>>) {
+    fn compile_surfaces(
+        &mut self,
+        pmats: &Query<PMatRow<V>, Awake>,
+        surfaces: &Query<Ref<WindSurface>>,
+    ) {
         let end = |e: Entity| {
             let (_, _, index, _) = pmats.get(e).ok()?;
             self.mass_of(e, *index)

@@ -38,6 +38,7 @@ pub mod plugin;
 pub mod pmat;
 pub mod report;
 pub mod schedule;
+pub mod sleep;
 pub mod snapshot;
 pub mod solver;
 pub mod stage_times;
@@ -68,6 +69,7 @@ pub use schedule::{
     MassSpringSchedule, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
     StepSimulation, compile, run_steps,
 };
+pub use sleep::{SleepSettings, Sleeping, SleepingDisabled, SleepingEnd, SleepingParts};
 pub use snapshot::{MassSpringSnapshot, SnapshotError, restore_snapshot, save_snapshot};
 pub use solver::MassSpringSolver;
 pub use stage_times::{Stage, StageTimes};
@@ -82,8 +84,8 @@ pub mod prelude {
         MassSpringSolver, MassSpringSubstepSchedule, MassSpringSubstepSystems, MassSpringSystems,
         ModelError, ModelErrorKind, ModelReport, Obstacle, ObstacleReaction, ObstacleVelocity,
         OnBreak, PMat, Param, PhysicsVector, Plane, Response, Rupture, Shape, SimulationBehind,
-        SimulationDiverged, StabilityWarning, Stage, StageTimes, StepMode, StepSimulation, TriMesh,
-        Wind, WindField, WindSurface,
+        SimulationDiverged, SleepSettings, Sleeping, SleepingDisabled, StabilityWarning, Stage,
+        StageTimes, StepMode, StepSimulation, TriMesh, Wind, WindField, WindSurface,
     };
     pub use mass_spring_core::{BreakCause, StabilityReport, Vector};
 }

@@ -172,6 +172,8 @@ struct Swept {
     angular_velocity: Vec3,
     /// Moved by its velocity from `to` (an [`ObstacleVelocity`]) instead of swept `from` → `to`.
     driven: bool,
+    /// Radius of a ball about the obstacle's origin holding all of it (`None`: unbounded).
+    bound: Option<f32>,
     wants_reaction: bool,
     impulse: Vec3,
     angular_impulse: Vec3,
@@ -219,6 +221,42 @@ impl<V: PhysicsVector> ObstacleTrack<V> {
     /// True when no obstacle acts.
     pub fn is_empty(&self) -> bool {
         self.swept.is_empty()
+    }
+
+    /// Where each obstacle that moves in the current run may reach during it: a ball (centre,
+    /// radius), or `None` for a shape without a bound (a plane, a mesh). Sleeping parts these
+    /// touch wake (`sleep.rs`).
+    pub(crate) fn moving_reach(&self) -> impl Iterator<Item = Option<(Vec3, f32)>> + '_ {
+        let seconds = self.seconds;
+        self.swept.iter().filter_map(move |s| {
+            let end = if s.driven {
+                s.to.0 + s.velocity * seconds
+            } else {
+                s.to.0
+            };
+            let turns = s.from.1 != s.to.1 || (s.driven && s.angular_velocity != Vec3::ZERO);
+            if s.from.0 == end && !turns {
+                return None;
+            }
+            let start = s.from.0;
+            Some(
+                s.bound
+                    .map(|r| ((start + end) / 2.0, r + start.distance(end) / 2.0)),
+            )
+        })
+    }
+}
+
+/// Radius of a ball about a shape's origin that holds it (`None`: unbounded, or a mesh).
+fn bounding_radius(shape: &Shape) -> Option<f32> {
+    match shape {
+        Shape::Sphere { radius } => Some(*radius),
+        Shape::Box { half_extents } => Some(half_extents.length()),
+        Shape::Capsule {
+            radius,
+            half_height,
+        } => Some(radius + half_height),
+        Shape::Plane { .. } | Shape::Mesh(_) => None,
     }
 }
 
@@ -366,6 +404,7 @@ pub(crate) fn gather_obstacles<V: PhysicsVector>(
             velocity,
             angular_velocity,
             driven: driven.is_some(),
+            bound: bounding_radius(&obstacle.shape),
             wants_reaction,
             impulse: Vec3::ZERO,
             angular_impulse: Vec3::ZERO,

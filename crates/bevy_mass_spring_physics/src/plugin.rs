@@ -206,6 +206,9 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             .register_type::<Drag>()
             .register_type::<Contacts>()
             .register_type::<DivergencePolicy>()
+            .register_type::<crate::sleep::SleepSettings>()
+            .register_type::<crate::sleep::Sleeping>()
+            .register_type::<crate::sleep::SleepingDisabled>()
             .add_systems(First, start_frame)
             .add_systems(self.schedule, run_simulation.in_set(StepSimulation));
     }
@@ -239,6 +242,17 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
                         .run_if(resource_exists::<crate::report::ModelReport<V>>),
                     writeback::<V>
                         .in_set(MassSpringSystems::Writeback)
+                        .run_if(|clock: Res<MassSpringClock>| clock.writes_components()),
+                    // Before the sync, which then puts the woken parts back in the tables.
+                    crate::sleep::wake_parts::<V>
+                        .in_set(MassSpringSystems::SyncIn)
+                        .after(gather_obstacles::<V>)
+                        .before(sync_in::<V>)
+                        .run_if(|clock: Res<MassSpringClock>| clock.syncs_components()),
+                    crate::sleep::fall_asleep::<V>
+                        .in_set(MassSpringSystems::Writeback)
+                        .after(writeback::<V>)
+                        .run_if(resource_exists::<crate::sleep::SleepSettings>)
                         .run_if(|clock: Res<MassSpringClock>| clock.writes_components()),
                 ),
             )

@@ -10,10 +10,11 @@ use bevy::prelude::*;
 use mass_spring_core::divergence::DivergenceWatch;
 use mass_spring_core::energy::GravityField;
 use mass_spring_core::stability::ContactSpring;
-use mass_spring_core::{Integrator, Model, Parallelism, StabilityReport, State};
+use mass_spring_core::{Integrator, Model, Parallelism, StabilityReport, State, Vector};
 
 use crate::dimension::PhysicsVector;
 use crate::link::LinkIndex;
+use crate::sleep::{SleepState, SleepingParts};
 
 /// The compiled model of one world (one per dimension `V`), read-only for users.
 #[derive(Resource)]
@@ -58,6 +59,8 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     pub(crate) frozen: bool,
     /// Contacts that may press on the masses (obstacles, ground), for the predictor.
     pub(crate) contact_springs: Vec<ContactSpring>,
+    /// The parts asleep and how long each mass has been calm (`sleep.rs`).
+    pub(crate) sleep: SleepState,
 }
 
 impl<V: PhysicsVector> MassSpringSolver<V> {
@@ -92,12 +95,37 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             revision: 0,
             frozen: false,
             contact_springs: Vec::new(),
+            sleep: SleepState::default(),
         }
     }
 
-    /// The dense model (masses, links, forces of the current step).
+    /// The dense model (masses, links, forces of the current step). Sleeping parts are not in
+    /// it ([`MassSpringSolver::sleeping`]).
     pub fn model(&self) -> &Model<V::Dense> {
         &self.model
+    }
+
+    /// The sleeping parts ([`SleepSettings`](crate::SleepSettings)): where their masses and
+    /// links lie, for drawing beside [`MassSpringSolver::model`].
+    pub fn sleeping(&self) -> &SleepingParts {
+        self.sleep.drawn()
+    }
+
+    /// Where a PMat is drawn: its dense index, or past the tables' masses its place in
+    /// [`SleepingParts::positions`] (the order [`MassSpringSolver::drawn_masses`] counts).
+    pub fn drawn_index(&self, entity: Entity) -> Option<usize> {
+        self.index_of(entity)
+            .or_else(|| (self.sleep.drawn_index(entity)).map(|k| self.model.masses.len() + k))
+    }
+
+    /// Masses to draw: the tables' and then the sleeping ones.
+    pub fn drawn_masses(&self) -> usize {
+        self.model.masses.len() + self.sleep.masses()
+    }
+
+    /// Masses and links asleep.
+    pub fn sleeping_counts(&self) -> (usize, usize) {
+        (self.sleep.masses(), self.sleep.links())
     }
 
     /// Worker threads in use.
@@ -187,9 +215,18 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.link_entities.get(l).copied()
     }
 
-    /// Solver-side state of a PMat entity at this point of the step.
+    /// Solver-side state of a PMat entity at this point of the step (a sleeping one's: where it
+    /// sleeps, at rest).
     pub fn state(&self, entity: Entity) -> Option<State<V>> {
-        let s = self.model.masses.state[self.index_of(entity)?];
+        let Some(i) = self.index_of(entity) else {
+            let k = self.sleep.drawn_index(entity)?;
+            let p = self.sleep.drawn().positions[k];
+            return Some(State {
+                position: V::from_dense(<V::Dense as Vector>::from_vec3(p)),
+                velocity: V::ZERO,
+            });
+        };
+        let s = self.model.masses.state[i];
         Some(State {
             position: V::from_dense(s.position),
             velocity: V::from_dense(s.velocity),

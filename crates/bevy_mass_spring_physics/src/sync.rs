@@ -56,7 +56,11 @@ pub(crate) fn sync_in<V: PhysicsVector>(
     }
     rebuild = rebuild || !solver.reresolve_links(c, relaw);
     if rebuild {
+        let calm = solver.sleep.calm_by_entity(&solver.mass_entities);
         solver.rebuild_tables(c);
+        solver
+            .sleep
+            .renumber(&calm, &solver.mass_entities, &solver.mass_index);
         // What the tables start from is the state a runaway goes back to.
         solver.watch.save_good(&solver.model.masses.state);
     }

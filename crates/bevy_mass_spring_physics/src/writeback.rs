@@ -7,6 +7,7 @@ use mass_spring_core::Vector;
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
 use crate::pmat::{MassIndex, PMat};
+use crate::sleep::Awake;
 use crate::solver::MassSpringSolver;
 
 /// `Writeback`: state goes back to the `PMat` components (bypassing change detection) and, on
@@ -14,7 +15,7 @@ use crate::solver::MassSpringSolver;
 pub(crate) fn writeback<V: PhysicsVector>(
     solver: Res<MassSpringSolver<V>>,
     clock: Res<MassSpringClock>,
-    mut pmats: Query<(&MassIndex, &mut PMat<V>, Option<&mut Transform>)>,
+    mut pmats: Query<(&MassIndex, &mut PMat<V>, Option<&mut Transform>), Awake>,
 ) {
     let write_transform = clock.is_last_step_of_run();
     let masses = &solver.model.masses;

@@ -314,8 +314,14 @@ fn update_hud<V: PhysicsVector>(
     } else {
         format!("{}\n", extra.0)
     };
+    let (asleep_masses, asleep_links) = solver.sleeping_counts();
+    let asleep = if asleep_masses + asleep_links > 0 {
+        format!("  |  asleep: {asleep_masses} masses, {asleep_links} links")
+    } else {
+        String::new()
+    };
     text.0 = format!(
-        "{header}{} at Fe {} Hz (h = {:.3} ms)  |  {} masses ({fixed} fixed), {} links\n\
+        "{header}{} at Fe {} Hz (h = {:.3} ms)  |  {} masses ({fixed} fixed), {} links awake{asleep}\n\
          {family}{tuned}\n\
          {verdict}\n\
          {:.4} ms/step x {} steps this frame  |  frame {:.1} ms  |  t = {:.2} s{status}\n\

@@ -14,7 +14,7 @@ use bevy::asset::RenderAssetUsages;
 use bevy::camera::visibility::NoFrustumCulling;
 use bevy::mesh::{Indices, PrimitiveTopology, VertexAttributeValues};
 use bevy::prelude::*;
-use bevy_mass_spring_physics::{MassSpringClock, MassSpringSolver, PhysicsVector};
+use bevy_mass_spring_physics::{MassSpringClock, MassSpringSolver, PhysicsVector, SleepingEnd};
 use mass_spring_core::{Activity, Vector};
 
 use crate::buffers::{Glyph, fill_lines_into};
@@ -55,6 +55,7 @@ impl<V: PhysicsVector> Default for DrawnPositions<V> {
     }
 }
 
+/// The tables' positions, then the sleeping parts' (which do not move).
 fn copy_positions<V: PhysicsVector>(solver: &MassSpringSolver<V>, out: &mut Vec<Vec3>) {
     out.clear();
     out.extend(
@@ -65,6 +66,7 @@ fn copy_positions<V: PhysicsVector>(solver: &MassSpringSolver<V>, out: &mut Vec<
             .iter()
             .map(|s| s.position.to_vec3()),
     );
+    out.extend(&solver.sleeping().positions);
 }
 
 /// After a fixed-timestep run: the last two states, for interpolation.
@@ -79,7 +81,7 @@ pub(crate) fn snapshot<V: PhysicsVector>(
     }
     let drawn = &mut *drawn;
     let same_tables =
-        drawn.current.len() == solver.model().masses.len() && drawn.rebuilds == solver.rebuilds();
+        drawn.current.len() == solver.drawn_masses() && drawn.rebuilds == solver.rebuilds();
     if same_tables && drawn.snapshot_step != Some(clock.steps()) {
         core::mem::swap(&mut drawn.previous, &mut drawn.current);
         copy_positions(&solver, &mut drawn.current);
@@ -105,7 +107,7 @@ pub(crate) fn interpolate<V: PhysicsVector>(
     let blend = style.interpolate
         && drawn.snapshot_step == Some(clock.steps())
         && drawn.rebuilds == solver.rebuilds()
-        && drawn.current.len() == solver.model().masses.len();
+        && drawn.current.len() == solver.drawn_masses();
     if blend {
         let alpha = fixed.overstep_fraction().clamp(0.0, 1.0);
         drawn.positions.clear();
@@ -290,8 +292,10 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
     mut mass_state: Local<MassMeshState>,
 ) {
     let model = solver.model();
+    let sleeping = solver.sleeping();
     let positions = &drawn.positions;
-    if positions.len() != model.masses.len() {
+    let count = solver.drawn_masses();
+    if positions.len() != count {
         return;
     }
     let palette = style.palette();
@@ -309,12 +313,15 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
         };
         let masses = &model.masses;
         let glyph = if V::DIM == 3 {
-            Glyph::sphere_for(masses.len())
+            Glyph::sphere_for(count)
         } else {
             Glyph::disc(12)
         };
         let state = &mut *mass_state;
-        if masses.is_empty() {
+        let radius = |i: usize| {
+            (masses.radius.get(i).copied()).unwrap_or_else(|| sleeping.radius[i - masses.len()])
+        };
+        if count == 0 {
             if state.glyph_count != 0 {
                 // Everything despawned: back to the placeholder.
                 state.glyph_count = 0;
@@ -330,28 +337,32 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
         }
         if let Some(out) = vec3_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION) {
             glyph.fill(
-                (0..masses.len()).map(|i| (positions[i], style.drawn_radius(masses.radius[i]))),
+                (0..count).map(|i| (positions[i], style.drawn_radius(radius(i)))),
                 out,
             );
         }
-        let colors_for = (solver.rebuilds(), solver.revision(), masses.len(), palette);
+        let colors_for = (solver.rebuilds(), solver.revision(), count, palette);
         if (palette.by_speed() || state.colors_for != Some(colors_for))
             && let Some(out) = color_attribute(&mut mesh)
         {
-            out.resize(masses.len() * glyph.len(), [0.0; 4]);
+            out.resize(count * glyph.len(), [0.0; 4]);
             for (i, copy) in out.chunks_exact_mut(glyph.len()).enumerate() {
-                let speed = masses.state[i].velocity.length();
-                copy.fill(palette.mass_color(masses.is_fixed(i), speed).to_f32_array());
+                // A sleeping mass is mobile and at rest.
+                let (fixed, speed) = match masses.state.get(i) {
+                    Some(s) => (masses.is_fixed(i), s.velocity.length()),
+                    None => (false, 0.0),
+                };
+                copy.fill(palette.mass_color(fixed, speed).to_f32_array());
             }
             state.colors_for = Some(colors_for);
         }
-        if state.glyph_count != masses.len() {
-            state.glyph_count = masses.len();
+        if state.glyph_count != count {
+            state.glyph_count = count;
             // The glyph may change with the count: normals and indices follow.
             if V::DIM == 3 {
-                mesh.insert_attribute(Mesh::ATTRIBUTE_NORMAL, glyph.normals(masses.len()));
+                mesh.insert_attribute(Mesh::ATTRIBUTE_NORMAL, glyph.normals(count));
             }
-            mesh.insert_indices(Indices::U32(glyph.indices(masses.len())));
+            mesh.insert_indices(Indices::U32(glyph.indices(count)));
         }
     }
 
@@ -364,7 +375,15 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
             continue;
         };
         let links = &model.links;
-        if links.is_empty() {
+        let total = links.len() + sleeping.links.len();
+        // A sleeping link's end, as an index into the drawn positions.
+        let asleep = |l: usize| {
+            sleeping.links[l - links.len()].map(|end| match end {
+                SleepingEnd::Asleep(k) => model.masses.len() + k as usize,
+                SleepingEnd::Awake(i) => i as usize,
+            })
+        };
+        if total == 0 {
             write_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION, &PLACEHOLDER[..2]);
             write_colors(&mut mesh, &[[0.0; 4]; 2]);
             continue;
@@ -373,6 +392,10 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
         // Two vertices per link; big models fill in chunks on Bevy's compute pool.
         let fill_positions = |first: usize, out: &mut [[f32; 3]]| {
             let ends = (first..first + out.len() / 2).map(|l| {
+                if l >= links.len() {
+                    let [a, c] = asleep(l);
+                    return (positions[a], positions[c], true);
+                }
                 let [a, c] = links.ends()[l];
                 let visible = show_inactive || links.active[l];
                 (positions[a as usize], positions[c as usize], visible)
@@ -382,6 +405,17 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
         let fill_colors = |first: usize, out: &mut [[f32; 4]]| {
             for (k, pair) in out.chunks_exact_mut(2).enumerate() {
                 let l = first + k;
+                if l >= links.len() {
+                    let [a, c] = asleep(l);
+                    let d = positions[a].distance(positions[c]);
+                    let rest = sleeping.rest_lengths[l - links.len()];
+                    let color = palette
+                        .link_color(LinkState::Active, d, rest)
+                        .to_f32_array();
+                    pair[0] = color;
+                    pair[1] = color;
+                    continue;
+                }
                 let [a, c] = links.ends()[l];
                 let d = positions[a as usize].distance(positions[c as usize]);
                 let state = match (links.active[l], links.activity()[l]) {
@@ -397,11 +431,11 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
             }
         };
         if let Some(out) = vec3_attribute(&mut mesh, Mesh::ATTRIBUTE_POSITION) {
-            out.resize(2 * links.len(), [0.0; 3]);
+            out.resize(2 * total, [0.0; 3]);
             in_chunks(out, fill_positions);
         }
         if let Some(out) = color_attribute(&mut mesh) {
-            out.resize(2 * links.len(), [0.0; 4]);
+            out.resize(2 * total, [0.0; 4]);
             in_chunks(out, fill_colors);
         }
     }

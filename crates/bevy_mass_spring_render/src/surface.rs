@@ -105,7 +105,7 @@ fn resolve<V: PhysicsVector>(
     let mut vertex_of = bevy::platform::collections::HashMap::<u32, u32>::default();
     let mut skipped = 0;
     for corners in &surface.triangles {
-        let masses = corners.map(|e| solver.index_of(e).map(|i| i as u32));
+        let masses = corners.map(|e| solver.drawn_index(e).map(|i| i as u32));
         let [Some(a), Some(b), Some(c)] = masses else {
             skipped += 1;
             continue;
@@ -136,7 +136,7 @@ pub(crate) fn update_surfaces<V: PhysicsVector>(
         Option<&Mesh2d>,
     )>,
 ) {
-    if drawn.positions.len() != solver.model().masses.len() {
+    if drawn.positions.len() != solver.drawn_masses() {
         return;
     }
     for (entity, surface, topology, mesh3d, mesh2d) in &mut surfaces {

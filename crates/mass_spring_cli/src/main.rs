@@ -85,6 +85,10 @@ struct RunArgs {
     /// Worker threads of the solver (the results are the same bits for any count).
     #[arg(long, value_name = "N", default_value_t = 1)]
     threads: usize,
+    /// Lets settled parts sleep (calm below 1 cm/s for 0.5 s): faster, and no longer the
+    /// integrator's exact run (off by default). A sleeping mass's rows hold it where it sleeps.
+    #[arg(long, conflicts_with_all = ["resume", "checkpoint"])]
+    sleep: bool,
     /// Writes a CSV row per mass every K clock steps (and at step 0).
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     record_every: u64,

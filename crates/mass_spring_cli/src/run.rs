@@ -186,6 +186,11 @@ pub(crate) fn run_scene<V: PhysicsVector>(
     };
     let mut scene = start::<V>(file, name, run.threads)?;
     refused(&mut scene, name)?;
+    if run.sleep {
+        scene
+            .world_mut()
+            .insert_resource(bevy_mass_spring_physics::SleepSettings::default());
+    }
     let (energy_start, mut done, mut broken) = match &resume {
         Some(c) => {
             let path = run.resume.as_deref().expect("resuming").display();

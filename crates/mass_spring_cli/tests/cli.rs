@@ -225,6 +225,84 @@ fn bad_input_exits_2_with_one_message_and_no_output_file() {
 }
 
 #[test]
+fn run_sleep_lets_a_settled_chain_sleep_and_holds_it_where_it_sleeps() {
+    // Two 1 kg masses hung on 1000 N/m links of 1 m, placed where they hang at rest: calm from
+    // the start, they sleep once calm for 0.5 s, and their rows then hold them there, at rest.
+    let scene = tmp("hanging.ron");
+    std::fs::write(
+        &scene,
+        "(dimension: 1, sample_rate: 1000.0, gravity: (-9.81),
+          masses: [(name: \"top\", fixed: true, position: (0.0)),
+                   (name: \"a\", mass: 1.0, position: (-1.01962)),
+                   (name: \"b\", mass: 1.0, position: (-2.02943))],
+          links: [(a: \"top\", b: \"a\", stiffness: 1000.0, damping: 1.0, rest_length: 1.0),
+                  (a: \"a\", b: \"b\", stiffness: 1000.0, damping: 1.0, rest_length: 1.0)])",
+    )
+    .unwrap();
+    let out = tmp("hanging.csv");
+    let o = bin()
+        .arg("run")
+        .arg(&scene)
+        .args(["--seconds", "1", "--sleep", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<(u64, String, f32, f32)> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].parse().unwrap(),
+                f[2].into(),
+                f[3].parse().unwrap(),
+                f[6].parse().unwrap(),
+            )
+        })
+        .collect();
+    for name in ["a", "b"] {
+        let of: Vec<&(u64, String, f32, f32)> = rows.iter().filter(|r| r.1 == name).collect();
+        // Asleep a step or two after step 500 (0.5 s calm): still, at rest, where it was.
+        let asleep: Vec<_> = of.iter().filter(|r| r.0 >= 503).collect();
+        assert!(asleep.len() >= 400);
+        assert!(
+            asleep.iter().all(|r| r.3 == 0.0 && r.2 == asleep[0].2),
+            "{name}"
+        );
+        // Awake before, it had not slept: its velocity was still the integrator's.
+        assert!(
+            of.iter().filter(|r| r.0 < 500).any(|r| r.3 != 0.0),
+            "{name}"
+        );
+        let start = of[0].2;
+        assert!(
+            (asleep[0].2 - start).abs() < 1e-4,
+            "{name}: {start} → {}",
+            asleep[0].2
+        );
+    }
+    // Without --sleep nothing freezes.
+    let o = bin()
+        .arg("run")
+        .arg(&scene)
+        .args(["--seconds", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let late_velocities = csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with("9") && l.contains(",b,"))
+        .filter(|l| l.split(',').nth(6) != Some("0"))
+        .count();
+    assert!(late_velocities > 0, "the awake run keeps its velocities");
+}
+
+#[test]
 fn help_lists_every_option_with_its_default() {
     let o = bin().args(["run", "--help"]).output().unwrap();
     assert!(o.status.success());
@@ -239,6 +317,7 @@ fn help_lists_every_option_with_its_default() {
         "--record-every",
         "--out",
         "--summary",
+        "--sleep",
     ] {
         assert!(help.contains(flag), "{flag} missing from:\n{help}");
     }

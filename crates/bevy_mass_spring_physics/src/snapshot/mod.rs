@@ -168,6 +168,8 @@ type PMatRow<'a, V> = (
 impl<V: PhysicsVector> MassSpringSnapshot<V> {
     /// Saves the world of dimension `V` as it is now.
     pub fn capture(world: &mut World) -> Result<Self, SnapshotError> {
+        // Sleeping parts are held by their components: awake, the snapshot sees them all.
+        crate::sleep::wake_all::<V>(world);
         let mut pmat_query = world.query::<PMatRow<V>>();
         let mut link_query = world.query::<(Entity, &Link, Option<&Name>)>();
         let world = &*world;
@@ -341,6 +343,7 @@ impl<V: PhysicsVector> MassSpringSnapshot<V> {
     /// tables compiled now, so that the next step is the one that followed the capture.
     /// Returns the entity of each saved PMat, in the snapshot's order.
     pub fn restore(&self, world: &mut World) -> Result<Vec<Entity>, SnapshotError> {
+        crate::sleep::wake_all::<V>(world);
         if !world.contains_resource::<MassSpringSolver<V>>() {
             return Err(SnapshotError::NoWorld);
         }
