@@ -9,9 +9,9 @@
 //!   amplitude of the mass on its springs, which does not pass through zero at a turning point
 //!   as the speed does — a slow mode ringing above the threshold keeps its part awake however
 //!   long its period;
-//! - `|v| + |a| T`, `T` being [`SleepSettings::time_to_sleep`]: the speed it has plus the speed
-//!   its force would give it within `T` (for a mass without links, and a mode slower than its
-//!   own springs');
+//! - `|v| + |a| min(T, 1/ω)`, `T` being [`SleepSettings::time_to_sleep`]: the speed it has
+//!   plus the speed its force would give it within `T` (for a mass without links, and a mode
+//!   slower than its own springs'), or within `1/ω` when its springs ring faster than that;
 //!
 //! A part whose masses have all been calm for `T` falls asleep at the end of a run of
 //! steps: its PMats and Links get [`Sleeping`], its velocities are set to zero, and it leaves the
@@ -325,12 +325,14 @@ pub(crate) fn fall_asleep<V: PhysicsVector>(
             masses.force[i].length() * masses.inv_mass[i],
         );
         let w2 = sleep.omega2[i];
-        let amplitude = if w2 > 0.0 {
-            (v * v + a * a / w2).sqrt()
+        let (amplitude, horizon) = if w2 > 0.0 {
+            ((v * v + a * a / w2).sqrt(), wait.min(w2.sqrt().recip()))
         } else {
-            0.0
+            (0.0, wait)
         };
-        let motion = amplitude.max(v + a * wait);
+        // Within a period of its own springs a force only makes the mass ring about where it
+        // is (a round-off force on a light mass on stiff springs): the horizon is that period.
+        let motion = amplitude.max(v + a * horizon);
         // A fixed point or a left-out mass never holds a part awake.
         let calm = masses.inv_mass[i] == 0.0 || solver.inert[i] || motion < threshold;
         let t = &mut sleep.calm[i];
