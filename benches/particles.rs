@@ -16,12 +16,11 @@
 mod common;
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use common::{Pass, interleaved};
 
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_mass_spring::mass_spring_core::macro_links::{
     ContactGrid, ContactLaw, HalfSpace, PlaneContact, apply_gravity, apply_plane_contacts,
 };
@@ -34,22 +33,11 @@ const RADIUS: f32 = 0.015;
 const MASS: f32 = 0.01;
 const HALF_WIDTH: f32 = 0.9;
 const STEPS_PER_FRAME: u32 = 16;
+/// The sample rate of `common::headless_app`.
 const FE: f32 = 1000.0;
 
 fn app() -> App {
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        MassSpringPlugin2d::default()
-            .sample_rate(FE)
-            .threads(1)
-            .headless(STEPS_PER_FRAME),
-    ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
-        16_000,
-    )));
-    app.update(); // Bevy's first frame runs no fixed step
-    app
+    common::headless_app::<Vec2>(STEPS_PER_FRAME)
 }
 
 /// The example's scene, poured: returns the App, the wall seconds per step of the pour and the

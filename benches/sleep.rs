@@ -7,12 +7,9 @@
 
 mod common;
 
-use std::time::Duration;
-
 use common::{Pass, interleaved};
 
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_mass_spring::prelude::*;
 
 const ROPES: usize = 50;
@@ -24,22 +21,11 @@ const K: f32 = 400.0;
 const L0: f32 = 0.02;
 
 fn app(sleeping: bool) -> App {
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        MassSpringPlugin3d::default()
-            .sample_rate(1000.0)
-            .threads(1)
-            .headless(STEPS_PER_FRAME),
-    ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(
-        16,
-    )))
-    .insert_resource(Gravity::new(Vec3::NEG_Y * G));
+    let mut app = common::headless_app::<Vec3>(STEPS_PER_FRAME);
+    app.insert_resource(Gravity::new(Vec3::NEG_Y * G));
     if sleeping {
         app.insert_resource(SleepSettings::default());
     }
-    app.update(); // Bevy's first frame runs no fixed step
     app
 }
 

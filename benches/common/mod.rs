@@ -35,3 +35,26 @@ pub fn interleaved(passes: &mut [Pass], reps: usize, rounds: usize) -> Vec<(f64,
         })
         .collect()
 }
+
+/// A headless App of world `V` at 1 kHz on one thread, `steps_per_frame` steps an update (16 ms
+/// of game time), past Bevy's first frame (which runs no fixed step).
+#[allow(dead_code)] // not every benchmark steps an App
+pub fn headless_app<V: bevy_mass_spring::prelude::PhysicsVector>(
+    steps_per_frame: u32,
+) -> bevy::prelude::App {
+    use bevy::prelude::*;
+    use bevy_mass_spring::prelude::*;
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        MassSpringPlugin::<V>::default()
+            .sample_rate(1000.0)
+            .threads(1)
+            .headless(steps_per_frame),
+    ))
+    .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+        std::time::Duration::from_millis(16),
+    ));
+    app.update();
+    app
+}

@@ -181,22 +181,14 @@ fn a_slow_mode_keeps_its_part_awake_while_it_rings_above_the_threshold() {
     );
 }
 
-/// The position of `entity` after every step: the solver's while it is in the tables, its
-/// PMat's while it sleeps.
+/// The position of each entity after every step, as the solver gives it (a sleeping one's:
+/// where it sleeps).
 #[derive(Resource, Default)]
 struct Steps(Vec<(Entity, Vec<Vec3>)>);
 
-fn record_steps(
-    mut steps: ResMut<Steps>,
-    solver: Res<MassSpringSolver<Vec3>>,
-    pmats: Query<&PMat<Vec3>>,
-) {
+fn record_steps(mut steps: ResMut<Steps>, solver: Res<MassSpringSolver<Vec3>>) {
     for (e, out) in &mut steps.0 {
-        let p = solver
-            .state(*e)
-            .map(|s| s.position)
-            .unwrap_or_else(|| pmats.get(*e).unwrap().position);
-        out.push(p);
+        out.push(solver.state(*e).expect("simulated or asleep").position);
     }
 }
 

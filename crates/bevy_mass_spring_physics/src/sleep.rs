@@ -412,10 +412,11 @@ pub(crate) fn fall_asleep<V: PhysicsVector>(
             }
         }
     }
-    // Gather each part that falls asleep.
+    // Gather each part that falls asleep: its slot by root, and each mass's part and place in it.
     let mut slot: Vec<Option<usize>> = vec![None; n];
+    let mut place: Vec<Option<(usize, u32)>> = vec![None; n];
     let mut new_parts: Vec<Part> = Vec::new();
-    for i in 0..n {
+    for (i, at) in place.iter_mut().enumerate() {
         if !mobile(i) {
             continue;
         }
@@ -445,6 +446,7 @@ pub(crate) fn fall_asleep<V: PhysicsVector>(
         if radius > 0.0 {
             part.contact_groups |= masses.groups[i];
         }
+        *at = Some((k, part.masses.len() as u32));
         part.masses.push(solver.mass_entities[i]);
         part.positions.push(p);
         part.radius.push(radius);
@@ -452,37 +454,14 @@ pub(crate) fn fall_asleep<V: PhysicsVector>(
     if new_parts.is_empty() {
         return;
     }
-    // Own index of each sleeping mass within its part.
-    let mut own = vec![u32::MAX; n];
-    {
-        let mut counts = vec![0u32; new_parts.len()];
-        for i in 0..n {
-            if !mobile(i) {
-                continue;
-            }
-            let r = find(&mut parent, i as u32) as usize;
-            if asleep_ok[r] {
-                let k = slot[r].expect("gathered");
-                own[i] = counts[k];
-                counts[k] += 1;
-            }
-        }
-    }
-    let part_of_mass = |i: usize, parent: &mut [u32]| -> Option<usize> {
-        if !mobile(i) {
-            return None;
-        }
-        let r = find(parent, i as u32) as usize;
-        if asleep_ok[r] { slot[r] } else { None }
-    };
+    // A link goes with the part of either end; its other end, if not in the part, is fixed.
     for (l, &[a, b]) in table.ends().iter().enumerate() {
-        let pa = part_of_mass(a as usize, &mut parent);
-        let pb = part_of_mass(b as usize, &mut parent);
-        let Some(k) = pa.or(pb) else {
+        let (pa, pb) = (place[a as usize], place[b as usize]);
+        let Some((k, _)) = pa.or(pb) else {
             continue;
         };
-        let end = |i: u32, p: Option<usize>| match p {
-            Some(_) => PartEnd::Own(own[i as usize]),
+        let end = |i: u32, p: Option<(usize, u32)>| match p {
+            Some((_, own)) => PartEnd::Own(own),
             None => PartEnd::Anchor(solver.mass_entities[i as usize]),
         };
         let part = &mut new_parts[k];
@@ -678,10 +657,9 @@ pub(crate) fn wake_all<V: PhysicsVector>(world: &mut World) {
     if solver.sleep.parts.is_empty() {
         return;
     }
+    let solver = &mut *solver;
     let parts = core::mem::take(&mut solver.sleep.parts);
-    let index = core::mem::take(&mut solver.mass_index);
-    solver.sleep.redraw(&index);
-    solver.mass_index = index;
+    solver.sleep.redraw(&solver.mass_index);
     solver.rebuild = true;
     for part in parts {
         for e in part.masses.into_iter().chain(part.links) {
