@@ -49,6 +49,7 @@ shot rope_1d      90 rope --dim 1
 shot rope_3d     120 rope --dim 3
 shot flag        256 flag
 shot particles   256 particles
+shot ropes       120 ropes
 shot fracture     40 fracture
 shot jelly        28 jelly
 shot drape       300 drape

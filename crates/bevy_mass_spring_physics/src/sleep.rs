@@ -54,8 +54,9 @@ use crate::solver::MassSpringSolver;
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Reflect)]
 #[reflect(Resource)]
 pub struct SleepSettings {
-    /// A mass is calm while its speed plus `|a| time_to_sleep` stays below this (scene units
-    /// per second).
+    /// A mass is calm while its motion (its speed amplitude on its springs, or its speed plus
+    /// what its force adds within `time_to_sleep`: see the module) stays below this, in scene
+    /// units per second.
     pub speed_threshold: f32,
     /// Seconds every mass of a part must stay calm before the part sleeps.
     pub time_to_sleep: f32,

@@ -6,7 +6,7 @@
 use core::marker::PhantomData;
 
 use bevy::prelude::*;
-use bevy_mass_spring_physics::{Link, MassSpringSolver, PMat, PhysicsVector};
+use bevy_mass_spring_physics::{Link, MassSpringSolver, PMat, PhysicsVector, Sleeping};
 
 use crate::style::{LinkState, MassSpringStyle};
 
@@ -30,13 +30,13 @@ fn draw<V: PhysicsVector>(
     mut gizmos: Gizmos,
     style: Res<MassSpringStyle>,
     solver: Option<Res<MassSpringSolver<V>>>,
-    pmats: Query<&PMat<V>>,
+    pmats: Query<(&PMat<V>, Has<Sleeping>)>,
     links: Query<(&Link, &bevy_mass_spring_physics::LinkIndex)>,
 ) {
     let palette = style.palette();
     if style.show_links {
         for (link, &index) in &links {
-            let (Ok(a), Ok(b)) = (pmats.get(link.a), pmats.get(link.b)) else {
+            let (Ok((a, _)), Ok((b, _))) = (pmats.get(link.a), pmats.get(link.b)) else {
                 continue;
             };
             let (pa, pb) = (a.position.to_vec3(), b.position.to_vec3());
@@ -66,12 +66,16 @@ fn draw<V: PhysicsVector>(
         }
     }
     if style.show_masses {
-        for pmat in &pmats {
+        for (pmat, sleeping) in &pmats {
             let p = pmat.position.to_vec3();
             if !p.is_finite() {
                 continue;
             }
-            let color = palette.mass_color(pmat.is_fixed(), pmat.velocity.length());
+            let color = if sleeping {
+                palette.sleeping_color()
+            } else {
+                palette.mass_color(pmat.is_fixed(), pmat.velocity.length())
+            };
             let radius = style.drawn_radius(pmat.radius);
             if V::DIM == 3 {
                 gizmos.sphere(Isometry3d::from_translation(p), radius, color);

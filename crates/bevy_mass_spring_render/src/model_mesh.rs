@@ -347,12 +347,12 @@ pub(crate) fn update_model_meshes<V: PhysicsVector>(
         {
             out.resize(count * glyph.len(), [0.0; 4]);
             for (i, copy) in out.chunks_exact_mut(glyph.len()).enumerate() {
-                // A sleeping mass is mobile and at rest.
-                let (fixed, speed) = match masses.state.get(i) {
-                    Some(s) => (masses.is_fixed(i), s.velocity.length()),
-                    None => (false, 0.0),
+                let color = match masses.state.get(i) {
+                    Some(s) => palette.mass_color(masses.is_fixed(i), s.velocity.length()),
+                    // Past the tables: a mass of a sleeping part.
+                    None => palette.sleeping_color(),
                 };
-                copy.fill(palette.mass_color(fixed, speed).to_f32_array());
+                copy.fill(color.to_f32_array());
             }
             state.colors_for = Some(colors_for);
         }

@@ -53,6 +53,8 @@ pub struct MassSpringStyle {
     pub fast_color: Color,
     /// Colour of fixed points.
     pub fixed_color: Color,
+    /// Colour of the masses of sleeping parts (`SleepSettings`): what costs nothing now.
+    pub sleeping_color: Color,
     /// Colour of the obstacles the renderer draws (those without a mesh of their own).
     pub obstacle_color: Color,
     /// What a link's colour says.
@@ -89,6 +91,7 @@ impl Default for MassSpringStyle {
             particle_color: Color::srgb(0.95, 0.8, 0.3),
             fast_color: Color::srgb(0.95, 0.3, 0.2),
             fixed_color: Color::srgb(0.55, 0.55, 0.6),
+            sleeping_color: Color::srgb(0.35, 0.5, 0.75),
             obstacle_color: Color::srgb(0.42, 0.46, 0.52),
             link_coloring: LinkColoring::Strain,
             rest_color: Color::srgb(0.85, 0.85, 0.85),
@@ -116,6 +119,7 @@ impl MassSpringStyle {
             particle: self.particle_color.to_linear(),
             fast: self.fast_color.to_linear(),
             fixed: self.fixed_color.to_linear(),
+            sleeping: self.sleeping_color.to_linear(),
             rest: self.rest_color.to_linear(),
             stretched: self.stretched_color.to_linear(),
             compressed: self.compressed_color.to_linear(),
@@ -145,6 +149,7 @@ pub struct Palette {
     particle: LinearRgba,
     fast: LinearRgba,
     fixed: LinearRgba,
+    sleeping: LinearRgba,
     rest: LinearRgba,
     stretched: LinearRgba,
     compressed: LinearRgba,
@@ -200,6 +205,11 @@ impl Palette {
         } else {
             self.particle
         }
+    }
+
+    /// The colour of a mass of a sleeping part.
+    pub fn sleeping_color(&self) -> LinearRgba {
+        self.sleeping
     }
 
     /// True when a mass's colour depends on its speed (so it changes every frame).

@@ -111,6 +111,51 @@ fn the_masses_mesh_holds_a_glyph_at_each_solver_position() {
     assert!((anchor_rim.length() - MassSpringStyle::default().mass_radius).abs() < 1e-6);
 }
 
+#[test]
+fn a_sleeping_part_is_drawn_where_it_sleeps_in_the_sleeping_color() {
+    let mut app = app(FIXED);
+    app.insert_resource(MassSpringStyle {
+        interpolate: false,
+        ..default()
+    })
+    .insert_resource(SleepSettings::default());
+    // At rest at its rest length: calm from the first step, asleep 0.5 s later.
+    let anchor = app.world_mut().spawn(PMat::fixed(Vec2::ZERO)).id();
+    let bob = app
+        .world_mut()
+        .spawn(PMat::particle(1.0, Vec2::new(1.0, 0.0)))
+        .id();
+    app.world_mut()
+        .spawn(Link::spring_damper(anchor, bob).ka(0.1).rest_length(1.0));
+    for _ in 0..40 {
+        app.update();
+    }
+    assert!(app.world().get::<Sleeping>(bob).is_some());
+    let solver = app.world().resource::<MassSpringSolver<Vec2>>();
+    assert_eq!(
+        solver.model().masses.len(),
+        1,
+        "only the anchor is computed"
+    );
+    assert_eq!(solver.sleeping_counts(), (1, 1));
+    let mesh = masses_mesh(&mut app);
+    let glyph = Glyph::disc(12);
+    // The anchor from the tables, then bob from the sleeping parts, at its position.
+    let positions = positions_of(&mesh);
+    assert_eq!(positions.len(), 2 * glyph.len());
+    assert_eq!(positions[glyph.len()], [1.0, 0.0, 0.0]);
+    let Some(VertexAttributeValues::Float32x4(colors)) = mesh.attribute(Mesh::ATTRIBUTE_COLOR)
+    else {
+        panic!("the masses mesh has vertex colours");
+    };
+    let style = MassSpringStyle::default();
+    assert_eq!(colors[0], style.fixed_color.to_linear().to_f32_array());
+    assert_eq!(
+        colors[glyph.len()],
+        style.sleeping_color.to_linear().to_f32_array()
+    );
+}
+
 /// Bob's position after every fixed-timestep run.
 #[derive(Resource, Default)]
 struct Runs(Vec<Vec2>);
