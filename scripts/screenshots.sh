@@ -21,9 +21,10 @@ done
 
 # `--workspace` both times: bevy with the features `cargo test --workspace` built it with, so
 # the examples reuse that build (the root package alone would build bevy again, ≈ 15 min from
-# nothing). The second line adds the examples of the `avian` feature.
+# nothing). The next lines add the examples of the `avian` and `audio` features.
 cargo build --workspace --examples --quiet
 cargo build --workspace --example trampoline --example crane --features avian --quiet
+cargo build --workspace --example string --example membrane --features audio --quiet
 
 failed=0
 # shot FILE FRAMES EXAMPLE [ARGS...]: frames are fixed steps of 1/64 s of simulated time.
@@ -58,6 +59,8 @@ shot crane       200 crane
 shot stability    90 stability
 shot stability_fe 90 stability --two-fe
 shot integration 120 integration
+shot string       40 string
+shot membrane     20 membrane
 
 python3 scripts/check_png.py "$out"/*.png || failed=1
 exit "$failed"

@@ -36,6 +36,10 @@ pub use mass_spring_scene as scene;
 #[cfg(feature = "avian")]
 pub use bevy_mass_spring_avian as avian;
 
+/// Audio-rate worlds played through Bevy's audio (feature `audio`; ALSA on Linux).
+#[cfg(feature = "audio")]
+pub use bevy_mass_spring_audio as audio;
+
 /// Renderer systems: they read PMat state and link topology, never write physics.
 #[cfg(feature = "render")]
 pub use bevy_mass_spring_render as render;
@@ -44,6 +48,8 @@ pub use bevy_mass_spring_render as render;
 pub mod prelude {
     #[cfg(feature = "scene")]
     pub use bevy_mass_spring_assets::{MassSpringScene, MassSpringScenePlugin, SceneLoadError};
+    #[cfg(feature = "audio")]
+    pub use bevy_mass_spring_audio::{MassSpringAudioPlugin, MassSpringSound};
     pub use bevy_mass_spring_physics::prelude::*;
     #[cfg(feature = "render")]
     pub use bevy_mass_spring_render::prelude::*;

@@ -13,6 +13,7 @@
 //!   and the integrator;
 //! - [`MassSpringHudPlugin`]: what the simulation is doing, with the stability verdict;
 //! - [`ScreenshotPlugin`]: `--screenshot PATH [--frames N]` for scripts;
+//! - [`SpectrumView`]: a sound's spectrum and a model's predicted modes, with gizmos;
 //! - [`MassSpringViewerPlugin`]: all of the above, as the examples use them.
 
 mod buffers;
@@ -24,6 +25,7 @@ mod model_mesh;
 mod obstacle_mesh;
 mod render_plugin;
 mod screenshot;
+mod spectrum;
 mod style;
 mod surface;
 mod viewer;
@@ -36,7 +38,10 @@ pub use hud::{HudExtra, LinkFamily, MassSpringHudPlugin, main_link_family};
 pub use model_mesh::{DrawnPositions, LinksMesh, MassesMesh};
 pub use obstacle_mesh::{ObstacleMesh, shape_mesh_2d, shape_mesh_3d};
 pub use render_plugin::{MassSpringDraw, MassSpringRenderPlugin};
-pub use screenshot::{ImageStats, ScreenshotPlugin, ScreenshotRequest, image_stats};
+pub use screenshot::{
+    ImageStats, ScreenshotFocus, ScreenshotPlugin, ScreenshotRequest, image_stats,
+};
+pub use spectrum::SpectrumView;
 pub use style::{LinkColoring, LinkState, MassColoring, MassSpringStyle, Palette};
 pub use surface::{MassSpringSurface, box_skin, grid_triangles};
 pub use viewer::MassSpringViewerPlugin;
@@ -47,6 +52,6 @@ pub mod prelude {
         DragHandle, DragSettings, HudExtra, LinkColoring, MassColoring, MassSpringControlsPlugin,
         MassSpringDragPlugin, MassSpringGizmosPlugin, MassSpringHudPlugin, MassSpringRenderPlugin,
         MassSpringStyle, MassSpringSurface, MassSpringViewerPlugin, ResetSimulation,
-        ScreenshotPlugin, ScreenshotRequest,
+        ScreenshotFocus, ScreenshotPlugin, ScreenshotRequest, SpectrumView,
     };
 }

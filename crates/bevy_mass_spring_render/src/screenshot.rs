@@ -155,12 +155,18 @@ impl Plugin for ScreenshotPlugin {
     }
 }
 
+/// Points a scene without PMats wants in view for the screenshot check (a world drawn by the
+/// game itself, an audio world's string): checked as if they were PMats.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct ScreenshotFocus(pub Vec<Vec3>);
+
 /// Positions of every PMat of any dimension.
 #[derive(bevy::ecs::system::SystemParam)]
 struct AllPMats<'w, 's> {
     d1: Query<'w, 's, &'static PMat<f32>>,
     d2: Query<'w, 's, &'static PMat<Vec2>>,
     d3: Query<'w, 's, &'static PMat<Vec3>>,
+    focus: Option<Res<'w, ScreenshotFocus>>,
 }
 
 impl AllPMats<'_, '_> {
@@ -169,7 +175,8 @@ impl AllPMats<'_, '_> {
         let d1 = self.d1.iter().map(|p| p.position.to_vec3());
         let d2 = self.d2.iter().map(|p| p.position.to_vec3());
         let d3 = self.d3.iter().map(|p| p.position);
-        d1.chain(d2).chain(d3).collect()
+        let focus = self.focus.iter().flat_map(|f| f.0.iter().copied());
+        d1.chain(d2).chain(d3).chain(focus).collect()
     }
 }
 
@@ -224,7 +231,10 @@ fn capture(
         let in_view = fraction_in_view(&cameras, &positions);
         // Saved either way, so that a failure can be looked at.
         let view = if positions.is_empty() {
-            Err("the model is not in view: no PMat exists yet".to_string())
+            Err(
+                "the model is not in view: no PMat (or ScreenshotFocus point) exists yet"
+                    .to_string(),
+            )
         } else if in_view < MIN_IN_VIEW {
             Err(format!(
                 "the model is not in view: {:.0} % of {} PMats inside the window (< {:.0} %)",

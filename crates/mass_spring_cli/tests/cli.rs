@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use mass_spring_core::spectrum::{peak_near, windowed_magnitude};
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_mass-spring"))
 }
@@ -764,43 +766,6 @@ fn string_scene(file: &str, n: usize, ka: f64, za: f64, pluck: f64) -> PathBuf {
     let path = tmp(file);
     std::fs::write(&path, text).unwrap();
     path
-}
-
-/// |Σ w(t) x(t) e^{-i 2π f t}| with a Hann window, at `f` Hz.
-fn windowed_magnitude(x: &[f32], rate: f64, f: f64) -> f64 {
-    let n = x.len() as f64;
-    let (step_re, step_im) = {
-        let w = -2.0 * std::f64::consts::PI * f / rate;
-        (w.cos(), w.sin())
-    };
-    let (mut re, mut im) = (1.0_f64, 0.0_f64);
-    let (mut sum_re, mut sum_im) = (0.0, 0.0);
-    for (t, &s) in x.iter().enumerate() {
-        let hann = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * t as f64 / n).cos();
-        sum_re += hann * f64::from(s) * re;
-        sum_im += hann * f64::from(s) * im;
-        (re, im) = (re * step_re - im * step_im, re * step_im + im * step_re);
-    }
-    sum_re.hypot(sum_im)
-}
-
-/// The frequency of the spectrum's peak within ±`width` Hz of `guess`: a scan, then a
-/// golden-section search of the continuous (windowed) spectrum.
-fn peak_near(x: &[f32], rate: f64, guess: f64, width: f64) -> f64 {
-    let mag = |f| windowed_magnitude(x, rate, f);
-    let scan = (-12..=12).map(|k| guess + width * f64::from(k) / 12.0);
-    let best = scan.max_by(|a, b| mag(*a).total_cmp(&mag(*b))).unwrap();
-    let (mut lo, mut hi) = (best - width / 12.0, best + width / 12.0);
-    let r = (5.0_f64.sqrt() - 1.0) / 2.0;
-    for _ in 0..40 {
-        let (a, b) = (hi - r * (hi - lo), lo + r * (hi - lo));
-        if mag(a) > mag(b) {
-            hi = b;
-        } else {
-            lo = a;
-        }
-    }
-    0.5 * (lo + hi)
 }
 
 /// Renders `scene` for `steps` clock steps to a float WAV listening to `m5`, and reads it.

@@ -123,6 +123,7 @@ impl std::error::Error for AudioError {}
 pub struct AudioWorld<V: Vector> {
     model: Model<V>,
     integrator: Integrator,
+    sample_rate: f32,
     h: f32,
     listens: Vec<Listen>,
     /// Where each mass was when the world was made (displacements are measured from there).
@@ -167,6 +168,7 @@ impl<V: Vector> AudioWorld<V> {
         let world = AudioWorld {
             model,
             integrator,
+            sample_rate,
             h: 1.0 / sample_rate,
             listens,
             rest,
@@ -182,6 +184,16 @@ impl<V: Vector> AudioWorld<V> {
     /// The model as it is now.
     pub fn model(&self) -> &Model<V> {
         &self.model
+    }
+
+    /// The audio rate `Fe`, Hz.
+    pub fn sample_rate(&self) -> f32 {
+        self.sample_rate
+    }
+
+    /// Where each mass was when the world was made (displacements are measured from there).
+    pub fn rest_positions(&self) -> &[V] {
+        &self.rest
     }
 
     /// Samples rendered.
@@ -262,6 +274,25 @@ impl<V: Vector> AudioWorld<V> {
             self.diverged = !finite;
             *sample = if finite { self.listened() } else { 0.0 };
         }
+    }
+
+    /// Renders `samples` samples and writes them to `path` as a WAV at the world's rate (which
+    /// must be a whole number of Hz): offline rendering of what the world would play.
+    pub fn render_wav(
+        &mut self,
+        path: &std::path::Path,
+        samples: usize,
+        format: crate::wav::WavFormat,
+    ) -> Result<crate::wav::Written, String> {
+        let rate = self.sample_rate;
+        if rate.fract() != 0.0 || rate > u32::MAX as f32 {
+            return Err(format!(
+                "sample rate {rate} Hz: a WAV holds a whole number of Hz"
+            ));
+        }
+        let mut out = vec![0.0; samples];
+        self.render(&mut out);
+        crate::wav::write_wav(path, rate as u32, &out, format)
     }
 
     /// The sum of the listening points now.
@@ -385,6 +416,52 @@ pub fn membrane(n: usize, mass: f32, spacing: f32, k: f32, z: f32) -> Model<glam
     m
 }
 
+/// A square drum skin of `n × n` mobile masses of `mass` kg inside a fixed rim, as a scalar
+/// field: each mass's one coordinate is its displacement across the skin, and each of the four
+/// neighbours pulls it through a spring of `k` N/m and rest length 0 (with a damper `z`): the
+/// discrete wave equation, whose modes `(p, q)` ring under LeapFrog at
+/// `cos(ω h) = 1 − 2 Ka (sin²(pπ/(2(n+1))) + sin²(qπ/(2(n+1))))`. Masses are row by row,
+/// the rim's fixed points first (`(n+2)² − n²` of them), then the skin's.
+pub fn drum(n: usize, mass: f32, k: f32, z: f32) -> Model<f32> {
+    let side = n + 2;
+    let mut m = Model::new();
+    let rim = |i: usize, j: usize| i == 0 || j == 0 || i == side - 1 || j == side - 1;
+    let mut index = vec![0u32; side * side];
+    for j in 0..side {
+        for i in 0..side {
+            if rim(i, j) {
+                index[j * side + i] = m.add_fixed(0.0).expect("finite");
+            }
+        }
+    }
+    for j in 1..side - 1 {
+        for i in 1..side - 1 {
+            index[j * side + i] = m.add_particle(mass, 0.0, 0.0).expect("a valid mass");
+        }
+    }
+    let law = LinkLaw::spring_damper(k, z, 0.0);
+    for j in 0..side {
+        for i in 0..side {
+            let here = index[j * side + i];
+            if i + 1 < side && !(rim(i, j) && rim(i + 1, j)) {
+                m.add_link(here, index[j * side + i + 1], law)
+                    .expect("valid ends");
+            }
+            if j + 1 < side && !(rim(i, j) && rim(i, j + 1)) {
+                m.add_link(here, index[(j + 1) * side + i], law)
+                    .expect("valid ends");
+            }
+        }
+    }
+    m
+}
+
+/// The index in a [`drum`] of `n × n` of the skin's mass in column `i`, row `j` (from 0).
+pub fn drum_mass(n: usize, i: usize, j: usize) -> u32 {
+    let side = n + 2;
+    (side * side - n * n + j * n + i) as u32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -505,6 +582,46 @@ mod tests {
         let (low, high) = (crossings(1.0), crossings(4.0));
         assert!((low - f).abs() <= 1.0, "{low} against {f}");
         assert!((high - 2.0 * f).abs() <= 1.0, "{high} against {}", 2.0 * f);
+    }
+
+    #[test]
+    fn a_struck_drum_rings_at_the_modes_leapfrog_predicts() {
+        // Modes (p, q) of the n × n skin: λ = 4 sin²(pπ/2(n+1)) + 4 sin²(qπ/2(n+1)), and
+        // cos(ω h) = 1 − Ka λ / 2 under LeapFrog. Struck off-centre (every mode sounds), heard
+        // off-centre too: (1,1), (1,2) = (2,1), (2,2), (1,3) and (3,3) within 0.05 %.
+        let (n, ka, rate) = (12, 0.05_f64, 44_100.0_f64);
+        let k = (ka * rate * rate) as f32 * 1e-3;
+        let (mut world, control) = AudioWorld::new(
+            drum(n, 1e-3, k, 0.0),
+            rate as f32,
+            Integrator::LeapFrog,
+            vec![Listen {
+                signal: Signal::Displacement {
+                    mass: drum_mass(n, 2, 3),
+                    axis: 0,
+                },
+                gain: 1.0,
+            }],
+        )
+        .unwrap();
+        assert_eq!(world.model().masses.len(), 14 * 14);
+        assert_eq!(world.model().links.len(), 2 * 12 * 13);
+        control.send(Command::Strike {
+            mass: drum_mass(n, 4, 1),
+            impulse: 1e-5,
+        });
+        let mut x = vec![0.0; 44_100];
+        world.render(&mut x);
+        let s = |p: usize| (p as f64 * std::f64::consts::PI / (2.0 * (n as f64 + 1.0))).sin();
+        for (p, q) in [(1, 1), (1, 2), (2, 2), (1, 3), (3, 3)] {
+            let lambda = 4.0 * (s(p).powi(2) + s(q).powi(2));
+            let predicted = (1.0 - ka * lambda / 2.0).acos() * rate / std::f64::consts::TAU;
+            let measured = crate::spectrum::peak_near(&x, rate, predicted, 3.0);
+            assert!(
+                (measured / predicted - 1.0).abs() < 5e-4,
+                "mode ({p},{q}): predicted {predicted:.3} Hz, measured {measured:.3} Hz"
+            );
+        }
     }
 
     #[test]

@@ -20,11 +20,13 @@ pub mod law;
 pub mod macro_links;
 pub mod model;
 pub mod parallel;
+pub mod spectrum;
 pub mod stability;
 pub mod stages;
 pub mod team;
 pub mod units;
 pub mod vector;
+pub mod wav;
 #[cfg(target_arch = "x86_64")]
 mod wide;
 

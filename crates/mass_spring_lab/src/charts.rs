@@ -223,3 +223,128 @@ pub fn stability_map(
     root.present()?;
     Ok(())
 }
+
+/// One mode of a string: its number, the continuous-time formula's frequency, the one the
+/// scheme predicts, and the one measured on the rendered sound (Hz).
+pub struct ModeRow {
+    /// `j`, from 1.
+    pub mode: usize,
+    /// `2 sqrt(k/m) sin(jπ/(2(n+1))) / 2π`.
+    pub continuous: f64,
+    /// The scheme's dispersion relation.
+    pub predicted: f64,
+    /// The peak of the rendered spectrum.
+    pub measured: f64,
+}
+
+/// A string's modes: frequencies against mode number (continuous formula, predicted, measured)
+/// above, `|measured / predicted − 1|` and `|continuous / predicted − 1|` below (log scale).
+pub fn modes_chart(path: &Path, title: &str, note: &str, rows: &[ModeRow]) -> Result<()> {
+    let root = BitMapBackend::new(path, (900, 760)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, body) = root.split_vertically(50);
+    top.draw(&Text::new(
+        title.to_string(),
+        (20, 8),
+        ("sans-serif", 22).into_font(),
+    ))?;
+    top.draw(&Text::new(
+        note.to_string(),
+        (20, 32),
+        ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90)),
+    ))?;
+    let (upper, lower) = body.split_vertically(420);
+    let n = rows.len() as f64;
+    let f_max = rows
+        .iter()
+        .map(|r| r.predicted.max(r.measured).max(r.continuous))
+        .fold(0.0, f64::max)
+        * 1.05;
+    let mut chart = ChartBuilder::on(&upper)
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(75)
+        .build_cartesian_2d(0.5..n + 0.5, 0.0..f_max)?;
+    chart
+        .configure_mesh()
+        .x_desc("mode j")
+        .y_desc("frequency (Hz)")
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.0}"))
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 15))
+        .draw()?;
+    let line = |pick: fn(&ModeRow) -> f64| -> Vec<(f64, f64)> {
+        rows.iter().map(|r| (r.mode as f64, pick(r))).collect()
+    };
+    let (c0, c1, c2) = (color(7), color(0), color(3));
+    chart
+        .draw_series(LineSeries::new(line(|r| r.continuous), c0.stroke_width(2)))?
+        .label("continuous time: 2 sqrt(k/m) sin(jπ/2(n+1))")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c0.stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(line(|r| r.predicted), c1.stroke_width(2)))?
+        .label("LeapFrog: cos(ωh) = 1 − 2 Ka sin²(jπ/2(n+1))")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c1.stroke_width(2)));
+    chart
+        .draw_series(
+            line(|r| r.measured)
+                .into_iter()
+                .map(|p| Circle::new(p, 5, c2.stroke_width(2))),
+        )?
+        .label("measured: the rendered sound's spectral peaks")
+        .legend(move |(x, y)| Circle::new((x + 10, y), 5, c2.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()?;
+
+    let relative = |a: f64, b: f64| ((a / b) - 1.0).abs().max(1e-9);
+    let measured: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.mode as f64, relative(r.measured, r.predicted)))
+        .collect();
+    let continuous: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.mode as f64, relative(r.continuous, r.predicted)))
+        .collect();
+    let mut chart = ChartBuilder::on(&lower)
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(75)
+        .build_cartesian_2d(0.5..n + 0.5, (1e-9..1.0).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("mode j")
+        .y_desc("relative difference from LeapFrog's")
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 15))
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(continuous, c0.stroke_width(2)))?
+        .label("continuous formula (what LeapFrog's dispersion adds)")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c0.stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(measured.clone(), c2.stroke_width(2)))?
+        .label("measured peak (the test's bound: 5e-4)")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c2.stroke_width(2)));
+    chart.draw_series(measured.into_iter().map(|p| Circle::new(p, 4, c2.filled())))?;
+    chart.draw_series(LineSeries::new(
+        [(0.5, 5e-4), (n + 0.5, 5e-4)],
+        RGBColor(200, 200, 200).stroke_width(1),
+    ))?;
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

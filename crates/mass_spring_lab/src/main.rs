@@ -84,6 +84,78 @@ struct Args {
     /// `step.png` beside it, ns per link-step against the number of links.
     #[arg(long, value_name = "FILE")]
     perf_csv: Option<PathBuf>,
+    /// Instead of the lab: render a plucked 20-mass string at 44.1 kHz and chart its measured
+    /// modes against LeapFrog's dispersion (`modes.png` and `modes.csv` in DIR).
+    #[arg(long, value_name = "DIR")]
+    audio_modes: Option<PathBuf>,
+}
+
+/// The string's modes, measured on one second of its sound against LeapFrog's dispersion
+/// relation (`docs/theory.md` §10) and the continuous-time formula.
+fn modes(dir: &std::path::Path) -> Result<()> {
+    use mass_spring_core::audio::{AudioWorld, Listen, Signal, string};
+    use mass_spring_core::spectrum::peak_near;
+    use mass_spring_lab::charts::{ModeRow, modes_chart};
+    let (n, ka, rate) = (20usize, 0.1_f64, 44_100.0_f64);
+    let (m, spacing) = (1.0_f32, 1.0_f32);
+    let k = (ka * rate * rate) as f32 * m;
+    let mut model = string(n, m, spacing, k, 0.0);
+    // Plucked at mass 2 by a hundredth of the spacing, heard at mass 5: every mode sounds.
+    model.masses.state[2].position += 0.01;
+    let listen = Listen {
+        signal: Signal::Displacement { mass: 5, axis: 0 },
+        gain: 1.0,
+    };
+    let (mut world, _) = AudioWorld::new(model, rate as f32, Integrator::LeapFrog, vec![listen])
+        .map_err(|e| e.to_string())?;
+    let mut x = vec![0.0; rate as usize];
+    world.render(&mut x);
+    let omega0 = ka.sqrt() * rate;
+    let mut csv = String::from("mode,continuous_hz,leapfrog_hz,measured_hz,relative_error\n");
+    let rows: Vec<ModeRow> = (1..=n)
+        .map(|j| {
+            let s = (j as f64 * std::f64::consts::PI / (2.0 * (n as f64 + 1.0))).sin();
+            let tau = 2.0 * std::f64::consts::PI;
+            let predicted = (1.0 - 2.0 * ka * s * s).acos() * rate / tau;
+            let continuous = 2.0 * omega0 * s / tau;
+            let measured = peak_near(&x, rate, predicted, 3.0);
+            ModeRow {
+                mode: j,
+                continuous,
+                predicted,
+                measured,
+            }
+        })
+        .collect();
+    for r in &rows {
+        csv.push_str(&format!(
+            "{},{:.4},{:.4},{:.4},{:e}\n",
+            r.mode,
+            r.continuous,
+            r.predicted,
+            r.measured,
+            (r.measured / r.predicted - 1.0).abs()
+        ));
+    }
+    std::fs::create_dir_all(dir)?;
+    std::fs::write(dir.join("modes.csv"), csv)?;
+    let worst = rows
+        .iter()
+        .map(|r| (r.measured / r.predicted - 1.0).abs())
+        .fold(0.0, f64::max);
+    let png = dir.join("modes.png");
+    modes_chart(
+        &png,
+        "The modes of a plucked string of 20 masses (LeapFrog, Ka = 0.1, 44.1 kHz)",
+        &format!(
+            "one second of mass 5's displacement, Hann-windowed peaks; measured within {:.1e} \
+             of the dispersion relation at worst",
+            worst
+        ),
+        &rows,
+    )?;
+    println!("wrote {} (worst relative error {worst:.2e})", png.display());
+    Ok(())
 }
 
 /// The step benchmark's chart: one curve per variant, ns per link-step against links.
@@ -144,6 +216,9 @@ fn main() -> Result<()> {
     mass_spring_lab::register_font()?;
     if let Some(csv) = &args.perf_csv {
         return perf_chart(csv);
+    }
+    if let Some(dir) = &args.audio_modes {
+        return modes(dir);
     }
     let out = args.out;
     std::fs::create_dir_all(&out)?;
