@@ -21,10 +21,11 @@ done
 
 # `--workspace` both times: bevy with the features `cargo test --workspace` built it with, so
 # the examples reuse that build (the root package alone would build bevy again, ≈ 15 min from
-# nothing). The next lines add the examples of the `avian` and `audio` features.
+# nothing). The next lines add the examples of the `avian`, `audio` and `inspector` features.
 cargo build --workspace --examples --quiet
 cargo build --workspace --example trampoline --example crane --features avian --quiet
 cargo build --workspace --example string --example membrane --features audio --quiet
+cargo build --workspace --example inspector --features inspector --quiet
 
 failed=0
 # shot FILE FRAMES EXAMPLE [ARGS...]: frames are fixed steps of 1/64 s of simulated time.
@@ -61,6 +62,7 @@ shot stability_fe 90 stability --two-fe
 shot integration 120 integration
 shot string       40 string
 shot membrane     20 membrane
+shot inspector   200 inspector
 
 python3 scripts/check_png.py "$out"/*.png || failed=1
 exit "$failed"

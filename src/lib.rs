@@ -40,6 +40,10 @@ pub use bevy_mass_spring_avian as avian;
 #[cfg(feature = "audio")]
 pub use bevy_mass_spring_audio as audio;
 
+/// The egui panel that tunes a world live (feature `inspector`).
+#[cfg(feature = "inspector")]
+pub use bevy_mass_spring_inspector as inspector;
+
 /// Renderer systems: they read PMat state and link topology, never write physics.
 #[cfg(feature = "render")]
 pub use bevy_mass_spring_render as render;
@@ -50,6 +54,8 @@ pub mod prelude {
     pub use bevy_mass_spring_assets::{MassSpringScene, MassSpringScenePlugin, SceneLoadError};
     #[cfg(feature = "audio")]
     pub use bevy_mass_spring_audio::{MassSpringAudioPlugin, MassSpringSound};
+    #[cfg(feature = "inspector")]
+    pub use bevy_mass_spring_inspector::{InspectorPanel, ListenedMass, MassSpringInspectorPlugin};
     pub use bevy_mass_spring_physics::prelude::*;
     #[cfg(feature = "render")]
     pub use bevy_mass_spring_render::prelude::*;

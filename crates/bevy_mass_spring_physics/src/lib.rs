@@ -71,7 +71,7 @@ pub use schedule::{
 };
 pub use sleep::{SleepSettings, Sleeping, SleepingDisabled, SleepingEnd, SleepingParts};
 pub use snapshot::{MassSpringSnapshot, SnapshotError, restore_snapshot, save_snapshot};
-pub use solver::MassSpringSolver;
+pub use solver::{Energies, MassSpringSolver};
 pub use stage_times::{Stage, StageTimes};
 
 /// Everything a game needs to build and run a model.

@@ -16,6 +16,29 @@ use crate::dimension::PhysicsVector;
 use crate::link::LinkIndex;
 use crate::sleep::{SleepState, SleepingParts};
 
+/// A model's energy by kind, in joules ([`MassSpringSolver::energies`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energies {
+    /// `Σ m v² / 2` over the mobile masses (with LeapFrog, velocities half a step behind).
+    pub kinetic: f64,
+    /// The potential stored in the links that acted at the last step.
+    pub links: f64,
+    /// `−Σ m g·x` over the masses gravity acts on (zero at the origin; 0 without gravity).
+    pub gravity: f64,
+}
+
+impl Energies {
+    /// Everything potential: links and gravity.
+    pub fn potential(&self) -> f64 {
+        self.links + self.gravity
+    }
+
+    /// Kinetic plus potential.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.potential()
+    }
+}
+
 /// The compiled model of one world (one per dimension `V`), read-only for users.
 #[derive(Resource)]
 pub struct MassSpringSolver<V: PhysicsVector> {
@@ -286,6 +309,17 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// velocity is half a step behind the positions, so this is approximate).
     pub fn energy(&self) -> f32 {
         self.model.kinetic_energy() + self.model.link_potential_energy()
+    }
+
+    /// The model's energy by kind, in joules: kinetic, stored in the links, and gravity's
+    /// potential (its zero at the origin), for plots and checks.
+    pub fn energies(&self) -> Energies {
+        let motion = self.model.masses.motion_energy(self.gravity);
+        Energies {
+            kinetic: motion.kinetic,
+            links: f64::from(self.model.link_potential_energy()),
+            gravity: motion.gravity_potential,
+        }
     }
 
     /// How near the divergence watch is to calling a runaway on its energy test: the kinetic

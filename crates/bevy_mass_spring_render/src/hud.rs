@@ -38,31 +38,46 @@ fn round3(x: f32) -> f32 {
     (x * scale).round() / scale
 }
 
-/// The main link family of a model stepped at `h`: the most common `(Ka, Za)` among links
-/// with a mobile end (ties go to the first seen). `None` without such links.
-pub fn main_link_family<V: Vector>(model: &Model<V>, h: f32) -> Option<LinkFamily> {
+/// Link `l`'s `(Ka, Za)` at step `h`, to 3 significant digits, the reference mass being its
+/// lighter mobile end; `None` between two fixed points.
+pub fn link_family_key<V: Vector>(model: &Model<V>, h: f32, l: usize) -> Option<(f32, f32)> {
+    let [a, b] = model.links.ends()[l];
+    let m = reference_mass(model.masses.mass[a as usize], model.masses.mass[b as usize])?;
+    let law = &model.links.law()[l];
+    Some((
+        round3(h * h * law.elastic.stiffness() / m),
+        round3(h * law.damping / m),
+    ))
+}
+
+/// Every link family of a model stepped at `h`: the links sharing a `(Ka, Za)` pair (to 3
+/// significant digits), among links with a mobile end, the largest first (ties: the first
+/// seen first).
+pub fn link_families<V: Vector>(model: &Model<V>, h: f32) -> Vec<LinkFamily> {
     let mut counts: HashMap<(u32, u32), (usize, usize)> = HashMap::default();
-    let links = &model.links;
-    for l in 0..links.len() {
-        let [a, b] = links.ends()[l];
-        let Some(m) = reference_mass(model.masses.mass[a as usize], model.masses.mass[b as usize])
-        else {
+    for l in 0..model.links.len() {
+        let Some((ka, za)) = link_family_key(model, h, l) else {
             continue;
         };
-        let law = &links.law()[l];
-        let ka = round3(h * h * law.elastic.stiffness() / m);
-        let za = round3(h * law.damping / m);
         let entry = counts.entry((ka.to_bits(), za.to_bits())).or_insert((0, l));
         entry.0 += 1;
     }
-    let (&(ka, za), &(n, _)) = counts
-        .iter()
-        .max_by(|x, y| x.1.0.cmp(&y.1.0).then(y.1.1.cmp(&x.1.1)))?;
-    Some(LinkFamily {
-        ka: f32::from_bits(ka),
-        za: f32::from_bits(za),
-        links: n,
-    })
+    let mut families: Vec<_> = counts.into_iter().collect();
+    families.sort_by(|x, y| y.1.0.cmp(&x.1.0).then(x.1.1.cmp(&y.1.1)));
+    families
+        .into_iter()
+        .map(|((ka, za), (links, _))| LinkFamily {
+            ka: f32::from_bits(ka),
+            za: f32::from_bits(za),
+            links,
+        })
+        .collect()
+}
+
+/// The main link family of a model stepped at `h`: the most common `(Ka, Za)` among links
+/// with a mobile end (ties go to the first seen). `None` without such links.
+pub fn main_link_family<V: Vector>(model: &Model<V>, h: f32) -> Option<LinkFamily> {
+    link_families(model, h).into_iter().next()
 }
 
 /// Shows the HUD for the world of dimension `V` (`H` hides it).

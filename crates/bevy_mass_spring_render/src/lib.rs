@@ -34,7 +34,9 @@ pub use buffers::{Glyph, fill_lines, fill_lines_into, vertex_normals};
 pub use controls::{MassSpringControlsPlugin, ResetSimulation, Tuning, scale_links};
 pub use drag::{DragHandle, DragSettings, MassSpringDragPlugin};
 pub use gizmos::MassSpringGizmosPlugin;
-pub use hud::{HudExtra, LinkFamily, MassSpringHudPlugin, main_link_family};
+pub use hud::{
+    HudExtra, LinkFamily, MassSpringHudPlugin, link_families, link_family_key, main_link_family,
+};
 pub use model_mesh::{DrawnPositions, LinksMesh, MassesMesh};
 pub use obstacle_mesh::{ObstacleMesh, shape_mesh_2d, shape_mesh_3d};
 pub use render_plugin::{MassSpringDraw, MassSpringRenderPlugin};

@@ -422,6 +422,22 @@ fn tridiagonal_max(a: &[f64], b: &[f64]) -> f64 {
     hi
 }
 
+/// The highest stiffness and damping modes of `model` at step `h`, `(Ka, Za)` =
+/// `(h² λ_max(M⁻¹K), h λ_max(M⁻¹D))`, with the contacts that may press on its masses — by
+/// Lanczos iteration, not the Gershgorin bound [`predict`] settles for when that bound is
+/// already stable: for telling how far a parameter may go (a tuning panel's stable range).
+pub fn highest_modes<V: Vector>(
+    model: &Model<V>,
+    h: f32,
+    contacts: &[ContactSpring],
+) -> (f32, f32) {
+    let diagonal = contact_diagonal(model, contacts);
+    let iterations = 80;
+    let lk = largest_eigenvalue(model, false, &diagonal, iterations);
+    let lz = largest_eigenvalue(model, true, &diagonal, iterations);
+    (h * h * lk.max(0.0), h * lz.max(0.0))
+}
+
 /// Predicts the stability of `model` at step `h` under `integrator`.
 pub fn predict<V: Vector>(model: &Model<V>, h: f32, integrator: Integrator) -> StabilityReport {
     predict_with_contacts(model, h, integrator, &[])
@@ -441,10 +457,8 @@ pub fn predict_with_contacts<V: Vector>(
     let (ka, za, by_gershgorin) = if stable_below(integrator, gka, gza) {
         (gka, gza, true)
     } else {
-        let iterations = 80;
-        let lk = largest_eigenvalue(model, false, &diagonal, iterations);
-        let lz = largest_eigenvalue(model, true, &diagonal, iterations);
-        (h * h * lk.max(0.0), h * lz.max(0.0), false)
+        let (ka, za) = highest_modes(model, h, contacts);
+        (ka, za, false)
     };
     let limit = ka_limit(integrator, za);
     let stable = oscillator_stable(integrator, ka, za);
