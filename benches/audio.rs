@@ -1,5 +1,6 @@
 //! Real-time factors of audio-rate worlds (issue 15): simulated seconds per wall second of a
-//! 100-mass string, a 20 × 20 membrane and a 1,000-mass string at 44.1 kHz on one core, each
+//! 100-mass string, a 20 × 20 membrane (3D), a 1,000-mass string and the `membrane` example's
+//! 20 × 20 drum (1D) at 44.1 kHz on one core, each
 //! rendered by `AudioWorld` in 512-sample blocks (what an audio callback asks for), and, for the
 //! 100-mass string, the plugin's path of `mass-spring run --wav` — one `App` clock step a
 //! sample — in the same run.
@@ -13,7 +14,9 @@ use std::hint::black_box;
 use common::{Pass, interleaved};
 
 use bevy::prelude::*;
-use bevy_mass_spring::mass_spring_core::audio::{AudioWorld, Listen, Signal, membrane, string};
+use bevy_mass_spring::mass_spring_core::audio::{
+    AudioWorld, Listen, Signal, drum, drum_mass, membrane, string,
+};
 use bevy_mass_spring::mass_spring_core::{Integrator, Vector};
 use bevy_mass_spring::prelude::*;
 
@@ -98,17 +101,21 @@ fn main() {
     let mut string_100 = world(string(100, MASS, 0.01, k(), 1e-4), 50);
     let mut membrane_20 = world(membrane(20, MASS, 0.01, k(), 1e-4), 22 * 10 + 10);
     let mut string_1000 = world(string(1000, MASS, 0.01, k(), 1e-4), 500);
+    // The `membrane` example's skin: one coordinate a mass, rest-length-0 springs.
+    let mut drum_20 = world(drum(20, MASS, k() / 4.0, 1e-4), drum_mass(20, 4, 7));
     let (mut app, middle) = plugin_string(100);
     let names = [
         "100-mass string, AudioWorld",
         "20 x 20 membrane, AudioWorld",
         "1,000-mass string, AudioWorld",
+        "20 x 20 drum (1D, the membrane example), AudioWorld",
         "100-mass string, plugin, one App clock step a sample",
     ];
     let mut passes: Vec<Pass> = vec![
         Box::new(|| blocks(&mut string_100)),
         Box::new(|| blocks(&mut membrane_20)),
         Box::new(|| blocks(&mut string_1000)),
+        Box::new(|| blocks(&mut drum_20)),
         Box::new(|| {
             let world = app.world_mut();
             for _ in 0..BLOCKS * BLOCK {
@@ -134,6 +141,6 @@ fn main() {
     }
     println!(
         "the AudioWorld renders the 100-mass string {:.1}× faster than the plugin's per-sample App path (same run)",
-        results[3].1
+        results[4].1
     );
 }
