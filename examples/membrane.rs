@@ -15,6 +15,9 @@
 
 use std::sync::Arc;
 
+#[path = "shared/audio.rs"]
+mod shared;
+
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 use bevy_mass_spring::Integrator;
@@ -24,7 +27,6 @@ use bevy_mass_spring::audio::{
 use bevy_mass_spring::mass_spring_core::audio::{
     AudioControl, AudioWorld, Command, Listen, Signal, drum, drum_mass,
 };
-use bevy_mass_spring::mass_spring_core::wav::WavFormat;
 use bevy_mass_spring::prelude::*;
 
 /// Masses along a side of the skin.
@@ -56,12 +58,8 @@ const MAX_HZ: f32 = 2000.0;
 
 fn main() -> AppExit {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if let Some(i) = args.iter().position(|a| a == "--wav") {
-        let Some(path) = args.get(i + 1) else {
-            eprintln!("membrane: --wav needs a file path");
-            return AppExit::from_code(2);
-        };
-        return render_wav(std::path::Path::new(path));
+    if let Some(exit) = shared::wav_if_asked("membrane", &args, || struck_drum().0) {
+        return exit;
     }
     let silent = args.iter().any(|a| a == "--silent" || a == "--screenshot");
     let mut app = App::new();
@@ -86,30 +84,6 @@ fn main() -> AppExit {
     app.run()
 }
 
-/// `--wav PATH`: the first three seconds of the struck drum, rendered offline (no window, no
-/// device), 16-bit, normalised.
-fn render_wav(path: &std::path::Path) -> AppExit {
-    let (mut world, _control, _) = struck_drum();
-    let format = WavFormat {
-        float: false,
-        gain: None,
-    };
-    match world.render_wav(path, 3 * FE as usize, format) {
-        Ok(written) => {
-            println!(
-                "wrote {} (3 s at {FE} Hz, gain {:.3})",
-                path.display(),
-                written.gain
-            );
-            AppExit::Success
-        }
-        Err(message) => {
-            eprintln!("membrane: {message}");
-            AppExit::from_code(1)
-        }
-    }
-}
-
 /// The drum as the game knows it.
 #[derive(Resource)]
 struct Drum {
@@ -121,9 +95,6 @@ struct Drum {
     tension: f32,
     damping: f32,
 }
-
-#[derive(Component)]
-struct HudText;
 
 /// `sin²(pπ / (2(N+1)))`.
 fn s2(p: usize) -> f32 {
@@ -171,22 +142,7 @@ fn setup(mut commands: Commands, mut sounds: ResMut<Assets<MassSpringSound>>) {
         tension: 1.0,
         damping: 1.0,
     });
-    commands.spawn((
-        HudText,
-        Text::new(""),
-        TextFont {
-            font_size: FontSize::Px(14.0),
-            ..default()
-        },
-        Node {
-            position_type: PositionType::Absolute,
-            top: Val::Px(8.0),
-            left: Val::Px(8.0),
-            padding: UiRect::all(Val::Px(6.0)),
-            ..default()
-        },
-        BackgroundColor(Color::srgba(0.0, 0.0, 0.0, 0.45)),
-    ));
+    shared::spawn_hud(&mut commands);
 }
 
 fn strike(control: &AudioControl<f32>, i: usize, j: usize) {
@@ -300,18 +256,18 @@ fn draw(mut gizmos: Gizmos, drum: Res<Drum>, mut focus: ResMut<ScreenshotFocus>)
     );
 }
 
-fn hud(drum: Res<Drum>, output: Query<&SoundOutput>, mut text: Query<&mut Text, With<HudText>>) {
+fn hud(
+    drum: Res<Drum>,
+    output: Query<&SoundOutput>,
+    mut text: Query<&mut Text, With<shared::HudText>>,
+) {
     let Ok(mut text) = text.single_mut() else {
         return;
     };
     let ka = drum.ka * drum.tension;
     let f = |p, q| mode_hz(p, q, ka).unwrap_or(f32::NAN);
     let stats = &drum.stats;
-    let output = match output.single().copied().unwrap_or_default() {
-        SoundOutput::Waiting => "opening the audio device",
-        SoundOutput::Device => "playing on the audio device",
-        SoundOutput::Silent => "silent: stepped by the game, in time",
-    };
+    let output = shared::output_words(output.single().ok());
     **text = format!(
         "membrane: {N} x {N} masses of {} g in a fixed rim, Fe {FE} Hz, LeapFrog  |  heard at the blue mass\n\
          tension x{:.2}: Ka {ka:.4}, modes (1,1) {:.1} Hz, (1,2) {:.1}, (2,2) {:.1}, (1,3) {:.1}  |  damping x{:.2}\n\

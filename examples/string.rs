@@ -20,6 +20,9 @@
 
 use std::sync::Arc;
 
+#[path = "shared/audio.rs"]
+mod shared;
+
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 use bevy_mass_spring::Integrator;
@@ -29,7 +32,6 @@ use bevy_mass_spring::audio::{
 use bevy_mass_spring::mass_spring_core::audio::{
     AudioControl, AudioWorld, Command, Listen, Signal, string,
 };
-use bevy_mass_spring::mass_spring_core::wav::WavFormat;
 use bevy_mass_spring::prelude::*;
 
 /// Mobile masses.
@@ -68,12 +70,8 @@ fn main() -> AppExit {
             return AppExit::from_code(2);
         }
     };
-    if let Some(i) = args.iter().position(|a| a == "--wav") {
-        let Some(path) = args.get(i + 1) else {
-            eprintln!("string: --wav needs a file path");
-            return AppExit::from_code(2);
-        };
-        return render_wav(std::path::Path::new(path));
+    if let Some(exit) = shared::wav_if_asked("string", &args, || plucked_string().0) {
+        return exit;
     }
     let silent = args.iter().any(|a| a == "--silent") || args.iter().any(|a| a == "--screenshot");
     let mut app = App::new();
@@ -102,30 +100,6 @@ fn main() -> AppExit {
         app.insert_resource(SilentFallback::now());
     }
     app.run()
-}
-
-/// `--wav PATH`: the first three seconds of the plucked string, rendered offline (no window,
-/// no device), 16-bit, normalised.
-fn render_wav(path: &std::path::Path) -> AppExit {
-    let (mut world, _control, _, _) = plucked_string();
-    let format = WavFormat {
-        float: false,
-        gain: None,
-    };
-    match world.render_wav(path, 3 * FE as usize, format) {
-        Ok(written) => {
-            println!(
-                "wrote {} (3 s at {FE} Hz, gain {:.3})",
-                path.display(),
-                written.gain
-            );
-            AppExit::Success
-        }
-        Err(message) => {
-            eprintln!("string: {message}");
-            AppExit::from_code(1)
-        }
-    }
 }
 
 /// `--exit-after S`.
@@ -211,26 +185,8 @@ fn setup(mut commands: Commands, mut sounds: ResMut<Assets<MassSpringSound>>) {
         tension: 1.0,
         damping: 1.0,
     });
-    commands.spawn((
-        HudText,
-        Text::new(""),
-        TextFont {
-            font_size: FontSize::Px(14.0),
-            ..default()
-        },
-        Node {
-            position_type: PositionType::Absolute,
-            top: Val::Px(8.0),
-            left: Val::Px(8.0),
-            padding: UiRect::all(Val::Px(6.0)),
-            ..default()
-        },
-        BackgroundColor(Color::srgba(0.0, 0.0, 0.0, 0.45)),
-    ));
+    shared::spawn_hud(&mut commands);
 }
-
-#[derive(Component)]
-struct HudText;
 
 /// A pluck at mass `at` (1..=N) of height `height` m: the string pulled into a triangle from
 /// the fixed ends, every mass displaced at the same block's first sample.
@@ -356,18 +312,18 @@ fn draw(mut gizmos: Gizmos, voice: Res<Voice>, mut focus: ResMut<ScreenshotFocus
     );
 }
 
-fn hud(voice: Res<Voice>, output: Query<&SoundOutput>, mut text: Query<&mut Text, With<HudText>>) {
+fn hud(
+    voice: Res<Voice>,
+    output: Query<&SoundOutput>,
+    mut text: Query<&mut Text, With<shared::HudText>>,
+) {
     let Ok(mut text) = text.single_mut() else {
         return;
     };
     let ka = voice.ka * voice.tension;
     let f1 = mode_hz(1, ka).unwrap_or(f32::NAN);
     let stats = &voice.stats;
-    let output = match output.single().copied().unwrap_or_default() {
-        SoundOutput::Waiting => "opening the audio device",
-        SoundOutput::Device => "playing on the audio device",
-        SoundOutput::Silent => "silent: stepped by the game, in time",
-    };
+    let output = shared::output_words(output.single().ok());
     **text = format!(
         "string: {N} masses of {} g at Fe {FE} Hz, LeapFrog, one step a sample  |  heard at mass {HEARD}\n\
          tension x{:.2}: Ka {ka:.4}, lowest mode {f1:.1} Hz  |  damping x{:.2}: Za {:.5}\n\

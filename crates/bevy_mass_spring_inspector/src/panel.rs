@@ -225,6 +225,19 @@ pub(crate) fn panel<V: PhysicsVector>(
     Ok(())
 }
 
+/// A framed plot area of [`PLOT`]'s size, and its painter.
+fn plot_box(ui: &mut egui::Ui) -> (egui::Rect, egui::Painter) {
+    let (rect, _) = ui.allocate_exact_size(PLOT, egui::Sense::hover());
+    let painter = ui.painter_at(rect);
+    painter.rect_stroke(
+        rect,
+        0.0,
+        egui::Stroke::new(1.0, egui::Color32::GRAY),
+        egui::StrokeKind::Inside,
+    );
+    (rect, painter)
+}
+
 /// Total, kinetic and potential energy over the history's window.
 fn energy_plot<V: PhysicsVector>(ui: &mut egui::Ui, history: &EnergyHistory<V>) {
     let samples: Vec<_> = history.samples().copied().collect();
@@ -241,14 +254,7 @@ fn energy_plot<V: PhysicsVector>(ui: &mut egui::Ui, history: &EnergyHistory<V>) 
         ui.colored_label(KINETIC, "kinetic");
         ui.colored_label(POTENTIAL, "potential (links + gravity)");
     });
-    let (rect, _) = ui.allocate_exact_size(PLOT, egui::Sense::hover());
-    let painter = ui.painter_at(rect);
-    painter.rect_stroke(
-        rect,
-        0.0,
-        egui::Stroke::new(1.0, egui::Color32::GRAY),
-        egui::StrokeKind::Inside,
-    );
+    let (rect, painter) = plot_box(ui);
     // Changes from the window's first sample, on one scale: the exchange between kinetic and
     // potential, and what the total loses (damping) or gains (a scheme's error).
     let at = |s: &crate::history::EnergySample| {
@@ -290,14 +296,7 @@ fn line_plot(ui: &mut egui::Ui, points: impl Iterator<Item = (f32, f32)>, color:
     let points: Vec<(f32, f32)> = points
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
-    let (rect, _) = ui.allocate_exact_size(PLOT, egui::Sense::hover());
-    let painter = ui.painter_at(rect);
-    painter.rect_stroke(
-        rect,
-        0.0,
-        egui::Stroke::new(1.0, egui::Color32::GRAY),
-        egui::StrokeKind::Inside,
-    );
+    let (rect, painter) = plot_box(ui);
     let bounds = |pick: fn(&(f32, f32)) -> f32| {
         points
             .iter()
@@ -322,14 +321,7 @@ fn line_plot(ui: &mut egui::Ui, points: impl Iterator<Item = (f32, f32)>, color:
 
 /// Bars of `counts`.
 fn histogram(ui: &mut egui::Ui, counts: &[u32]) {
-    let (rect, _) = ui.allocate_exact_size(PLOT, egui::Sense::hover());
-    let painter = ui.painter_at(rect);
-    painter.rect_stroke(
-        rect,
-        0.0,
-        egui::Stroke::new(1.0, egui::Color32::GRAY),
-        egui::StrokeKind::Inside,
-    );
+    let (rect, painter) = plot_box(ui);
     let top = counts.iter().copied().max().unwrap_or(0).max(1) as f32;
     let w = rect.width() / counts.len().max(1) as f32;
     let middle = counts.len() / 2;
