@@ -24,7 +24,7 @@ use bevy_mass_spring_physics::{MassSpringSchedule, MassSpringSystems, PhysicsVec
 pub use edit::{Change, InspectorEdit, MacroLinks, MacroParam, apply_edits, macro_value};
 pub use history::{EnergyHistory, EnergySample, LISTENED_SAMPLES, ListenedMass};
 pub use panel::InspectorPanel;
-pub use ranges::{HighestMode, StableRanges, stable_ranges};
+pub use ranges::{HighestMode, LANCZOS_LINKS, StableRanges, stable_ranges};
 pub use strain::StrainHistogram;
 
 /// The inspector's edits and recorders for the world of dimension `V`, without the panel.

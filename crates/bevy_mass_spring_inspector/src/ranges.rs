@@ -2,6 +2,9 @@
 //! (`h² λ_max(M⁻¹K)`, by Lanczos iteration — the predictor's report may hold only its
 //! Gershgorin bound) against the `Ka` at which the scheme loses it at its `Za` (`limit`).
 //!
+//! On models past [`LANCZOS_LINKS`] the highest mode is the predictor's report's, which may be
+//! only its bound: the ranges are then safe but may be low.
+//!
 //! - A family's `Ka` scaled by `s ≥ 1` scales `λ_max` by at most `s` (the other families'
 //!   stiffness stays, and is positive): `Ka ≤ ka · limit / Ka_max` is stable for sure — exact
 //!   when that family makes the highest mode alone.
@@ -14,6 +17,11 @@ use bevy_mass_spring_physics::{MassSpringClock, MassSpringSolver, PhysicsVector}
 use bevy_mass_spring_render::{LinkFamily, link_families};
 use mass_spring_core::Integrator;
 use mass_spring_core::stability::{highest_modes, ka_limit};
+
+/// Links past which the ranges come from the predictor's report (its Gershgorin bound when
+/// that was stable) rather than from a Lanczos estimate of their own: 20,000 links take about
+/// 30 ms to estimate.
+pub const LANCZOS_LINKS: usize = 20_000;
 
 /// The sliders' stable ranges.
 #[derive(Clone, Debug, PartialEq)]
@@ -102,7 +110,14 @@ pub(crate) fn refresh_highest_mode<V: PhysicsVector>(
     if mode.key == Some(key) {
         return;
     }
-    let (ka, za) = highest_modes(solver.model(), solver.h(), solver.contact_springs());
+    // Lanczos costs ≈ 280 steps of the model (`benches/step.rs`): on big models the panel
+    // takes the predictor's own bound instead (safe, perhaps low) rather than stall a frame.
+    let (ka, za) = match solver.stability() {
+        Some(r) if solver.model().links.len() > LANCZOS_LINKS => {
+            (r.highest_mode_ka, r.highest_mode_za)
+        }
+        _ => highest_modes(solver.model(), solver.h(), solver.contact_springs()),
+    };
     let limit = ka_limit(solver.integrator(), za);
     let families = link_families(solver.model(), solver.h());
     let ranges = stable_ranges(ka, limit, clock.sample_rate, solver.substeps(), &families);
