@@ -92,8 +92,7 @@ struct Drum {
     scope: Arc<AudioScope>,
     /// `Ka` at tension ×1.
     ka: f32,
-    tension: f32,
-    damping: f32,
+    tuning: shared::Tuning,
 }
 
 /// `sin²(pπ / (2(N+1)))`.
@@ -139,8 +138,7 @@ fn setup(mut commands: Commands, mut sounds: ResMut<Assets<MassSpringSound>>) {
         stats,
         scope,
         ka,
-        tension: 1.0,
-        damping: 1.0,
+        tuning: shared::Tuning::new(4.0, 50.0),
     });
     shared::spawn_hud(&mut commands);
 }
@@ -168,16 +166,7 @@ fn strike_on_click(
     camera: Query<(&Camera, &GlobalTransform)>,
     drum: Res<Drum>,
 ) {
-    if !buttons.just_pressed(MouseButton::Left) {
-        return;
-    }
-    let Some(cursor) = window.single().ok().and_then(Window::cursor_position) else {
-        return;
-    };
-    let Ok((camera, transform)) = camera.single() else {
-        return;
-    };
-    let Ok(at) = camera.viewport_to_world_2d(transform, cursor) else {
+    let Some(at) = shared::clicked(&buttons, &window, &camera) else {
         return;
     };
     // The inverse of `screen` at rest.
@@ -192,24 +181,8 @@ fn strike_on_click(
 }
 
 fn keys(input: Res<ButtonInput<KeyCode>>, mut drum: ResMut<Drum>) {
-    let shift = input.any_pressed([KeyCode::ShiftLeft, KeyCode::ShiftRight]);
-    let mut changed = false;
-    if input.just_pressed(KeyCode::KeyT) {
-        let factor = 2f32.powf(if shift { -1.0 / 6.0 } else { 1.0 / 6.0 });
-        drum.tension = (drum.tension * factor).clamp(0.25, 4.0);
-        changed = true;
-    }
-    if input.just_pressed(KeyCode::KeyD) {
-        let factor = if shift { 1.0 / 1.5 } else { 1.5 };
-        drum.damping = (drum.damping * factor).clamp(0.05, 50.0);
-        changed = true;
-    }
-    if changed {
-        drum.control.send(Command::Scale {
-            stiffness: drum.tension,
-            damping: drum.damping,
-        });
-    }
+    let drum = &mut *drum;
+    drum.tuning.keys(&input, &drum.control);
     if input.just_pressed(KeyCode::Space) {
         strike(&drum.control, N / 2, N / 2);
     }
@@ -246,7 +219,7 @@ fn draw(mut gizmos: Gizmos, drum: Res<Drum>, mut focus: ResMut<ScreenshotFocus>)
 
     let mut samples = vec![0.0; SCOPE_SAMPLES];
     scope.last_samples(&mut samples);
-    let ka = drum.ka * drum.tension;
+    let ka = drum.ka * drum.tuning.tension;
     // The modes up to (8, 8): past them the ticks would fill the box.
     let modes = (1..=8).flat_map(|p| (p..=8).filter_map(move |q| mode_hz(p, q, ka)));
     SpectrumView::new(SPECTRUM, SPECTRUM_SIZE, MAX_HZ).draw(
@@ -264,7 +237,7 @@ fn hud(
     let Ok(mut text) = text.single_mut() else {
         return;
     };
-    let ka = drum.ka * drum.tension;
+    let ka = drum.ka * drum.tuning.tension;
     let f = |p, q| mode_hz(p, q, ka).unwrap_or(f32::NAN);
     let stats = &drum.stats;
     let output = shared::output_words(output.single().ok());
@@ -275,12 +248,12 @@ fn hud(
          spectrum 0-{MAX_HZ} Hz; ticks: the modes (p, q) up to (8, 8) LeapFrog predicts\n\
          click the skin: strike there  |  T/Shift+T tension  D/Shift+D damping  Space strike the middle",
         MASS * 1e3,
-        drum.tension,
+        drum.tuning.tension,
         f(1, 1),
         f(1, 2),
         f(2, 2),
         f(1, 3),
-        drum.damping,
+        drum.tuning.damping,
         stats.blocks(),
         stats.underruns(),
         100.0 * stats.last_load(),

@@ -133,8 +133,7 @@ struct Voice {
     rest: Vec<f32>,
     /// `Ka` at tension ×1.
     ka: f32,
-    tension: f32,
-    damping: f32,
+    tuning: shared::Tuning,
 }
 
 /// `Ka` giving the lowest mode `f1` Hz under LeapFrog: the dispersion relation solved for `Ka`.
@@ -182,8 +181,7 @@ fn setup(mut commands: Commands, mut sounds: ResMut<Assets<MassSpringSound>>) {
         scope,
         rest,
         ka,
-        tension: 1.0,
-        damping: 1.0,
+        tuning: shared::Tuning::new(8.0, 20.0),
     });
     shared::spawn_hud(&mut commands);
 }
@@ -212,16 +210,7 @@ fn pluck_on_click(
     camera: Query<(&Camera, &GlobalTransform)>,
     voice: Res<Voice>,
 ) {
-    if !buttons.just_pressed(MouseButton::Left) {
-        return;
-    }
-    let Some(cursor) = window.single().ok().and_then(Window::cursor_position) else {
-        return;
-    };
-    let Ok((camera, transform)) = camera.single() else {
-        return;
-    };
-    let Ok(at) = camera.viewport_to_world_2d(transform, cursor) else {
+    let Some(at) = shared::clicked(&buttons, &window, &camera) else {
         return;
     };
     let along = (at.x + HALF_WIDTH) / (2.0 * HALF_WIDTH);
@@ -233,25 +222,8 @@ fn pluck_on_click(
 }
 
 fn keys(input: Res<ButtonInput<KeyCode>>, mut voice: ResMut<Voice>) {
-    let shift = input.any_pressed([KeyCode::ShiftLeft, KeyCode::ShiftRight]);
-    let mut changed = false;
-    if input.just_pressed(KeyCode::KeyT) {
-        // A semitone in pitch is 2^(1/12); pitch goes as the square root of the tension.
-        let factor = 2f32.powf(if shift { -1.0 / 6.0 } else { 1.0 / 6.0 });
-        voice.tension = (voice.tension * factor).clamp(0.25, 8.0);
-        changed = true;
-    }
-    if input.just_pressed(KeyCode::KeyD) {
-        let factor = if shift { 1.0 / 1.5 } else { 1.5 };
-        voice.damping = (voice.damping * factor).clamp(0.05, 20.0);
-        changed = true;
-    }
-    if changed {
-        voice.control.send(Command::Scale {
-            stiffness: voice.tension,
-            damping: voice.damping,
-        });
-    }
+    let voice = &mut *voice;
+    voice.tuning.keys(&input, &voice.control);
     if input.just_pressed(KeyCode::Space) {
         voice.control.send(Command::Strike {
             mass: (N / 2) as u32,
@@ -267,19 +239,14 @@ fn x_of(i: usize) -> f32 {
 
 fn draw(mut gizmos: Gizmos, voice: Res<Voice>, mut focus: ResMut<ScreenshotFocus>) {
     let scope = &voice.scope;
-    // The string, its displacement drawn across.
+    // The string, its displacement drawn across; masses are stored fixed end, 1..=N, the
+    // other fixed end: in order along x.
     let points: Vec<Vec2> = (0..scope.masses())
         .map(|m| {
-            let i = match m {
-                0 => 0,
-                m if m == N + 1 => N + 1,
-                m => m,
-            };
             let d = scope.coord(m, 0) - voice.rest[m];
-            Vec2::new(x_of(i), STRING_Y + d * 1e3 * PX_PER_MM)
+            Vec2::new(x_of(m), STRING_Y + d * 1e3 * PX_PER_MM)
         })
         .collect();
-    // Masses are stored fixed end, then 1..=N, then the other fixed end: in order along x.
     gizmos.linestrip_2d(points.iter().copied(), Color::srgb(0.95, 0.8, 0.3));
     for p in &points {
         gizmos.circle_2d(
@@ -304,7 +271,7 @@ fn draw(mut gizmos: Gizmos, voice: Res<Voice>, mut focus: ResMut<ScreenshotFocus
         Vec2::new(2.0 * HALF_WIDTH, SPECTRUM_HEIGHT),
         MAX_HZ,
     );
-    let ka = voice.ka * voice.tension;
+    let ka = voice.ka * voice.tuning.tension;
     view.draw(
         &mut gizmos,
         &Spectrum::of(&samples, FE),
@@ -320,7 +287,7 @@ fn hud(
     let Ok(mut text) = text.single_mut() else {
         return;
     };
-    let ka = voice.ka * voice.tension;
+    let ka = voice.ka * voice.tuning.tension;
     let f1 = mode_hz(1, ka).unwrap_or(f32::NAN);
     let stats = &voice.stats;
     let output = shared::output_words(output.single().ok());
@@ -331,9 +298,9 @@ fn hud(
          spectrum of the last {SCOPE_SAMPLES} samples, 0-{MAX_HZ} Hz; ticks: the modes LeapFrog predicts\n\
          click: pluck there  |  T/Shift+T tension  D/Shift+D damping  Space strike",
         MASS * 1e3,
-        voice.tension,
-        voice.damping,
-        ZA * voice.damping,
+        voice.tuning.tension,
+        voice.tuning.damping,
+        ZA * voice.tuning.damping,
         stats.blocks(),
         DEFAULT_BLOCK,
         stats.underruns(),

@@ -16,6 +16,7 @@ use bevy::platform::cell::SyncCell;
 use bevy::prelude::*;
 use mass_spring_core::Vector;
 use mass_spring_core::audio::AudioWorld;
+use mass_spring_core::wav::whole_hertz;
 
 use crate::scope::AudioScope;
 use crate::stats::AudioStats;
@@ -95,9 +96,8 @@ impl MassSpringSound {
     /// A sound of `world`, rendered in blocks of [`DEFAULT_BLOCK`] samples.
     pub fn new<V: Vector>(world: AudioWorld<V>) -> Result<Self, SoundError> {
         let fe = world.sample_rate();
-        let rate = (fe.fract() == 0.0 && fe >= 1.0 && fe <= u32::MAX as f32)
-            .then(|| NonZero::new(fe as u32))
-            .flatten()
+        let rate = whole_hertz(fe)
+            .and_then(NonZero::new)
             .ok_or(SoundError::SampleRate(fe))?;
         let (masses, dim) = BlockSource::shape(&world);
         let scope = AudioScope::new(masses, dim);

@@ -148,19 +148,12 @@ fn with_length<V: Vector>(v: V, length: f32) -> V {
 }
 
 /// Carries out the edits of this frame.
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn apply_edits<V: PhysicsVector>(
     mut edits: MessageReader<InspectorEdit<V>>,
     mut clock: ResMut<MassSpringClock>,
     mut solver: ResMut<MassSpringSolver<V>>,
     mut links: Query<&mut Link, Without<DragHandle>>,
-    mut macros: (
-        Option<ResMut<Gravity<V>>>,
-        Option<ResMut<Drag>>,
-        Option<ResMut<Ground<V>>>,
-        Option<ResMut<Contacts>>,
-        Option<ResMut<Wind<V>>>,
-    ),
+    mut macros: MacroLinksMut<V>,
 ) {
     for edit in edits.read() {
         // A finite, positive value or nothing: a slider never passes NaN on.
@@ -178,59 +171,49 @@ pub fn apply_edits<V: PhysicsVector>(
             Change::FamilyZa { family, za } if ok(za) && family.za > 0.0 => {
                 scale_family(&solver, &mut links, family, 1.0, za / family.za);
             }
-            Change::Macro(param, v) if ok(v) => {
-                let (gravity, drag, ground, contacts, wind) = &mut macros;
-                match param {
-                    MacroParam::GravityMagnitude => {
-                        if let Some(g) = gravity {
-                            g.acceleration = with_length(g.acceleration, v);
-                        }
-                    }
-                    MacroParam::DragCoefficient => {
-                        if let Some(d) = drag {
-                            d.coefficient = v;
-                        }
-                    }
-                    MacroParam::GroundStiffness => {
-                        if let Some(g) = ground {
-                            g.stiffness = v;
-                        }
-                    }
-                    MacroParam::GroundDamping => {
-                        if let Some(g) = ground {
-                            g.damping = v;
-                        }
-                    }
-                    MacroParam::GroundFriction => {
-                        if let Some(g) = ground {
-                            g.friction = v;
-                        }
-                    }
-                    MacroParam::ContactsStiffness => {
-                        if let Some(c) = contacts {
-                            c.stiffness = v;
-                        }
-                    }
-                    MacroParam::ContactsDamping => {
-                        if let Some(c) = contacts {
-                            c.damping = v;
-                        }
-                    }
-                    MacroParam::WindSpeed => {
-                        if let Some(w) = wind {
-                            w.velocity = with_length(w.velocity, v);
-                        }
-                    }
-                    MacroParam::WindCoefficient => {
-                        if let Some(w) = wind {
-                            w.coefficient = v;
-                        }
-                    }
-                }
-            }
+            Change::Macro(param, v) if ok(v) => set_macro(&mut macros, param, v),
             // Out of range: ignored.
             _ => {}
         }
+    }
+}
+
+/// The macro-link resources `apply_edits` may change.
+type MacroLinksMut<'w, V> = (
+    Option<ResMut<'w, Gravity<V>>>,
+    Option<ResMut<'w, Drag>>,
+    Option<ResMut<'w, Ground<V>>>,
+    Option<ResMut<'w, Contacts>>,
+    Option<ResMut<'w, Wind<V>>>,
+);
+
+/// Sets `param` to `v` in its resource, if that resource is present.
+fn set_macro<V: PhysicsVector>(macros: &mut MacroLinksMut<V>, param: MacroParam, v: f32) {
+    let (gravity, drag, ground, contacts, wind) = macros;
+    // The vectors keep their direction; the scalars are set.
+    let scalar = match param {
+        MacroParam::GravityMagnitude => {
+            if let Some(g) = gravity {
+                g.acceleration = with_length(g.acceleration, v);
+            }
+            return;
+        }
+        MacroParam::WindSpeed => {
+            if let Some(w) = wind {
+                w.velocity = with_length(w.velocity, v);
+            }
+            return;
+        }
+        MacroParam::DragCoefficient => drag.as_mut().map(|d| &mut d.coefficient),
+        MacroParam::GroundStiffness => ground.as_mut().map(|g| &mut g.stiffness),
+        MacroParam::GroundDamping => ground.as_mut().map(|g| &mut g.damping),
+        MacroParam::GroundFriction => ground.as_mut().map(|g| &mut g.friction),
+        MacroParam::ContactsStiffness => contacts.as_mut().map(|c| &mut c.stiffness),
+        MacroParam::ContactsDamping => contacts.as_mut().map(|c| &mut c.damping),
+        MacroParam::WindCoefficient => wind.as_mut().map(|w| &mut w.coefficient),
+    };
+    if let Some(slot) = scalar {
+        *slot = v;
     }
 }
 

@@ -351,7 +351,7 @@ impl Ears {
         name: &str,
     ) -> Result<Ears, String> {
         let rate = scene.clock().sample_rate;
-        if !(rate.fract() == 0.0 && rate >= 1.0 && rate <= u32::MAX as f32) {
+        if mass_spring_core::wav::whole_hertz(rate).is_none() {
             return Err(format!(
                 "--wav: the sample rate {rate} Hz is not a whole number of Hz (use --sample-rate)"
             ));

@@ -284,15 +284,12 @@ impl<V: Vector> AudioWorld<V> {
         samples: usize,
         format: crate::wav::WavFormat,
     ) -> Result<crate::wav::Written, String> {
-        let rate = self.sample_rate;
-        if rate.fract() != 0.0 || rate > u32::MAX as f32 {
-            return Err(format!(
-                "sample rate {rate} Hz: a WAV holds a whole number of Hz"
-            ));
-        }
+        let fe = self.sample_rate;
+        let rate = crate::wav::whole_hertz(fe)
+            .ok_or_else(|| format!("sample rate {fe} Hz: a WAV holds a whole number of Hz"))?;
         let mut out = vec![0.0; samples];
         self.render(&mut out);
-        crate::wav::write_wav(path, rate as u32, &out, format)
+        crate::wav::write_wav(path, rate, &out, format)
     }
 
     /// The sum of the listening points now.

@@ -5,6 +5,12 @@
 use std::io::Write;
 use std::path::Path;
 
+/// `rate` as a whole number of Hz (≥ 1), what a WAV file and an audio device hold; `None`
+/// otherwise.
+pub fn whole_hertz(rate: f32) -> Option<u32> {
+    (rate.fract() == 0.0 && rate >= 1.0 && rate <= u32::MAX as f32).then_some(rate as u32)
+}
+
 /// How the samples become a file.
 #[derive(Clone, Copy, Debug)]
 pub struct WavFormat {
