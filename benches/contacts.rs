@@ -8,7 +8,9 @@
 //! Variants are timed in nine interleaved rounds and each ratio is the median of the per-round
 //! ratios (as `benches/step.rs`); the two-thread run is checked to give the one-thread bits.
 //!
-//! `cargo bench -p bevy_mass_spring --no-default-features --bench contacts [-- N ...]`
+//! `cargo bench -p bevy_mass_spring --no-default-features --bench contacts [-- N ... [--csv
+//! PATH]]` (`--csv`: the rows as `benches/step.rs` writes them, scene `particles`, one particle
+//! counted as one "link" of the chart: `scripts/perf.sh`)
 
 mod common;
 
@@ -109,10 +111,14 @@ impl NaiveCells {
 }
 
 fn main() {
-    let sizes: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    let csv_path = args
+        .iter()
+        .position(|a| a == "--csv")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    let mut csv = String::from("scene,size,masses,links,variant,ns_per_link_step,ratio_to_naive\n");
     let sizes = if sizes.is_empty() {
         vec![10_000, 100_000, 1_000_000]
     } else {
@@ -189,6 +195,10 @@ fn main() {
                 "| {n} | {label} | {:.1} | {ratio:.2} | {tested} |",
                 seconds * 1e9 / n as f64
             );
+            csv.push_str(&format!(
+                "particles,{n},{n},{n},\"{label}\",{:.4},{ratio:.4}\n",
+                seconds * 1e9 / n as f64
+            ));
         }
         println!(
             "| {n} | check: two threads give one's bits: {same_bits}; largest relative difference to the naive sum: {worst:.1e} | – | – | – |"
@@ -205,5 +215,9 @@ fn main() {
                 n - 1
             );
         }
+    }
+    if let Some(path) = csv_path {
+        std::fs::write(&path, csv).expect("write the CSV");
+        eprintln!("wrote {path}");
     }
 }

@@ -1,6 +1,8 @@
-//! Cost of one step on a pinned cloth, measured in one run and reported as ratios against a naive
-//! dense kernel (spring-damper + symplectic Euler on `Vec3A` arrays, one thread: the baseline of
-//! DESIGN.md §5):
+//! Cost of one step of a mass-spring net, measured in one run and reported as ratios against a
+//! naive dense kernel (spring-damper + symplectic Euler on `Vec3A` arrays, one thread: the
+//! baseline of DESIGN.md §5). Three nets (`--scene`): a pinned cloth (the default, with every
+//! variant below), a rope pinned at both ends, and a 3D lattice of rupture links (checked at
+//! every step; none breaks within the run, so every variant keeps the same model):
 //!
 //! - `core`: `mass_spring_core::Model::step` (link kernels, scatter or per-mass gather,
 //!   LeapFrog), and the same cloth plus one rupture link (a scene pays only for what it uses);
@@ -12,7 +14,9 @@
 //! ratio is the median of its per-round ratios: a shared host's drift over a run hits every
 //! variant of a round alike.
 //!
-//! `cargo bench -p bevy_mass_spring --no-default-features --bench step [-- SIDE ...]`
+//! `cargo bench -p bevy_mass_spring --no-default-features --bench step [-- [--scene
+//! cloth|rope|lattice] SIZE ... [--csv PATH]]` (SIZE: the cloth's or the lattice's side, the
+//! rope's masses)
 
 mod common;
 
@@ -30,19 +34,25 @@ const H: f32 = 1e-3;
 const K: f32 = 100.0;
 const Z: f32 = 0.01;
 
-/// A side × side cloth: structural and shear links, top row fixed.
-struct Cloth {
+/// A net's plain tables, from which every variant builds its own model.
+struct Net {
     positions: Vec<Vec3>,
     fixed: Vec<bool>,
     links: Vec<[u32; 2]>,
+    /// Every link a rupture link breaking past this length (m), or none.
+    break_distance: Option<f32>,
 }
 
-fn cloth(side: usize) -> Cloth {
+/// Spacing of the nets' masses at rest (m).
+const SPACING: f32 = 0.01;
+
+/// A side × side cloth: structural and shear links, top row fixed.
+fn cloth(side: usize) -> Net {
     let mut positions = Vec::new();
     let mut fixed = Vec::new();
     for j in 0..side {
         for i in 0..side {
-            positions.push(Vec3::new(i as f32 * 0.01, 0.0, j as f32 * 0.01));
+            positions.push(Vec3::new(i as f32, 0.0, j as f32) * SPACING);
             fixed.push(j == 0);
         }
     }
@@ -62,10 +72,75 @@ fn cloth(side: usize) -> Cloth {
             }
         }
     }
-    Cloth {
+    Net {
         positions,
         fixed,
         links,
+        break_distance: None,
+    }
+}
+
+/// A rope of `masses` masses along x, both ends fixed.
+fn rope(masses: usize) -> Net {
+    Net {
+        positions: (0..masses)
+            .map(|i| Vec3::new(i as f32 * SPACING, 0.0, 0.0))
+            .collect(),
+        fixed: (0..masses).map(|i| i == 0 || i + 1 == masses).collect(),
+        links: (1..masses as u32).map(|i| [i - 1, i]).collect(),
+        break_distance: None,
+    }
+}
+
+/// A side³ lattice hanging from its top face: links along the three axes and both diagonals of
+/// each face square, every one a rupture link checked at every step. Its limit, 100 m, is never
+/// reached within a run (the bench's springs are soft: the top links stretch by metres), so every
+/// variant keeps the same model and pays for the check, not for a changing topology.
+fn lattice(side: usize) -> Net {
+    let id = |i: usize, j: usize, k: usize| ((k * side + j) * side + i) as u32;
+    let (mut positions, mut fixed) = (Vec::new(), Vec::new());
+    for k in 0..side {
+        for j in 0..side {
+            for i in 0..side {
+                positions.push(Vec3::new(i as f32, j as f32, k as f32) * SPACING);
+                fixed.push(j + 1 == side);
+            }
+        }
+    }
+    let mut links = Vec::new();
+    for k in 0..side {
+        for j in 0..side {
+            for i in 0..side {
+                let (x, y, z) = (i + 1 < side, j + 1 < side, k + 1 < side);
+                if x {
+                    links.push([id(i, j, k), id(i + 1, j, k)]);
+                }
+                if y {
+                    links.push([id(i, j, k), id(i, j + 1, k)]);
+                }
+                if z {
+                    links.push([id(i, j, k), id(i, j, k + 1)]);
+                }
+                if x && y {
+                    links.push([id(i, j, k), id(i + 1, j + 1, k)]);
+                    links.push([id(i + 1, j, k), id(i, j + 1, k)]);
+                }
+                if y && z {
+                    links.push([id(i, j, k), id(i, j + 1, k + 1)]);
+                    links.push([id(i, j + 1, k), id(i, j, k + 1)]);
+                }
+                if x && z {
+                    links.push([id(i, j, k), id(i + 1, j, k + 1)]);
+                    links.push([id(i + 1, j, k), id(i, j, k + 1)]);
+                }
+            }
+        }
+    }
+    Net {
+        positions,
+        fixed,
+        links,
+        break_distance: Some(100.0),
     }
 }
 
@@ -86,7 +161,7 @@ fn interleaved(steppers: &mut [Stepper], steps: u32, rounds: usize) -> Vec<(f64,
         .collect()
 }
 
-fn naive(c: &Cloth) -> Stepper<'_> {
+fn naive(c: &Net) -> Stepper<'_> {
     let mut x: Vec<Vec3A> = c.positions.iter().map(|&p| p.into()).collect();
     let mut v = vec![Vec3A::ZERO; x.len()];
     let mut f = vec![Vec3A::ZERO; x.len()];
@@ -101,16 +176,33 @@ fn naive(c: &Cloth) -> Stepper<'_> {
         .map(|&[a, b]| c.positions[a as usize].distance(c.positions[b as usize]))
         .collect();
     let g = Vec3A::new(0.0, -9.81, 0.0);
+    let mut broken = vec![false; c.links.len()];
     Box::new(move |n| {
         for _ in 0..n {
             f.iter_mut().for_each(|f| *f = g);
-            for (l, &[a, b]) in c.links.iter().enumerate() {
-                let (a, b) = (a as usize, b as usize);
-                let d = x[b] - x[a];
-                let len = d.length();
-                let fl = d * (K * (len - rest[l]) / len) + (v[b] - v[a]) * Z;
-                f[a] += fl;
-                f[b] -= fl;
+            if let Some(limit) = c.break_distance {
+                // A rupture link: checked first, gone once past its limit.
+                for (l, &[a, b]) in c.links.iter().enumerate() {
+                    let (a, b) = (a as usize, b as usize);
+                    let d = x[b] - x[a];
+                    let len = d.length();
+                    broken[l] |= len > limit;
+                    if broken[l] {
+                        continue;
+                    }
+                    let fl = d * (K * (len - rest[l]) / len) + (v[b] - v[a]) * Z;
+                    f[a] += fl;
+                    f[b] -= fl;
+                }
+            } else {
+                for (l, &[a, b]) in c.links.iter().enumerate() {
+                    let (a, b) = (a as usize, b as usize);
+                    let d = x[b] - x[a];
+                    let len = d.length();
+                    let fl = d * (K * (len - rest[l]) / len) + (v[b] - v[a]) * Z;
+                    f[a] += fl;
+                    f[b] -= fl;
+                }
             }
             for i in 0..x.len() {
                 v[i] += f[i] * (H * inv_m[i]);
@@ -121,12 +213,12 @@ fn naive(c: &Cloth) -> Stepper<'_> {
     })
 }
 
-fn core_model<V: Vector>(c: &Cloth) -> Model<V> {
+fn core_model<V: Vector>(c: &Net) -> Model<V> {
     core_model_placed(c, V::from_vec3)
 }
 
 /// The cloth with each position mapped by `place` (the 2D rows lay it in the x-y plane).
-fn core_model_placed<V: Vector>(c: &Cloth, place: impl Fn(Vec3) -> V) -> Model<V> {
+fn core_model_placed<V: Vector>(c: &Net, place: impl Fn(Vec3) -> V) -> Model<V> {
     let mut m = Model::new();
     for (&p, &fx) in c.positions.iter().zip(&c.fixed) {
         if fx {
@@ -138,17 +230,28 @@ fn core_model_placed<V: Vector>(c: &Cloth, place: impl Fn(Vec3) -> V) -> Model<V
     for &[a, b] in &c.links {
         let rest_length = c.positions[a as usize].distance(c.positions[b as usize]);
         let law = LinkLaw::spring_damper(K, Z, rest_length);
-        m.add_link(a, b, law).unwrap();
+        match c.break_distance {
+            None => m.add_link(a, b, law).unwrap(),
+            Some(break_distance) => {
+                let thresholds = mass_spring_core::BreakThresholds {
+                    break_distance,
+                    break_force: f32::INFINITY,
+                };
+                let always = mass_spring_core::Activity::Always;
+                m.add_conditional_link(a, b, law, always, Some(thresholds))
+                    .unwrap()
+            }
+        };
     }
     m
 }
 
-fn core<V: Vector>(c: &Cloth, threads: usize) -> Stepper<'static> {
+fn core<V: Vector>(c: &Net, threads: usize) -> Stepper<'static> {
     core_stepper(core_model::<V>(c), threads)
 }
 
 /// The `Vec3A` cloth with the plain groups kept to the four-lane kernel (the same bits).
-fn core_four_lanes(c: &Cloth) -> Stepper<'static> {
+fn core_four_lanes(c: &Net) -> Stepper<'static> {
     let mut m = core_model::<Vec3A>(c);
     m.links.keep_to_four_lanes();
     core_stepper(m, 1)
@@ -156,7 +259,7 @@ fn core_four_lanes(c: &Cloth) -> Stepper<'static> {
 
 /// The same cloth with one more link, a rupture link that never breaks (a scene that pays for
 /// one rupture should pay for one link, not for all).
-fn core_with_rupture(c: &Cloth) -> Stepper<'static> {
+fn core_with_rupture(c: &Net) -> Stepper<'static> {
     let mut m = core_model::<Vec3A>(c);
     let [a, b] = c.links[c.links.len() / 2];
     let rest_length = c.positions[a as usize].distance(c.positions[b as usize]);
@@ -172,20 +275,28 @@ fn core_with_rupture(c: &Cloth) -> Stepper<'static> {
 
 /// The same cloth in 2D (its x-z plane as the model's x-y, hanging in -y): two coordinates a
 /// mass.
-fn core_2d(c: &Cloth, threads: usize) -> Stepper<'static> {
+fn core_2d(c: &Net, threads: usize) -> Stepper<'static> {
     let m = core_model_placed(c, |p| Vec2::new(p.x, p.z));
     core_stepper(m, threads)
 }
 
 /// The 2D cloth with the plain groups kept to the four-lane kernel (the same bits).
-fn core_2d_four_lanes(c: &Cloth) -> Stepper<'static> {
+fn core_2d_four_lanes(c: &Net) -> Stepper<'static> {
     let mut m = core_model_placed(c, |p| Vec2::new(p.x, p.z));
     m.links.keep_to_four_lanes();
     core_stepper(m, 1)
 }
 
+/// The `Vec3A` core with its stages apart: the clear and gravity as two passes, one region a
+/// stage on several threads (the baseline of the fused step, the same bits).
+fn core_apart(c: &Net, threads: usize) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.keep_stages_apart();
+    core_stepper(m, threads)
+}
+
 /// The core on a rayon pool, one job per stage: the baseline the team is measured against.
-fn core_rayon(c: &Cloth, threads: usize) -> Stepper<'static> {
+fn core_rayon(c: &Net, threads: usize) -> Stepper<'static> {
     core_on(core_model::<Vec3A>(c), Parallelism::rayon(threads).unwrap())
 }
 
@@ -202,9 +313,53 @@ fn core_on<V: Vector>(mut m: Model<V>, par: Parallelism) -> Stepper<'static> {
     })
 }
 
+/// The core cloth after `steps` steps on one thread, on two, on a rayon pool and with the
+/// four-lane kernel: the bits must not depend on the path (issue 10 asks it of the benchmark run
+/// too, not only of the tests). Returns the number of masses compared.
+fn assert_same_bits(c: &Net, steps: u32) -> usize {
+    let run = |mut m: Model<Vec3A>, par: Parallelism| {
+        let g = Some(Vec3A::NEG_Y * 9.81);
+        for _ in 0..steps {
+            m.step(H, Integrator::LeapFrog, &par, g);
+        }
+        m.masses
+            .state
+            .iter()
+            .flat_map(|s| [s.position.to_array(), s.velocity.to_array()])
+            .flatten()
+            .map(f32::to_bits)
+            .collect::<Vec<u32>>()
+    };
+    let one = run(core_model(c), Parallelism::Sequential);
+    let mut four = core_model::<Vec3A>(c);
+    four.links.keep_to_four_lanes();
+    for (name, bits) in [
+        (
+            "2 threads",
+            run(core_model(c), Parallelism::with_threads(2).unwrap()),
+        ),
+        (
+            "rayon, 2 threads",
+            run(core_model(c), Parallelism::rayon(2).unwrap()),
+        ),
+        ("four lanes", run(four, Parallelism::Sequential)),
+        ("2 threads, stages apart", {
+            let mut apart = core_model::<Vec3A>(c);
+            apart.keep_stages_apart();
+            run(apart, Parallelism::with_threads(2).unwrap())
+        }),
+    ] {
+        assert!(
+            bits == one,
+            "{name}: the state after {steps} steps differs from one thread's"
+        );
+    }
+    c.positions.len()
+}
+
 /// Seconds for one stability prediction: at the cloth's own step (Gershgorin suffices), and at
 /// a step 100× larger, where it does not and Lanczos runs.
-fn predictor(c: &Cloth) -> (f64, f64) {
+fn predictor(c: &Net) -> (f64, f64) {
     let m = core_model::<Vec3A>(c);
     let time = |h: f32| {
         let start = Instant::now();
@@ -219,7 +374,7 @@ fn predictor(c: &Cloth) -> (f64, f64) {
 /// naive step as the others are: the energy of motion (kinetic and gravity's potential, every
 /// step), the work of the active macro-links (only in a step where wind, obstacles or external
 /// forces acted), and the kinetic energy alone (the watch before the energy budget).
-fn watch_passes(c: &Cloth, steps: u32) -> Vec<(f64, f64)> {
+fn watch_passes(c: &Net, steps: u32) -> Vec<(f64, f64)> {
     let g = Some(GravityField {
         acceleration: Vec3A::NEG_Y * 9.81,
         groups: u32::MAX,
@@ -248,7 +403,7 @@ const STEPS_PER_FRAME: u32 = 16;
 /// [`STEPS_PER_FRAME`] steps a frame (sync-in, substeps, write-back, the driver and Bevy's own
 /// frame). `per_step_components`: components in and out at every step instead of once a frame.
 /// `n` steps are `n / 16` frames (a multiple of 16 is asked for).
-fn plugin(c: &Cloth, threads: usize, per_step_components: bool) -> Stepper<'static> {
+fn plugin(c: &Net, threads: usize, per_step_components: bool) -> Stepper<'static> {
     let mut plugin = MassSpringPlugin3d::default()
         .sample_rate(1.0 / H)
         .threads(threads)
@@ -277,11 +432,13 @@ fn plugin(c: &Cloth, threads: usize, per_step_components: bool) -> Stepper<'stat
         })
         .collect();
     for &[a, b] in &c.links {
-        world.spawn(
-            Link::spring_damper(ids[a as usize], ids[b as usize])
-                .stiffness(K)
-                .damping(Z),
-        );
+        let link = Link::spring_damper(ids[a as usize], ids[b as usize])
+            .stiffness(K)
+            .damping(Z);
+        world.spawn(match c.break_distance {
+            Some(d) => link.break_distance(d),
+            None => link,
+        });
     }
     app.update(); // Bevy's first frame runs no fixed step
     Box::new(move |n| {
@@ -294,105 +451,135 @@ fn plugin(c: &Cloth, threads: usize, per_step_components: bool) -> Stepper<'stat
     })
 }
 
+/// The variants timed on `net`, by name; the first is the baseline of every ratio. The cloth
+/// gets them all; the rope and the lattice the naive loop, the core and the plugin on one and two
+/// threads.
+fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>)> {
+    let mut v: Vec<(&'static str, Stepper<'static>)> = vec![
+        ("naive dense, 1 thread", naive(c)),
+        ("core Vec3A, 1 thread", core::<Vec3A>(c, 1)),
+        ("core Vec3A, 2 threads", core::<Vec3A>(c, 2)),
+        (
+            "core Vec3A, 1 thread, stages apart (before the fused passes)",
+            core_apart(c, 1),
+        ),
+        (
+            "core Vec3A, 2 threads, stages apart (one region a stage)",
+            core_apart(c, 2),
+        ),
+        ("plugin, 1 thread", plugin(c, 1, false)),
+        ("plugin, 2 threads", plugin(c, 2, false)),
+    ];
+    if scene == "cloth" {
+        let more: Vec<(&'static str, Stepper<'static>)> = vec![
+            ("core Vec3, 1 thread", core::<Vec3>(c, 1)),
+            ("core Vec3, 2 threads", core::<Vec3>(c, 2)),
+            (
+                "core Vec3A, 1 thread, four lanes only (the kernel before the eight-lane one)",
+                core_four_lanes(c),
+            ),
+            (
+                "core Vec3A, 2 threads, rayon (one job per stage)",
+                core_rayon(c, 2),
+            ),
+            (
+                "core Vec3A + 1 rupture link, 1 thread",
+                core_with_rupture(c),
+            ),
+            ("core Vec2 (the cloth in 2D), 1 thread", core_2d(c, 1)),
+            (
+                "core Vec2 (the cloth in 2D), 1 thread, four lanes only",
+                core_2d_four_lanes(c),
+            ),
+            ("core Vec2 (the cloth in 2D), 2 threads", core_2d(c, 2)),
+            ("plugin, 1 thread, per-step components", plugin(c, 1, true)),
+        ];
+        v.extend(more);
+    }
+    v
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let sides: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
-    // `--csv PATH`: the rows also as CSV, for `mass-spring-lab --perf-csv` (`scripts/perf.sh`).
-    let csv_path = args
-        .iter()
-        .position(|a| a == "--csv")
-        .and_then(|i| args.get(i + 1))
-        .cloned();
-    let mut csv = String::from("side,masses,links,variant,ns_per_link_step,ratio_to_naive\n");
-    let sides = if sides.is_empty() {
-        vec![32, 128, 316]
-    } else {
-        sides
+    let flag = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
     };
-    println!("| cloth | masses | links | variant | ns/link-step | × naive |");
+    let scene = flag("--scene").unwrap_or_else(|| "cloth".into());
+    let (build, label, defaults): (fn(usize) -> Net, fn(usize) -> String, Vec<usize>) =
+        match scene.as_str() {
+            "cloth" => (cloth, |n| format!("{n}×{n}"), vec![32, 128, 316]),
+            "rope" => (rope, |n| format!("{n}"), vec![1_000, 10_000, 100_000]),
+            "lattice" => (lattice, |n| format!("{n}³"), vec![10, 24, 48]),
+            other => panic!("--scene {other}: expected cloth, rope or lattice"),
+        };
+    let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    let sizes = if sizes.is_empty() { defaults } else { sizes };
+    // `--csv PATH`: the rows also as CSV, for `mass-spring-lab --perf-csv` (`scripts/perf.sh`).
+    let csv_path = flag("--csv");
+    let mut csv = String::from("scene,size,masses,links,variant,ns_per_link_step,ratio_to_naive\n");
+    println!("| {scene} | masses | links | variant | ns/link-step | × naive |");
     println!("| --- | ---: | ---: | --- | ---: | ---: |");
-    for side in sides {
-        let c = cloth(side);
+    for size in sizes {
+        // Leaked: each variant keeps the net it was built from for the whole run.
+        let c: &'static Net = Box::leak(Box::new(build(size)));
+        let label = label(size);
         let links = c.links.len() as f64;
+        let row = |name: &str, t: f64, ratio: f64| {
+            println!(
+                "| {label} | {} | {} | {name} | {:.2} | {ratio:.2} |",
+                c.positions.len(),
+                c.links.len(),
+                t * 1e9 / links,
+            );
+        };
         // A multiple of a frame's steps, ≈ 2M link-steps a batch.
         let steps =
             (2_000_000 / c.links.len()).clamp(16, 2000) as u32 / STEPS_PER_FRAME * STEPS_PER_FRAME;
-        let names = [
-            "naive dense, 1 thread",
-            "core Vec3, 1 thread",
-            "core Vec3, 2 threads",
-            "core Vec3A, 1 thread",
-            "core Vec3A, 1 thread, four lanes only (the kernel before the eight-lane one)",
-            "core Vec3A, 2 threads",
-            "core Vec3A, 2 threads, rayon (one job per stage)",
-            "core Vec3A + 1 rupture link, 1 thread",
-            "core Vec2 (the cloth in 2D), 1 thread",
-            "core Vec2 (the cloth in 2D), 1 thread, four lanes only",
-            "core Vec2 (the cloth in 2D), 2 threads",
-            "plugin, 1 thread",
-            "plugin, 2 threads",
-            "plugin, 1 thread, per-step components",
-        ];
-        let mut steppers: Vec<Stepper> = vec![
-            naive(&c),
-            core::<Vec3>(&c, 1),
-            core::<Vec3>(&c, 2),
-            core::<Vec3A>(&c, 1),
-            core_four_lanes(&c),
-            core::<Vec3A>(&c, 2),
-            core_rayon(&c, 2),
-            core_with_rupture(&c),
-            core_2d(&c, 1),
-            core_2d_four_lanes(&c),
-            core_2d(&c, 2),
-            plugin(&c, 1, false),
-            plugin(&c, 2, false),
-            plugin(&c, 1, true),
-        ];
+        let (names, mut steppers): (Vec<_>, Vec<_>) = variants(&scene, c).into_iter().unzip();
         let measured = interleaved(&mut steppers, steps, 9);
         drop(steppers);
         // The naive step's median, for the predictor's ratio below.
         let base = measured[0].0;
         for (name, &(t, ratio)) in names.iter().zip(&measured) {
-            println!(
-                "| {side}×{side} | {} | {} | {name} | {:.2} | {ratio:.2} |",
-                c.positions.len(),
-                c.links.len(),
-                t * 1e9 / links,
-            );
+            row(name, t, ratio);
             csv.push_str(&format!(
-                "{side},{},{},\"{name}\",{:.4},{ratio:.4}\n",
+                "{scene},{size},{},{},\"{name}\",{:.4},{ratio:.4}\n",
                 c.positions.len(),
                 c.links.len(),
                 t * 1e9 / links,
             ));
         }
+        let compared = assert_same_bits(c, steps);
+        println!(
+            "| {label} | {compared} | {} | same bits after {steps} steps: 1 thread, 2 threads (one region and stages apart), rayon, four lanes | – | – |",
+            c.links.len()
+        );
         // Memory, from the core's own tables after a step (the link plan built).
-        let mut m = core_model::<Vec3A>(&c);
+        let mut m = core_model::<Vec3A>(c);
         m.step(H, Integrator::LeapFrog, &Parallelism::Sequential, None);
         let (mass_bytes, link_bytes) = m.table_bytes();
         println!(
-            "| {side}×{side} | {} | {} | memory (core Vec3A): {:.1} bytes a mass, {:.1} a link | – | – |",
+            "| {label} | {} | {} | memory (core Vec3A): {:.1} bytes a mass, {:.1} a link | – | – |",
             c.positions.len(),
             c.links.len(),
             mass_bytes as f64 / c.positions.len() as f64,
             link_bytes as f64 / links,
         );
+        if scene != "cloth" {
+            continue;
+        }
         // The predictor, in the same units.
-        let (gershgorin, lanczos) = predictor(&c);
+        let (gershgorin, lanczos) = predictor(c);
         for (name, t) in [
             ("stability predictor, Gershgorin only", gershgorin),
             ("stability predictor, Lanczos (80 iterations)", lanczos),
         ] {
-            println!(
-                "| {side}×{side} | {} | {} | {name} | {:.2} | {:.2} |",
-                c.positions.len(),
-                c.links.len(),
-                t * 1e9 / links,
-                t / base
-            );
+            row(name, t, t / base);
         }
-        let watch = watch_passes(&c, steps);
+        let watch = watch_passes(c, steps);
         for (name, &(t, ratio)) in [
             "divergence watch: energy of motion, a step",
             "divergence watch: active macro-links' work, a step",
@@ -401,12 +588,7 @@ fn main() {
         .iter()
         .zip(&watch[1..])
         {
-            println!(
-                "| {side}×{side} | {} | {} | {name} | {:.2} | {ratio:.2} |",
-                c.positions.len(),
-                c.links.len(),
-                t * 1e9 / links,
-            );
+            row(name, t, ratio);
         }
     }
     if let Some(path) = csv_path {

@@ -2,19 +2,18 @@
 //! groups feel its weight `m g`.
 
 use bevy::prelude::*;
-use mass_spring_core::macro_links::apply_gravity;
 use mass_spring_core::model::ALL_GROUPS;
 
 use crate::dimension::PhysicsVector;
-use crate::solver::MassSpringSolver;
 
 #[cfg(doc)]
 use crate::pmat::MacroLinkGroups;
 
 /// Uniform gravity as a macro-link: the force `m g` on each mobile PMat whose
 /// [`MacroLinkGroups`] meet `groups` (all of them by default). Insert the resource to switch it
-/// on, remove it to switch it off: while absent, its system does not run and an isolated
-/// particle feels nothing.
+/// on, remove it to switch it off: while absent, an isolated particle feels nothing. Its weight
+/// is put in the force accumulators by the `ClearForces` stage, in the same pass that clears
+/// them.
 ///
 /// ```
 /// # use bevy::prelude::*;
@@ -46,13 +45,4 @@ impl<V: PhysicsVector> Gravity<V> {
         self.groups = groups;
         self
     }
-}
-
-pub(crate) fn apply_gravity_system<V: PhysicsVector>(
-    gravity: Res<Gravity<V>>,
-    mut solver: ResMut<MassSpringSolver<V>>,
-) {
-    let solver = &mut *solver;
-    let g = gravity.acceleration.to_dense();
-    apply_gravity(&mut solver.model.masses, g, gravity.groups, &solver.par);
 }

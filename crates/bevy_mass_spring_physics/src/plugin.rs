@@ -12,7 +12,7 @@ use crate::clock::{MassSpringClock, SimulationBehind, StepMode};
 use crate::dimension::PhysicsVector;
 use crate::divergence::{DivergencePolicy, SimulationDiverged, StabilityWarning};
 use crate::errors::{LinkBroken, ModelError};
-use crate::gravity::{Gravity, apply_gravity_system};
+use crate::gravity::Gravity;
 use crate::link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
 use crate::macro_links::{
     Contacts, Drag, ExternalForce, Ground, Wind, apply_contacts_system, apply_drag_system,
@@ -264,7 +264,6 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
                         .run_if(in_pass::<V>),
                     // Chained: forces add up in the same order every step.
                     (
-                        apply_gravity_system::<V>.run_if(resource_exists::<Gravity<V>>),
                         apply_drag_system::<V>.run_if(resource_exists::<Drag>),
                         apply_wind_system::<V>.run_if(resource_exists::<Wind<V>>),
                         apply_ground_system::<V>.run_if(resource_exists::<Ground<V>>),

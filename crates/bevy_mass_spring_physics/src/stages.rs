@@ -3,17 +3,30 @@
 //! need (`theory.md` §2). The macro-links' systems are in [`macro_links`](crate::macro_links).
 
 use bevy::prelude::*;
+use mass_spring_core::macro_links::clear_forces_to_gravity;
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
 use crate::divergence::{DivergencePolicy, SimulationDiverged};
+use crate::gravity::Gravity;
 use crate::solver::MassSpringSolver;
 use crate::watch::watch_divergence;
 
-/// `ClearForces`: every mass's force accumulator starts the pass at zero.
-pub(crate) fn clear_forces<V: PhysicsVector>(mut solver: ResMut<MassSpringSolver<V>>) {
+/// `ClearForces`: every mass's force accumulator starts the pass at zero — or, where
+/// [`Gravity`] is present, at its weight: gravity, the first of the macro-links, is added in the
+/// same pass over the forces (`0 + m g`, the bits of a clear and then gravity's pass).
+pub(crate) fn clear_forces<V: PhysicsVector>(
+    mut solver: ResMut<MassSpringSolver<V>>,
+    gravity: Option<Res<Gravity<V>>>,
+) {
     let solver = &mut *solver;
-    solver.model.clear_forces(&solver.par);
+    match gravity {
+        Some(gravity) => {
+            let g = gravity.acceleration.to_dense();
+            clear_forces_to_gravity(&mut solver.model.masses, g, gravity.groups, &solver.par);
+        }
+        None => solver.model.clear_forces(&solver.par),
+    }
     solver.driven = false;
 }
 

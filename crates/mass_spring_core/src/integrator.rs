@@ -125,14 +125,8 @@ impl Integrator {
                 let half_start = self == Integrator::LeapFrog;
                 let fresh = &mut masses.fresh;
                 let state = &mut masses.state;
-                // The half-step start of LeapFrog, for masses whose velocity was just set.
-                let kick = |fresh: bool| if half_start && fresh { 0.5 * h } else { h };
                 let update = |s: &mut State<V>, f: V, w: f32, fresh: bool| {
-                    if w > 0.0 {
-                        s.velocity = (s.velocity + f * (kick(fresh) * w)).flush_tiny();
-                        s.position += s.velocity * h;
-                    }
-                    finite_state(s)
+                    kick_drift(s, f, w, fresh, h, half_start)
                 };
                 let finite = if par.splits(state.len()) {
                     par.all(state, |i, s| update(s, force[i], inv_mass[i], fresh[i]))
@@ -223,6 +217,27 @@ impl Integrator {
             } => implicit_euler(masses, links, h, max_iterations, tolerance),
         }
     }
+}
+
+/// One mass's LeapFrog (`half_start`) or symplectic Euler update from its force `f` and inverse
+/// mass `w`: the velocity kicked (by half a step for a LeapFrog mass whose velocity was just
+/// set, `fresh`) and flushed of tiny coordinates, then the position drifted. Fixed points
+/// (`w = 0`) stay. Returns whether the state is finite.
+#[inline(always)]
+pub(crate) fn kick_drift<V: Vector>(
+    s: &mut State<V>,
+    f: V,
+    w: f32,
+    fresh: bool,
+    h: f32,
+    half_start: bool,
+) -> bool {
+    if w > 0.0 {
+        let kick = if half_start && fresh { 0.5 * h } else { h };
+        s.velocity = (s.velocity + f * (kick * w)).flush_tiny();
+        s.position += s.velocity * h;
+    }
+    finite_state(s)
 }
 
 #[inline]

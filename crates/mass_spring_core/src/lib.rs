@@ -13,6 +13,7 @@
 pub mod audio;
 pub mod divergence;
 pub mod energy;
+mod fused;
 pub mod integrator;
 mod kernel;
 pub mod lanes;

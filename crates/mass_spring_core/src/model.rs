@@ -303,6 +303,8 @@ pub struct Model<V> {
     pub links: LinkTable<V>,
     pub(crate) incidence: Incidence,
     incidence_stale: bool,
+    /// Set by [`Model::keep_stages_apart`]: [`Model::step`] runs one region per stage.
+    pub(crate) stages_apart: bool,
 }
 
 impl<V: Vector> Model<V> {

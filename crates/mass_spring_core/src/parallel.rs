@@ -54,6 +54,12 @@ impl<T> Shared<T> {
         unsafe { self.0.add(i) }
     }
 
+    /// The pointer (a method, so that closures capture the `Shared`).
+    #[inline(always)]
+    pub(crate) fn ptr(&self) -> *mut T {
+        self.0
+    }
+
     /// The elements `range` of the table behind the pointer.
     ///
     /// # Safety
@@ -127,6 +133,28 @@ impl Parallelism {
             Parallelism::Team(team) => team.run(&|t| f(t, team.threads())),
             Parallelism::Rayon(pool) => {
                 pool.broadcast(|ctx| f(ctx.index(), ctx.num_threads()));
+            }
+        }
+    }
+
+    /// Runs the phases in order, each as [`Parallelism::members`] would, every member done
+    /// with a phase before any starts the next. On a team the phases are one stage with a
+    /// barrier between them (one wake-up of the helpers, [`Team::run_phases`]); on a rayon
+    /// pool, one broadcast each.
+    pub fn members_in_phases<const N: usize>(&self, phases: [&(dyn Fn(usize, usize) + Sync); N]) {
+        match self {
+            Parallelism::Sequential => phases.iter().for_each(|phase| phase(0, 1)),
+            Parallelism::Team(team) => {
+                let threads = team.threads();
+                let members = phases.map(|phase| move |t: usize| phase(t, threads));
+                team.run_phases(&core::array::from_fn::<_, N, _>(|i| {
+                    &members[i] as &(dyn Fn(usize) + Sync)
+                }));
+            }
+            Parallelism::Rayon(pool) => {
+                for phase in phases {
+                    pool.broadcast(|ctx| phase(ctx.index(), ctx.num_threads()));
+                }
             }
         }
     }

@@ -9,10 +9,11 @@
 //! depend on the thread count.
 
 use crate::integrator::Integrator;
-use crate::kernel::{plain_group, scatter_octets};
+use crate::kernel::{LinkPlan, plain_group, scatter_octets};
 use crate::lanes::LANES;
-use crate::macro_links::apply_gravity;
-use crate::model::{Activity, Model};
+use crate::law::LinkLaw;
+use crate::macro_links::{apply_gravity, clear_forces_to_gravity};
+use crate::model::{ALL_GROUPS, Activity, Model, State};
 use crate::parallel::{Parallelism, Shared};
 use crate::team::share;
 use crate::vector::Vector;
@@ -118,67 +119,17 @@ impl<V: Vector> Model<V> {
             // them, adding each force to the ends it owns only: every mass still sums its links
             // in link order, from what the macro-links put there, so the bits are the
             // one-thread loop's. No thread writes another's masses.
-            let n_masses = state.len();
-            let force = Shared(masses.force.as_mut_ptr());
-            let active = Shared(links.active.as_mut_ptr());
-            let n_links = ends.len();
-            par.members(|t, threads| {
-                let mine = share(n_masses, threads, t, 1);
-                let owns = |i: u32| mine.contains(&(i as usize));
-                // SAFETY: a thread writes only the masses of its own share, and a link's flag
-                // only when it owns the link's end `a`: no element has two writers.
-                let add = |[a, b]: [u32; 2], f: V| unsafe {
-                    if owns(a) {
-                        *force.at(a as usize) += f;
-                    }
-                    if owns(b) {
-                        *force.at(b as usize) -= f;
-                    }
-                };
-                let range = shares.links[t].clone();
-                let mut g = range.start / LANES;
-                while g * LANES < range.end {
-                    let l = g * LANES;
-                    // Whole pairs of plain groups, up to the end of this member's links.
-                    let run = plan.octet_run(g, range.end.div_ceil(LANES).min(n_links / LANES));
-                    if run > g {
-                        // SAFETY: as in the one-thread loop; only this member's masses are
-                        // written.
-                        unsafe {
-                            scatter_octets(
-                                state,
-                                force.at(0),
-                                ends,
-                                plan,
-                                l..run * LANES,
-                                Some(mine.clone()),
-                            )
-                        };
-                        g = run;
-                        continue;
-                    }
-                    if l + LANES <= n_links && plan.is_plain(g) {
-                        // SAFETY: as in the one-thread loop.
-                        let f = unsafe { plain_group(state, ends, plan, l) };
-                        for (j, f) in f.into_iter().enumerate() {
-                            add(ends[l + j], f);
-                        }
-                    } else {
-                        for (l, &end) in
-                            ends.iter().enumerate().take(n_links.min(l + LANES)).skip(l)
-                        {
-                            let mut acts = false;
-                            let f = link_force(l, &mut acts);
-                            if owns(end[0]) {
-                                // SAFETY: see `add`.
-                                unsafe { *active.at(l) = acts };
-                            }
-                            add(end, f);
-                        }
-                    }
-                    g += 1;
-                }
-            });
+            let walk = OwnedLinks {
+                state,
+                force: Shared(masses.force.as_mut_ptr()),
+                active: Shared(links.active.as_mut_ptr()),
+                ends,
+                law,
+                activity,
+                plan,
+            };
+            // SAFETY: each member writes its own masses only (`OwnedLinks::walk`).
+            par.members(|t, threads| unsafe { walk.walk(t, threads) });
             for &(l, _) in &links.ruptures {
                 let l = l as usize;
                 let mut acts = links.active[l];
@@ -226,11 +177,21 @@ impl<V: Vector> Model<V> {
         par: &Parallelism,
         gravity: Option<V>,
     ) -> bool {
+        if let Some(finite) = self.step_in_one_region(h, integrator, par, gravity) {
+            return finite;
+        }
         let mut finite = true;
         for pass in 0..integrator.passes() {
-            self.clear_forces(par);
-            if let Some(g) = gravity {
-                apply_gravity(&mut self.masses, g, crate::model::ALL_GROUPS, par);
+            match gravity {
+                // The clear and gravity in one pass: `ZERO + g m`, their bits.
+                Some(g) if !self.stages_apart => {
+                    clear_forces_to_gravity(&mut self.masses, g, ALL_GROUPS, par);
+                }
+                Some(g) => {
+                    self.clear_forces(par);
+                    apply_gravity(&mut self.masses, g, ALL_GROUPS, par);
+                }
+                None => self.clear_forces(par),
             }
             self.distribute_link_forces(par);
             finite &= integrator.integrate_pass(self, pass, h, par);
@@ -239,12 +200,111 @@ impl<V: Vector> Model<V> {
     }
 }
 
+/// What a member of several threads needs to add the forces of the links touching its own
+/// masses to those masses, and to no others ([`OwnedLinks::walk`]).
+pub(crate) struct OwnedLinks<'a, V> {
+    pub(crate) state: &'a [State<V>],
+    pub(crate) force: Shared<V>,
+    pub(crate) active: Shared<bool>,
+    pub(crate) ends: &'a [[u32; 2]],
+    pub(crate) law: &'a [LinkLaw],
+    pub(crate) activity: &'a [Activity],
+    pub(crate) plan: &'a LinkPlan,
+}
+
+impl<V: Vector> OwnedLinks<'_, V> {
+    /// The force on end `a` of link `l`, zero when its condition keeps it inactive.
+    #[inline]
+    pub(crate) fn link_force(&self, l: usize, active: &mut bool) -> V {
+        let [a, b] = self.ends[l];
+        let (sa, sb) = (self.state[a as usize], self.state[b as usize]);
+        let delta = sb.position - sa.position;
+        *active = match self.activity[l] {
+            Activity::Always => true,
+            condition => condition.allows(delta.length()),
+        };
+        if *active {
+            self.law[l].force(delta, sb.velocity - sa.velocity)
+        } else {
+            V::ZERO
+        }
+    }
+
+    /// Member `t` of `threads`: walks, in link order, the links touching the masses
+    /// `share(masses, threads, t, 1)` and adds each force to the ends in that range only (and
+    /// sets a link's activity flag when it owns the link's end `a`).
+    ///
+    /// # Safety
+    /// The plan was built for these tables with `threads` shares and fits the state (as
+    /// `distribute_link_forces` checks); while this runs no other thread writes this member's
+    /// masses' forces or those flags, nor any state.
+    pub(crate) unsafe fn walk(&self, t: usize, threads: usize) {
+        let (state, force, active, ends, plan) =
+            (self.state, &self.force, &self.active, self.ends, self.plan);
+        let shares = plan.shares.as_ref().expect("shares built for the walk");
+        let n_links = ends.len();
+        let mine = share(state.len(), threads, t, 1);
+        let owns = |i: u32| mine.contains(&(i as usize));
+        // SAFETY: a thread writes only the masses of its own share, and a link's flag only
+        // when it owns the link's end `a`: no element has two writers.
+        let add = |[a, b]: [u32; 2], f: V| unsafe {
+            if owns(a) {
+                *force.at(a as usize) += f;
+            }
+            if owns(b) {
+                *force.at(b as usize) -= f;
+            }
+        };
+        let range = shares.links[t].clone();
+        let mut g = range.start / LANES;
+        while g * LANES < range.end {
+            let l = g * LANES;
+            // Whole pairs of plain groups, up to the end of this member's links.
+            let run = plan.octet_run(g, range.end.div_ceil(LANES).min(n_links / LANES));
+            if run > g {
+                // SAFETY: as in the one-thread loop; only this member's masses are written.
+                unsafe {
+                    scatter_octets(
+                        state,
+                        force.at(0),
+                        ends,
+                        plan,
+                        l..run * LANES,
+                        Some(mine.clone()),
+                    )
+                };
+                g = run;
+                continue;
+            }
+            if l + LANES <= n_links && plan.is_plain(g) {
+                // SAFETY: as in the one-thread loop.
+                let f = unsafe { plain_group(state, ends, plan, l) };
+                for (j, f) in f.into_iter().enumerate() {
+                    add(ends[l + j], f);
+                }
+            } else {
+                for (l, &end) in ends.iter().enumerate().take(n_links.min(l + LANES)).skip(l) {
+                    let mut acts = false;
+                    let f = self.link_force(l, &mut acts);
+                    if owns(end[0]) {
+                        // SAFETY: see `add`.
+                        unsafe { *active.at(l) = acts };
+                    }
+                    add(end, f);
+                }
+            }
+            g += 1;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use crate::Integrator;
     use crate::law::LinkLaw;
-    use crate::model::Model;
+    use crate::model::{Activity, Model};
     use crate::parallel::Parallelism;
+    use crate::vector::Vector;
     use glam::Vec3;
 
     /// A 1D mass on a spring to a fixed point follows the course notes' recurrence
@@ -277,16 +337,27 @@ mod tests {
 
     #[test]
     fn one_and_two_threads_give_the_same_bits() {
+        same_bits_on_any_threads::<Vec3>();
+        // The eight-lane kernel's path (owned ranges inside the octets).
+        same_bits_on_any_threads::<glam::Vec3A>();
+        same_bits_on_any_threads::<glam::Vec2>();
+    }
+
+    /// A chain with a second neighbour, one rupture link and a mass whose velocity is set
+    /// mid-run, stepped on one thread, on teams of two and three with the step in one region
+    /// and with its stages apart, and on a rayon pool: the same states and the same recorded
+    /// rupture force, to the bit.
+    fn same_bits_on_any_threads<V: Vector>() {
         let build = || {
-            let mut m = Model::<Vec3>::new();
+            let mut m = Model::<V>::new();
             // Above the link stage's cut-off (two links a mass).
             let n = 21_000;
             for i in 0..n {
-                let x = Vec3::new(i as f32 * 0.1, (i % 7) as f32 * 0.01, 0.0);
+                let x = V::from_vec3(Vec3::new(i as f32 * 0.1, (i % 7) as f32 * 0.01, 0.0));
                 if i == 0 {
                     m.add_fixed(x).unwrap();
                 } else {
-                    m.add_particle(1.0 + (i % 3) as f32, x, Vec3::ZERO).unwrap();
+                    m.add_particle(1.0 + (i % 3) as f32, x, V::ZERO).unwrap();
                 }
             }
             for i in 0..n - 1 {
@@ -296,21 +367,58 @@ mod tests {
                     m.add_link(i, i + 5, law).unwrap();
                 }
             }
+            let never = crate::BreakThresholds {
+                break_distance: 1e6,
+                break_force: f32::INFINITY,
+            };
+            let law = LinkLaw::spring_damper(50.0, 0.2, 0.3);
+            m.add_conditional_link(10_000, 10_003, law, Activity::Always, Some(never))
+                .unwrap();
             m
         };
-        let run = |par: Parallelism| {
+        let bits = |v: V| v.to_vec3().to_array().map(f32::to_bits);
+        let run = |par: Parallelism, apart: bool| {
             let mut m = build();
-            for _ in 0..200 {
-                m.step(1e-3, Integrator::LeapFrog, &par, Some(Vec3::NEG_Y * 9.81));
+            if apart {
+                m.keep_stages_apart();
             }
-            m.masses.state
+            let g = Some(V::from_vec3(Vec3::NEG_Y * 9.81));
+            for step in 0..200 {
+                if step == 100 {
+                    m.masses.state[7_000].velocity = V::from_vec3(Vec3::X);
+                    m.masses.fresh[7_000] = true;
+                }
+                assert!(m.step(1e-3, Integrator::LeapFrog, &par, g));
+            }
+            let states: Vec<_> = m
+                .masses
+                .state
+                .iter()
+                .map(|s| (bits(s.position), bits(s.velocity)))
+                .collect();
+            let last = m.links.len() - 1;
+            (states, bits(m.links.force[last]))
         };
-        let one = run(Parallelism::Sequential);
-        let two = run(Parallelism::with_threads(2).unwrap());
-        assert!(one.iter().zip(&two).all(|(a, b)| {
-            a.position.to_array().map(f32::to_bits) == b.position.to_array().map(f32::to_bits)
-                && a.velocity.to_array().map(f32::to_bits)
-                    == b.velocity.to_array().map(f32::to_bits)
-        }));
+        let one = run(Parallelism::Sequential, false);
+        for (name, par, apart) in [
+            (
+                "two, one region",
+                Parallelism::with_threads(2).unwrap(),
+                false,
+            ),
+            (
+                "two, stages apart",
+                Parallelism::with_threads(2).unwrap(),
+                true,
+            ),
+            (
+                "three, one region",
+                Parallelism::with_threads(3).unwrap(),
+                false,
+            ),
+            ("rayon", Parallelism::rayon(2).unwrap(), false),
+        ] {
+            assert!(run(par, apart) == one, "{name} threads changed the bits");
+        }
     }
 }

@@ -108,6 +108,47 @@ impl Team {
         self.busy.store(false, Ordering::Release);
     }
 
+    /// Runs the phases in order, as one stage: every member runs its share of a phase, waits
+    /// at a barrier for the others, then goes on to the next phase — one wake-up of the
+    /// helpers for the whole sequence, instead of one per phase. Where [`Team::run`] would run
+    /// every share on the calling thread, this runs every share of each phase in turn, the
+    /// phases in order: the same elements, the same results. A panic in any member is resumed
+    /// here after every member has passed every barrier.
+    pub fn run_phases(&self, phases: &[&(dyn Fn(usize) + Sync)]) {
+        let threads = self.threads();
+        if self.helpers.is_empty() || self.busy.swap(true, Ordering::Acquire) {
+            for phase in phases {
+                for t in 0..threads {
+                    phase(t);
+                }
+            }
+            return;
+        }
+        let barrier = Barrier::new(threads);
+        // Each member keeps passing the barriers after a panic of its own, so that none waits
+        // for it forever; the first payload is resumed once all are done.
+        let failed = std::sync::Mutex::new(None);
+        self.run_together(&|t| {
+            let mut ok = true;
+            for (i, phase) in phases.iter().enumerate() {
+                if i > 0 {
+                    barrier.wait();
+                }
+                if ok && let Err(payload) = catch_unwind(AssertUnwindSafe(|| phase(t))) {
+                    ok = false;
+                    failed
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .get_or_insert(payload);
+                }
+            }
+        });
+        self.busy.store(false, Ordering::Release);
+        if let Some(payload) = failed.into_inner().unwrap_or_else(|e| e.into_inner()) {
+            resume_unwind(payload);
+        }
+    }
+
     fn run_together(&self, f: &(dyn Fn(usize) + Sync)) {
         let shared = &*self.shared;
         // SAFETY: every helper finished the previous stage (we waited for `done` below), so
@@ -149,6 +190,38 @@ impl Drop for Team {
         }
         for (_, handle) in self.helpers.drain(..) {
             let _ = handle.join();
+        }
+    }
+}
+
+/// A barrier the members of a stage spin at (they are all awake: the stage woke them).
+struct Barrier {
+    threads: usize,
+    /// Members arrived at the current barrier.
+    arrived: AtomicUsize,
+    /// Bumped by the last member to arrive: the others wait for it to change.
+    generation: AtomicUsize,
+}
+
+impl Barrier {
+    fn new(threads: usize) -> Barrier {
+        Barrier {
+            threads,
+            arrived: AtomicUsize::new(0),
+            generation: AtomicUsize::new(0),
+        }
+    }
+
+    /// Returns once every member has called it (as many times as this one).
+    fn wait(&self) {
+        let generation = self.generation.load(Ordering::Acquire);
+        if self.arrived.fetch_add(1, Ordering::AcqRel) + 1 == self.threads {
+            self.arrived.store(0, Ordering::Relaxed);
+            self.generation.fetch_add(1, Ordering::Release);
+        } else {
+            while self.generation.load(Ordering::Acquire) == generation {
+                core::hint::spin_loop();
+            }
         }
     }
 }
@@ -216,6 +289,58 @@ mod tests {
             hits[t].fetch_add(1, Ordering::Relaxed);
         });
         assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 1001));
+    }
+
+    /// Every member finishes a phase before any starts the next; run nested, the phases still
+    /// run in order, every share of each.
+    #[test]
+    fn phases_run_in_order_with_a_barrier_between() {
+        let team = Team::new(3).unwrap();
+        let first = AtomicU32::new(0);
+        let seen_by_second = AtomicU32::new(0);
+        for round in 1..=200 {
+            team.run_phases(&[
+                &|_| {
+                    first.fetch_add(1, Ordering::Relaxed);
+                },
+                &|_| {
+                    // Every member sees all three of this round's first-phase increments.
+                    if first.load(Ordering::Relaxed) == 3 * round {
+                        seen_by_second.fetch_add(1, Ordering::Relaxed);
+                    }
+                },
+            ]);
+        }
+        assert_eq!(seen_by_second.load(Ordering::Relaxed), 3 * 200);
+        let order = std::sync::Mutex::new(Vec::new());
+        team.run(&|t| {
+            if t == 0 {
+                team.run_phases(&[&|t| order.lock().unwrap().push((0, t)), &|t| {
+                    order.lock().unwrap().push((1, t))
+                }]);
+            }
+        });
+        let order = order.into_inner().unwrap();
+        assert_eq!(order, [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2)]);
+    }
+
+    #[test]
+    fn a_panicking_phase_is_reported_after_every_barrier() {
+        let team = Team::new(2).unwrap();
+        let second = AtomicU32::new(0);
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            team.run_phases(&[&|t| assert!(t != 1, "member 1 fails"), &|_| {
+                second.fetch_add(1, Ordering::Relaxed);
+            }]);
+        }));
+        assert!(result.is_err());
+        // Member 0 ran the second phase; member 1 skipped it but passed the barrier.
+        assert_eq!(second.load(Ordering::Relaxed), 1);
+        let ran = AtomicU32::new(0);
+        team.run(&|_| {
+            ran.fetch_add(1, Ordering::Relaxed);
+        });
+        assert_eq!(ran.load(Ordering::Relaxed), 2);
     }
 
     #[test]

@@ -80,10 +80,11 @@ struct Args {
     /// Where the charts, their CSV and the README go.
     #[arg(long, value_name = "DIR", default_value = "docs/lab")]
     out: PathBuf,
-    /// Instead of the lab: draw the step benchmark's CSV (`benches/step.rs --csv FILE`) as
-    /// `step.png` beside it, ns per link-step against the number of links.
-    #[arg(long, value_name = "FILE")]
-    perf_csv: Option<PathBuf>,
+    /// Instead of the lab: draw the benchmarks' CSVs (`benches/step.rs`, `benches/contacts.rs`
+    /// and the peers' `--csv FILE`) as one chart per scene, `SCENE.png` in `--out`, with the
+    /// rows behind it as `SCENE.csv`: ns per link-step against the number of links.
+    #[arg(long, value_name = "FILE", num_args = 1..)]
+    perf_csv: Vec<PathBuf>,
     /// Instead of the lab: render a plucked 20-mass string at 44.1 kHz and chart its measured
     /// modes against LeapFrog's dispersion (`modes.png` and `modes.csv` in DIR).
     #[arg(long, value_name = "DIR")]
@@ -158,64 +159,156 @@ fn modes(dir: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-/// The step benchmark's chart: one curve per variant, ns per link-step against links.
-fn perf_chart(csv: &std::path::Path) -> Result<()> {
-    let text =
-        std::fs::read_to_string(csv).map_err(|e| format!("cannot read {}: {e}", csv.display()))?;
-    let mut series: Vec<Series> = Vec::new();
-    for (n, line) in text.lines().enumerate().skip(1) {
-        // side,masses,links,"variant",ns_per_link_step,ratio_to_naive
-        let bad = || {
-            format!(
-                "{}:{}: expected side,masses,links,\"variant\",ns,ratio",
-                csv.display(),
-                n + 1
-            )
+/// The header every benchmark's CSV starts with (the peers' adds columns after these).
+const PERF_HEADER: &str = "scene,size,masses,links,variant,ns_per_link_step,ratio_to_naive";
+
+/// The variants a chart draws; the others (memory, the predictor, the watch, the kernels kept
+/// for comparison) stay in the tables.
+fn charted(variant: &str) -> bool {
+    [
+        "naive",
+        "core Vec3A, 1 thread",
+        "core Vec3A, 2 threads",
+        "plugin, 1 thread",
+        "plugin, 2 threads",
+        "grid, ",
+        "avian3d",
+        "rapier3d",
+        "peers run: core, 2 threads",
+    ]
+    .iter()
+    .any(|p| variant.starts_with(p))
+        && !variant.contains("per-step")
+        && !variant.contains("four lanes")
+        && !variant.contains("rayon")
+        && !variant.contains("rupture link")
+        && !variant.contains("apart")
+}
+
+/// The fields of one CSV line, a quoted field's commas kept.
+fn csv_fields(line: &str) -> Vec<String> {
+    let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ',' if !quoted => fields.push(std::mem::take(&mut field)),
+            c => field.push(c),
+        }
+    }
+    fields.push(field);
+    fields
+}
+
+/// The benchmarks' charts: for each scene found in `csvs`, `SCENE.png` in `out` (one curve per
+/// charted variant, ns per link-step against links, log-log) and `SCENE.csv`, its rows.
+fn perf_chart(csvs: &[PathBuf], out: &std::path::Path) -> Result<()> {
+    // scene → (rows as read, series)
+    let mut scenes: Vec<(String, Vec<String>, Vec<Series>)> = Vec::new();
+    for csv in csvs {
+        let text = std::fs::read_to_string(csv)
+            .map_err(|e| format!("cannot read {}: {e}", csv.display()))?;
+        let mut lines = text.lines().enumerate();
+        match lines.next() {
+            Some((_, header)) if header.starts_with(PERF_HEADER) => {}
+            _ => {
+                return Err(
+                    format!("{}:1: expected the header {PERF_HEADER}", csv.display()).into(),
+                );
+            }
+        }
+        for (n, line) in lines {
+            let bad = || format!("{}:{}: expected {PERF_HEADER}", csv.display(), n + 1);
+            let f = csv_fields(line);
+            if f.len() < 7 {
+                return Err(bad().into());
+            }
+            let links: f64 = f[3].parse().map_err(|_| bad())?;
+            let ns: f64 = f[5].parse().map_err(|_| bad())?;
+            let (scene, variant) = (f[0].clone(), f[4].clone());
+            let at = match scenes.iter().position(|(s, ..)| *s == scene) {
+                Some(at) => at,
+                None => {
+                    scenes.push((scene, Vec::new(), Vec::new()));
+                    scenes.len() - 1
+                }
+            };
+            let (_, rows, series) = &mut scenes[at];
+            rows.push(
+                f[..7]
+                    .iter()
+                    .map(|v| {
+                        if v.contains(',') {
+                            format!("\"{v}\"")
+                        } else {
+                            v.clone()
+                        }
+                    })
+                    .collect::<Vec<_>>()
+                    .join(","),
+            );
+            if !charted(&variant) {
+                continue;
+            }
+            match series.iter_mut().find(|s| s.label == variant) {
+                Some(s) => s.points.push((links, ns)),
+                None => series.push(Series {
+                    label: variant,
+                    points: vec![(links, ns)],
+                }),
+            }
+        }
+    }
+    if scenes.iter().all(|(_, rows, _)| rows.is_empty()) {
+        return Err("the CSVs hold no rows".into());
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    for (scene, rows, series) in &scenes {
+        let csv = out.join(format!("{scene}.csv"));
+        std::fs::write(&csv, format!("{PERF_HEADER}\n{}\n", rows.join("\n")))
+            .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+        let (title, x, y) = match scene.as_str() {
+            "cloth" => (
+                "One step of a cloth: structural + shear links, pinned",
+                "links",
+                "ns per link-step",
+            ),
+            "rope" => (
+                "One step of a rope pinned at both ends",
+                "links",
+                "ns per link-step",
+            ),
+            "lattice" => (
+                "One step of a 3D lattice of rupture links",
+                "links",
+                "ns per link-step",
+            ),
+            "particles" => (
+                "One contact pass of a 2D pile of particles",
+                "particles",
+                "ns per particle",
+            ),
+            _ => ("One step", "links", "ns per link-step"),
         };
-        let mut head = line.splitn(4, ',');
-        let links: f64 = head.nth(2).and_then(|v| v.parse().ok()).ok_or_else(bad)?;
-        let rest = head.next().ok_or_else(bad)?;
-        let mut tail = rest.rsplitn(3, ',');
-        let _ratio = tail.next().ok_or_else(bad)?;
-        let ns: f64 = tail.next().and_then(|v| v.parse().ok()).ok_or_else(bad)?;
-        let variant = tail.next().ok_or_else(bad)?.trim_matches('"').to_string();
-        // The chart keeps the step's variants; memory and predictor rows are the table's.
-        if !(variant.starts_with("naive")
-            || variant.starts_with("core")
-            || variant.starts_with("plugin"))
-        {
-            continue;
-        }
-        match series.iter_mut().find(|s| s.label == variant) {
-            Some(s) => s.points.push((links, ns)),
-            None => series.push(Series {
-                label: variant,
-                points: vec![(links, ns)],
-            }),
-        }
+        let png = out.join(format!("{scene}.png"));
+        loglog_with(
+            &png,
+            title,
+            "one run per benchmark, lower is faster; 16 steps a frame for the plugin; peers timed in their own run (crates/mass_spring_peers)",
+            x,
+            y,
+            series,
+            Legend::Beside,
+        )?;
+        println!("wrote {} and {}", png.display(), csv.display());
     }
-    if series.is_empty() {
-        return Err(format!("{}: no rows", csv.display()).into());
-    }
-    let png = csv.with_extension("png");
-    loglog_with(
-        &png,
-        "One step of a pinned cloth (benches/step.rs)",
-        "ns per link-step against links, one run; lower is faster; 16 steps a frame for the plugin",
-        "links",
-        "ns per link-step",
-        &series,
-        Legend::Beside,
-    )?;
-    println!("wrote {}", png.display());
     Ok(())
 }
 
 fn main() -> Result<()> {
     let args = <Args as clap::Parser>::parse();
     mass_spring_lab::register_font()?;
-    if let Some(csv) = &args.perf_csv {
-        return perf_chart(csv);
+    if !args.perf_csv.is_empty() {
+        return perf_chart(&args.perf_csv, &args.out);
     }
     if let Some(dir) = &args.audio_modes {
         return modes(dir);
@@ -413,35 +506,56 @@ fn main() -> Result<()> {
 mod tests {
     use super::*;
 
-    /// The step benchmark's CSV becomes a chart with one curve per step variant (memory and
-    /// predictor rows left to the table); a malformed row is refused with its line.
+    /// The benchmarks' CSVs become one chart per scene with one curve per charted variant
+    /// (memory, predictor and comparison rows left to the table) and the rows behind it; a
+    /// malformed row is refused with its line.
     #[test]
     fn the_perf_chart_reads_the_benchmarks_csv() {
         mass_spring_lab::register_font().unwrap();
         let dir = std::env::temp_dir().join(format!("perf-chart-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let csv = dir.join("step.csv");
+        let step = dir.join("step.csv");
         std::fs::write(
-            &csv,
-            "side,masses,links,variant,ns_per_link_step,ratio_to_naive\n\
-             32,1024,3906,\"naive dense, 1 thread\",3.3,1.0\n\
-             32,1024,3906,\"core Vec3A, 1 thread\",4.0,1.2\n\
-             32,1024,3906,\"stability predictor, Gershgorin only\",6.0,1.8\n\
-             128,16384,64770,\"naive dense, 1 thread\",5.2,1.0\n\
-             128,16384,64770,\"core Vec3A, 1 thread\",4.2,0.8\n",
+            &step,
+            format!(
+                "{PERF_HEADER}\n\
+                 cloth,32,1024,3906,\"naive dense, 1 thread\",3.3,1.0\n\
+                 cloth,32,1024,3906,\"core Vec3A, 1 thread\",4.0,1.2\n\
+                 cloth,32,1024,3906,\"stability predictor, Gershgorin only\",6.0,1.8\n\
+                 cloth,128,16384,64770,\"naive dense, 1 thread\",5.2,1.0\n\
+                 cloth,128,16384,64770,\"core Vec3A, 1 thread\",4.2,0.8\n"
+            ),
         )
         .unwrap();
-        perf_chart(&csv).unwrap();
-        let png = std::fs::read(dir.join("step.png")).unwrap();
-        assert_eq!(&png[1..4], b"PNG");
+        let peers = dir.join("peers.csv");
         std::fs::write(
-            &csv,
-            "side,masses,links,variant,ns,ratio\n32,1024,many,\"x\",1,1\n",
+            &peers,
+            format!(
+                "{PERF_HEADER},core_2_threads_speedup\n\
+                 cloth,128,16384,64770,\"avian3d 0.7 distance joints, 2 threads\",150.0,30.0,40.0\n\
+                 rope,10000,10000,9999,\"rapier3d 0.36 soft body, 2 threads\",80.0,16.0,20.0\n"
+            ),
         )
         .unwrap();
-        let err = perf_chart(&csv).unwrap_err().to_string();
+        let out = dir.join("out");
+        perf_chart(&[step.clone(), peers], &out).unwrap();
+        for scene in ["cloth", "rope"] {
+            let png = std::fs::read(out.join(format!("{scene}.png"))).unwrap();
+            assert_eq!(&png[1..4], b"PNG");
+        }
+        let cloth = std::fs::read_to_string(out.join("cloth.csv")).unwrap();
+        // Every cloth row of both runs, charted or not, and none of the rope's.
+        assert_eq!(cloth.lines().count(), 1 + 6, "{cloth}");
+        assert!(cloth.contains("\"avian3d 0.7 distance joints, 2 threads\",150.0"));
+        assert!(!cloth.contains("rapier"));
+        std::fs::write(
+            &step,
+            format!("{PERF_HEADER}\ncloth,32,1024,many,\"x\",1,1\n"),
+        )
+        .unwrap();
+        let err = perf_chart(&[step], &out).unwrap_err().to_string();
         assert!(
-            err.ends_with("step.csv:2: expected side,masses,links,\"variant\",ns,ratio"),
+            err.ends_with(&format!("step.csv:2: expected {PERF_HEADER}")),
             "{err}"
         );
         std::fs::remove_dir_all(&dir).unwrap();

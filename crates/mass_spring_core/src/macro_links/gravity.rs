@@ -15,3 +15,22 @@ pub fn apply_gravity<V: Vector>(masses: &mut MassTable<V>, g: V, mask: u32, par:
         }
     });
 }
+
+/// Sets every force to the weight `m g` of its mass if it is a mobile mass in `mask`'s groups,
+/// to zero otherwise: the clear of a force pass and [`apply_gravity`] in one pass over the
+/// forces, with their bits (`0 + m g`).
+pub fn clear_forces_to_gravity<V: Vector>(
+    masses: &mut MassTable<V>,
+    g: V,
+    mask: u32,
+    par: &Parallelism,
+) {
+    let (mass, inv_mass, groups) = (&masses.mass, &masses.inv_mass, &masses.groups);
+    par.for_each(&mut masses.force, |i, f| {
+        let mut weight = V::ZERO;
+        if feels(inv_mass[i], groups[i], mask) {
+            weight += g * mass[i];
+        }
+        *f = weight;
+    });
+}

@@ -14,7 +14,7 @@ mod wind;
 pub use contacts::{ContactGrid, ContactLaw, brute_force_contacts};
 pub use drag::apply_drag;
 pub use exclusion::Exclusion;
-pub use gravity::apply_gravity;
+pub use gravity::{apply_gravity, clear_forces_to_gravity};
 pub use obstacles::{
     MeshError, Obstacle, ObstacleGrid, ObstacleLaw, Reaction, Shape, Surface, TriMesh,
     apply_obstacles,

@@ -1,0 +1,125 @@
+//! One parallel region per step: the course notes' structure — all links, a barrier, all
+//! masses — for the one-pass schemes (LeapFrog, symplectic Euler) on several threads.
+//!
+//! [`Model::step`] otherwise runs each stage (clear, gravity, links, integration) as a stage of
+//! its own: the team's helpers are woken and joined four times a step. Here they are woken once:
+//! each member owns a range of masses; it sets their forces to gravity's (the clear and the
+//! macro-link fused), walks the links that touch them adding each force to its own masses only
+//! ([`crate::stages::OwnedLinks`]), waits at one barrier for the others (every force is final,
+//! and no state is read any more), then integrates its own masses — still in its cache.
+//!
+//! The operations are the separate stages', on the same elements, in the same order: the bits
+//! are those of one thread (tested in `stages.rs` with the stages apart and together).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::integrator::{Integrator, kick_drift};
+use crate::macro_links::feels;
+use crate::model::{ALL_GROUPS, Model};
+use crate::parallel::{Parallelism, Shared};
+use crate::stages::OwnedLinks;
+use crate::team::share;
+use crate::vector::Vector;
+
+impl<V: Vector> Model<V> {
+    /// Runs the stages of one [`Model::step`] apart — the clear and gravity as two passes, and
+    /// on several threads one region a stage — as before they were fused (the baseline of
+    /// `benches/step.rs`; the same bits either way).
+    pub fn keep_stages_apart(&mut self) {
+        self.stages_apart = true;
+    }
+
+    /// The step in one region, when it applies: a one-pass scheme, a link stage split over
+    /// several threads, and a link table ordered enough for owned ranges. Returns whether the
+    /// state stayed finite, or `None` when the separate stages must run instead.
+    pub(crate) fn step_in_one_region(
+        &mut self,
+        h: f32,
+        integrator: Integrator,
+        par: &Parallelism,
+        gravity: Option<V>,
+    ) -> Option<bool> {
+        let half_start = match integrator {
+            Integrator::LeapFrog => true,
+            Integrator::SymplecticEuler => false,
+            _ => return None,
+        };
+        if self.stages_apart || !par.splits_links(self.links.len()) {
+            return None;
+        }
+        let threads = par.threads();
+        let (masses, links, incidence) = self.parts_mut();
+        links.refresh_plan();
+        let n = masses.len();
+        if !links.plan.shares(threads, n, links.len(), incidence).worth {
+            return None;
+        }
+        assert!(
+            links.plan.fits(n) && masses.force.len() == n,
+            "a link names a mass the table no longer has ({n} masses, {} forces)",
+            masses.force.len()
+        );
+        // One origin for every access to the state and the forces during the region: the
+        // members read the state and write their forces through these in the first phase, and
+        // write their states and read their forces in the second.
+        let state = Shared(masses.state.as_mut_ptr());
+        let force = Shared(masses.force.as_mut_ptr());
+        let active = Shared(links.active.as_mut_ptr());
+        let recorded = Shared(links.force.as_mut_ptr());
+        let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
+        let (mass, inv_mass, groups) = (&masses.mass, &masses.inv_mass, &masses.groups);
+        let (ruptures, fresh) = (&links.ruptures, &masses.fresh);
+        let forces = |t: usize, threads: usize| {
+            for i in share(n, threads, t, 1) {
+                // `ZERO + g m`: the clear, then gravity's addition, with their bits.
+                let mut f = V::ZERO;
+                if let Some(g) = gravity
+                    && feels(inv_mass[i], groups[i], ALL_GROUPS)
+                {
+                    f += g * mass[i];
+                }
+                // SAFETY: the masses of this member's share are its own.
+                unsafe { *force.at(i) = f };
+            }
+            let walk = OwnedLinks {
+                // SAFETY: no one writes a state before the barrier.
+                state: unsafe { core::slice::from_raw_parts(state.ptr(), n) },
+                force: Shared(force.ptr()),
+                active: Shared(active.ptr()),
+                ends,
+                law,
+                activity,
+                plan,
+            };
+            // SAFETY: this member writes its own masses' forces and flags only.
+            unsafe { walk.walk(t, threads) };
+            if t == 0 {
+                // The rupture links' forces, recorded from the state before it moves.
+                for &(l, _) in ruptures {
+                    let mut acts = false;
+                    let f = walk.link_force(l as usize, &mut acts);
+                    // SAFETY: member 0 alone writes the recorded forces, inside the table.
+                    unsafe { *recorded.at(l as usize) = f };
+                }
+            }
+        };
+        let finite = AtomicBool::new(true);
+        let integrate = |t: usize, threads: usize| {
+            let mine = share(n, threads, t, 1);
+            // SAFETY: the members' shares are disjoint; every force is final (the barrier) and
+            // no one reads another's state any more.
+            let part = unsafe { state.slice(mine.clone()) };
+            let ok = part.iter_mut().zip(mine).fold(true, |ok, (s, i)| {
+                // SAFETY: `i` is within the table; no one writes forces now.
+                let f = unsafe { *force.at(i) };
+                kick_drift(s, f, inv_mass[i], fresh[i], h, half_start) & ok
+            });
+            if !ok {
+                finite.store(false, Ordering::Relaxed);
+            }
+        };
+        par.members_in_phases([&forces, &integrate]);
+        masses.fresh.fill(false);
+        Some(finite.into_inner())
+    }
+}
