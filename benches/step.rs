@@ -15,7 +15,7 @@
 //! variant of a round alike.
 //!
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench step [-- [--scene
-//! cloth|rope|lattice] SIZE ... [--csv PATH]]` (SIZE: the cloth's or the lattice's side, the
+//! cloth|rope|lattice] SIZE ... [--csv PATH] [--only TEXT]]` (SIZE: the cloth's or the lattice's side, the
 //! rope's masses)
 
 mod common;
@@ -306,9 +306,14 @@ fn core_stepper<V: Vector>(m: Model<V>, threads: usize) -> Stepper<'static> {
 
 fn core_on<V: Vector>(mut m: Model<V>, par: Parallelism) -> Stepper<'static> {
     let g = Some(V::from_vec3(Vec3::NEG_Y * 9.81));
+    let mut broken = Vec::new();
     Box::new(move |n| {
         for _ in 0..n {
             m.step(H, Integrator::LeapFrog, &par, g);
+            // The rupture links' decision, as the plugin's topology stage makes it.
+            if !m.links.ruptures().is_empty() {
+                m.break_links(&mut broken);
+            }
         }
     })
 }
@@ -451,6 +456,9 @@ fn plugin(c: &Net, threads: usize, per_step_components: bool) -> Stepper<'static
     })
 }
 
+/// A net of a size (the cloth's side, the rope's masses, the lattice's side).
+type Builder = fn(usize) -> Net;
+
 /// The variants timed on `net`, by name; the first is the baseline of every ratio. The cloth
 /// gets them all; the rope and the lattice the naive loop, the core and the plugin on one and two
 /// threads.
@@ -508,13 +516,13 @@ fn main() {
             .cloned()
     };
     let scene = flag("--scene").unwrap_or_else(|| "cloth".into());
-    let (build, label, defaults): (fn(usize) -> Net, fn(usize) -> String, Vec<usize>) =
-        match scene.as_str() {
-            "cloth" => (cloth, |n| format!("{n}×{n}"), vec![32, 128, 316]),
-            "rope" => (rope, |n| format!("{n}"), vec![1_000, 10_000, 100_000]),
-            "lattice" => (lattice, |n| format!("{n}³"), vec![10, 24, 48]),
-            other => panic!("--scene {other}: expected cloth, rope or lattice"),
-        };
+    let (build, label, defaults): (Builder, fn(usize) -> String, Vec<usize>) = match scene.as_str()
+    {
+        "cloth" => (cloth, |n| format!("{n}×{n}"), vec![32, 128, 316]),
+        "rope" => (rope, |n| format!("{n}"), vec![1_000, 10_000, 100_000]),
+        "lattice" => (lattice, |n| format!("{n}³"), vec![10, 24, 48]),
+        other => panic!("--scene {other}: expected cloth, rope or lattice"),
+    };
     let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
     let sizes = if sizes.is_empty() { defaults } else { sizes };
     // `--csv PATH`: the rows also as CSV, for `mass-spring-lab --perf-csv` (`scripts/perf.sh`).
@@ -538,7 +546,17 @@ fn main() {
         // A multiple of a frame's steps, ≈ 2M link-steps a batch.
         let steps =
             (2_000_000 / c.links.len()).clamp(16, 2000) as u32 / STEPS_PER_FRAME * STEPS_PER_FRAME;
-        let (names, mut steppers): (Vec<_>, Vec<_>) = variants(&scene, c).into_iter().unzip();
+        // `--only TEXT`: the naive baseline and the variants whose name contains TEXT (for a
+        // profile of one variant).
+        let only = flag("--only");
+        let (names, mut steppers): (Vec<_>, Vec<_>) = variants(&scene, c)
+            .into_iter()
+            .enumerate()
+            .filter(|(i, (name, _))| {
+                *i == 0 || only.as_ref().is_none_or(|o| name.contains(o.as_str()))
+            })
+            .map(|(_, v)| v)
+            .unzip();
         let measured = interleaved(&mut steppers, steps, 9);
         drop(steppers);
         // The naive step's median, for the predictor's ratio below.

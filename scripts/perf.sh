@@ -13,7 +13,7 @@ bench step -- --scene rope 100 1000 10000 100000 1000000 --csv "$runs/rope.csv" 
 bench step -- --scene lattice 5 8 12 18 26 38 --csv "$runs/lattice.csv" | tee docs/perf/lattice.md
 bench contacts -- 1000 10000 100000 1000000 --csv "$runs/particles.csv" | tee docs/perf/particles.md
 if [ "${MASS_SPRING_PEERS:-1}" = 1 ]; then
-    cargo bench -q --manifest-path crates/mass_spring_peers/Cargo.toml -- \
+    cargo bench -q --manifest-path crates/mass_spring_peers/Cargo.toml --bench peers -- \
         --cloth 32,64,128 --rope 1000,10000 --csv "$runs/peers.csv" | tee docs/perf/peers.md
 fi
 cargo run -q -p mass_spring_lab -- --out docs/perf --perf-csv "$runs"/*.csv

@@ -95,7 +95,10 @@ impl<V: Vector> Model<V> {
             unsafe { walk.walk(t, threads) };
             if t == 0 {
                 // The rupture links' forces, recorded from the state before it moves.
-                for &(l, _) in ruptures {
+                for &(l, limits) in ruptures {
+                    if !limits.break_force.is_finite() {
+                        continue;
+                    }
                     let mut acts = false;
                     let f = walk.link_force(l as usize, &mut acts);
                     // SAFETY: member 0 alone writes the recorded forces, inside the table.

@@ -2,7 +2,8 @@
 //!
 //! Links are taken in groups of [`LANES`], in link order. At compile time (the first step after
 //! the table changed) each group is classified: a group of four *plain spring-dampers* — Hooke
-//! elastic part, always active, no rupture — runs the specialised kernel [`plain_group`]: its
+//! elastic part, always active (rupture links too, until they break) — runs the specialised
+//! kernel [`plain_group`]: its
 //! stiffnesses, rest lengths and viscosities in arrays of their own (12 bytes a link instead of
 //! a 24-byte law and an 8-byte condition), no law dispatch, no activity test, no force recorded,
 //! and the four square roots and divisions in one SIMD operation ([`crate::lanes`]). Any other
@@ -158,11 +159,10 @@ impl<V: Vector> LinkTable<V> {
             return;
         }
         let n = self.len();
-        let mut rupture = vec![false; n];
-        for &(l, _) in &self.ruptures {
-            rupture[l as usize] = true;
-        }
-        let plain_link = |l: usize| !rupture[l] && is_plain(&self.law[l], self.activity[l]);
+        // A rupture link with a plain law is plain until it breaks (its activity then changes
+        // and the plan is rebuilt): its length is checked after the step, from the state, and
+        // its force recorded apart only when it may break by force.
+        let plain_link = |l: usize| is_plain(&self.law[l], self.activity[l]);
         let plain: Vec<bool> = (0..n / LANES)
             .map(|g| (g * LANES..(g + 1) * LANES).all(plain_link))
             .collect();
@@ -337,8 +337,8 @@ mod tests {
     use glam::{Vec2, Vec3, Vec3A};
 
     /// Masses at random with links between them of every kind: plain spring-dampers (with and
-    /// without damping, coincident ends among them), springs at rest, a conditional link and a
-    /// rupture link that make their groups general.
+    /// without damping, coincident ends among them), springs at rest, a conditional link that
+    /// makes its group general and a rupture link that does not.
     fn model<V: Vector>(mixed: bool, ordered: bool) -> Model<V> {
         let mut m = Model::new();
         let mut seed = 7_u32;
@@ -431,9 +431,54 @@ mod tests {
                 }
             }
             let plain = m.links.plain_links();
-            // 40,003 links: 10,000 whole groups, two of them general when mixed.
-            assert_eq!(plain, if mixed { 40_000 - 8 } else { 40_000 });
+            // 40,003 links: 10,000 whole groups, one of them general when mixed (the
+            // conditional link's; the rupture link's group stays plain until it breaks).
+            assert_eq!(plain, if mixed { 40_000 - 4 } else { 40_000 });
         }
+    }
+
+    /// A rupture link with a plain law runs in the plain kernel until it breaks; then its group
+    /// leaves it, and the broken link pulls no more.
+    #[test]
+    fn a_rupture_link_leaves_the_plain_kernel_when_it_breaks() {
+        let mut m = Model::<glam::Vec3A>::new();
+        for i in 0..9 {
+            let x = glam::Vec3A::new(i as f32, 0.0, 0.0);
+            m.add_particle(1.0, x, glam::Vec3A::ZERO).unwrap();
+        }
+        // Eight links of length 1 at rest length 0.5, stiffness 10: each pulls its ends
+        // together with 5 N. Link 3 breaks past 0.9.
+        let law = LinkLaw::spring_damper(10.0, 0.0, 0.5);
+        for i in 0..8 {
+            if i == 3 {
+                let t = BreakThresholds {
+                    break_distance: 0.9,
+                    break_force: f32::INFINITY,
+                };
+                m.add_conditional_link(i, i + 1, law, Activity::Always, Some(t))
+                    .unwrap();
+            } else {
+                m.add_link(i, i + 1, law).unwrap();
+            }
+        }
+        let par = Parallelism::Sequential;
+        m.clear_forces(&par);
+        m.distribute_link_forces(&par);
+        assert_eq!(m.links.plain_links(), 8);
+        // Mass 3: −5 N from link 2 and +5 N from link 3.
+        assert_eq!(m.masses.force[3], glam::Vec3A::ZERO);
+        let mut broken = Vec::new();
+        m.break_links(&mut broken);
+        assert_eq!(broken.len(), 1);
+        m.clear_forces(&par);
+        m.distribute_link_forces(&par);
+        assert_eq!(
+            m.links.plain_links(),
+            4,
+            "the broken link's group is general"
+        );
+        assert_eq!(m.masses.force[3], glam::Vec3A::new(-5.0, 0.0, 0.0));
+        assert_eq!(m.masses.force[4], glam::Vec3A::new(5.0, 0.0, 0.0));
     }
 
     #[test]

@@ -458,6 +458,7 @@ impl<V: Vector> Model<V> {
     /// breaks for good (its activity becomes [`Activity::Broken`]). Appends the links that broke
     /// now to `broken`, in link order.
     pub fn break_links(&mut self, broken: &mut Vec<(u32, BreakCause)>) {
+        let before = broken.len();
         let links = &mut self.links;
         let state = &self.masses.state;
         for &(l, rupture) in &links.ruptures {
@@ -466,17 +467,28 @@ impl<V: Vector> Model<V> {
                 continue;
             }
             let [a, b] = links.ends[l_us];
-            let d = (state[b as usize].position - state[a as usize].position).length();
-            let f = links.force[l_us].length();
-            let cause = if d > rupture.break_distance {
-                BreakCause::Distance(d)
-            } else if f > rupture.break_force {
-                BreakCause::Force(f)
+            let delta = state[b as usize].position - state[a as usize].position;
+            // Most links are far from their limit: their squared length, below the squared
+            // limit by more than f32's rounding can blur, says so without a square root (the
+            // decision is still `d > break_distance` on the rounded `d`).
+            let limit = rupture.break_distance;
+            let d2 = delta.length_squared();
+            let stretched = d2 > limit * limit * (1.0 - 1e-6);
+            let cause = if stretched && delta.length() > limit {
+                BreakCause::Distance(delta.length())
+            } else if rupture.break_force.is_finite()
+                && links.force[l_us].length() > rupture.break_force
+            {
+                BreakCause::Force(links.force[l_us].length())
             } else {
                 continue;
             };
             links.activity[l_us] = Activity::Broken;
             broken.push((l, cause));
+        }
+        if broken.len() > before {
+            // A broken link leaves the plain kernel's groups.
+            links.plan.invalidate();
         }
     }
 

@@ -104,9 +104,13 @@ impl<V: Vector> Model<V> {
             for l in groups * LANES..ends.len() {
                 scatter(force, ends[l], link_force(l, &mut active[l]));
             }
-            // Only the rupture links' forces are read again (a break by force): recorded for
-            // them alone, the same bits the loop applied, instead of 16 bytes per link.
-            for &(l, _) in &links.ruptures {
+            // Only the forces of the rupture links that may break by force are read again:
+            // recorded for them alone, the same bits the loop applied, instead of 16 bytes per
+            // link.
+            for &(l, limits) in &links.ruptures {
+                if !limits.break_force.is_finite() {
+                    continue;
+                }
                 let l = l as usize;
                 let mut active = links.active[l];
                 links.force[l] = link_force(l, &mut active);
@@ -130,7 +134,10 @@ impl<V: Vector> Model<V> {
             };
             // SAFETY: each member writes its own masses only (`OwnedLinks::walk`).
             par.members(|t, threads| unsafe { walk.walk(t, threads) });
-            for &(l, _) in &links.ruptures {
+            for &(l, limits) in &links.ruptures {
+                if !limits.break_force.is_finite() {
+                    continue;
+                }
                 let l = l as usize;
                 let mut acts = links.active[l];
                 links.force[l] = link_force(l, &mut acts);
@@ -367,9 +374,10 @@ mod tests {
                     m.add_link(i, i + 5, law).unwrap();
                 }
             }
+            // A finite force limit, never reached: its force is recorded at every step.
             let never = crate::BreakThresholds {
                 break_distance: 1e6,
-                break_force: f32::INFINITY,
+                break_force: 1e9,
             };
             let law = LinkLaw::spring_damper(50.0, 0.2, 0.3);
             m.add_conditional_link(10_000, 10_003, law, Activity::Always, Some(never))
