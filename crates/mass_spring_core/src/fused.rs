@@ -14,7 +14,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::integrator::{Integrator, kick_drift};
-use crate::macro_links::feels;
+use crate::macro_links::weight;
 use crate::model::{ALL_GROUPS, Model};
 use crate::parallel::{Parallelism, Shared};
 use crate::stages::OwnedLinks;
@@ -59,25 +59,23 @@ impl<V: Vector> Model<V> {
             "a link names a mass the table no longer has ({n} masses, {} forces)",
             masses.force.len()
         );
+        // The rupture links' forces, recorded from the state before it moves.
+        links.record_rupture_forces(&masses.state);
         // One origin for every access to the state and the forces during the region: the
         // members read the state and write their forces through these in the first phase, and
         // write their states and read their forces in the second.
         let state = Shared(masses.state.as_mut_ptr());
         let force = Shared(masses.force.as_mut_ptr());
         let active = Shared(links.active.as_mut_ptr());
-        let recorded = Shared(links.force.as_mut_ptr());
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
         let (mass, inv_mass, groups) = (&masses.mass, &masses.inv_mass, &masses.groups);
-        let (ruptures, fresh) = (&links.ruptures, &masses.fresh);
+        let fresh = &masses.fresh;
         let forces = |t: usize, threads: usize| {
             for i in share(n, threads, t, 1) {
-                // `ZERO + g m`: the clear, then gravity's addition, with their bits.
-                let mut f = V::ZERO;
-                if let Some(g) = gravity
-                    && feels(inv_mass[i], groups[i], ALL_GROUPS)
-                {
-                    f += g * mass[i];
-                }
+                let f = match gravity {
+                    Some(g) => weight(g, mass[i], inv_mass[i], groups[i], ALL_GROUPS),
+                    None => V::ZERO,
+                };
                 // SAFETY: the masses of this member's share are its own.
                 unsafe { *force.at(i) = f };
             }
@@ -93,18 +91,6 @@ impl<V: Vector> Model<V> {
             };
             // SAFETY: this member writes its own masses' forces and flags only.
             unsafe { walk.walk(t, threads) };
-            if t == 0 {
-                // The rupture links' forces, recorded from the state before it moves.
-                for &(l, limits) in ruptures {
-                    if !limits.break_force.is_finite() {
-                        continue;
-                    }
-                    let mut acts = false;
-                    let f = walk.link_force(l as usize, &mut acts);
-                    // SAFETY: member 0 alone writes the recorded forces, inside the table.
-                    unsafe { *recorded.at(l as usize) = f };
-                }
-            }
         };
         let finite = AtomicBool::new(true);
         let integrate = |t: usize, threads: usize| {

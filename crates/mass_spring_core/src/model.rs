@@ -473,9 +473,13 @@ impl<V: Vector> Model<V> {
             // decision is still `d > break_distance` on the rounded `d`).
             let limit = rupture.break_distance;
             let d2 = delta.length_squared();
-            let stretched = d2 > limit * limit * (1.0 - 1e-6);
-            let cause = if stretched && delta.length() > limit {
-                BreakCause::Distance(delta.length())
+            let d = if d2 > limit * limit * (1.0 - 1e-6) {
+                delta.length()
+            } else {
+                0.0
+            };
+            let cause = if d > limit {
+                BreakCause::Distance(d)
             } else if rupture.break_force.is_finite()
                 && links.force[l_us].length() > rupture.break_force
             {

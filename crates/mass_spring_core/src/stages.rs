@@ -13,7 +13,7 @@ use crate::kernel::{LinkPlan, plain_group, scatter_octets};
 use crate::lanes::LANES;
 use crate::law::LinkLaw;
 use crate::macro_links::{apply_gravity, clear_forces_to_gravity};
-use crate::model::{ALL_GROUPS, Activity, Model, State};
+use crate::model::{ALL_GROUPS, Activity, LinkTable, Model, State};
 use crate::parallel::{Parallelism, Shared};
 use crate::team::share;
 use crate::vector::Vector;
@@ -49,21 +49,8 @@ impl<V: Vector> Model<V> {
             masses.force.len()
         );
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
-        // The force on end `a`, zero when the link's condition keeps it inactive.
-        let link_force = |l: usize, active: &mut bool| {
-            let [a, b] = ends[l];
-            let (sa, sb) = (state[a as usize], state[b as usize]);
-            let delta = sb.position - sa.position;
-            *active = match activity[l] {
-                Activity::Always => true,
-                condition => condition.allows(delta.length()),
-            };
-            if *active {
-                law[l].force(delta, sb.velocity - sa.velocity)
-            } else {
-                V::ZERO
-            }
-        };
+        let link_force =
+            |l: usize, active: &mut bool| force_of(state, ends, law, activity, l, active);
         let groups = links.len() / LANES;
         if !split {
             // Slices, not the `Vec`s: the scatter's stores cannot move a slice's pointer, so it
@@ -104,17 +91,7 @@ impl<V: Vector> Model<V> {
             for l in groups * LANES..ends.len() {
                 scatter(force, ends[l], link_force(l, &mut active[l]));
             }
-            // Only the forces of the rupture links that may break by force are read again:
-            // recorded for them alone, the same bits the loop applied, instead of 16 bytes per
-            // link.
-            for &(l, limits) in &links.ruptures {
-                if !limits.break_force.is_finite() {
-                    continue;
-                }
-                let l = l as usize;
-                let mut active = links.active[l];
-                links.force[l] = link_force(l, &mut active);
-            }
+            links.record_rupture_forces(state);
             return;
         }
         let shares = plan.shares.as_ref().expect("built above");
@@ -134,14 +111,7 @@ impl<V: Vector> Model<V> {
             };
             // SAFETY: each member writes its own masses only (`OwnedLinks::walk`).
             par.members(|t, threads| unsafe { walk.walk(t, threads) });
-            for &(l, limits) in &links.ruptures {
-                if !limits.break_force.is_finite() {
-                    continue;
-                }
-                let l = l as usize;
-                let mut acts = links.active[l];
-                links.force[l] = link_force(l, &mut acts);
-            }
+            links.record_rupture_forces(state);
             return;
         }
         par.for_each_chunk_zip(
@@ -207,6 +177,47 @@ impl<V: Vector> Model<V> {
     }
 }
 
+/// The force on end `a` of link `l` at `state`, zero when the link's condition keeps it
+/// inactive (`active` says which): the general law, which every kernel's bits equal.
+#[inline]
+fn force_of<V: Vector>(
+    state: &[State<V>],
+    ends: &[[u32; 2]],
+    law: &[LinkLaw],
+    activity: &[Activity],
+    l: usize,
+    active: &mut bool,
+) -> V {
+    let [a, b] = ends[l];
+    let (sa, sb) = (state[a as usize], state[b as usize]);
+    let delta = sb.position - sa.position;
+    *active = match activity[l] {
+        Activity::Always => true,
+        condition => condition.allows(delta.length()),
+    };
+    if *active {
+        law[l].force(delta, sb.velocity - sa.velocity)
+    } else {
+        V::ZERO
+    }
+}
+
+impl<V: Vector> LinkTable<V> {
+    /// Records the forces of the rupture links that may break by force, from `state` (the
+    /// state the link stage reads): the only link forces read again after the stage (a break
+    /// by force), recorded for them alone instead of 16 bytes for every link.
+    pub(crate) fn record_rupture_forces(&mut self, state: &[State<V>]) {
+        for &(l, limits) in &self.ruptures {
+            if limits.break_force.is_finite() {
+                let l = l as usize;
+                let mut active = false;
+                self.force[l] =
+                    force_of(state, &self.ends, &self.law, &self.activity, l, &mut active);
+            }
+        }
+    }
+}
+
 /// What a member of several threads needs to add the forces of the links touching its own
 /// masses to those masses, and to no others ([`OwnedLinks::walk`]).
 pub(crate) struct OwnedLinks<'a, V> {
@@ -222,19 +233,8 @@ pub(crate) struct OwnedLinks<'a, V> {
 impl<V: Vector> OwnedLinks<'_, V> {
     /// The force on end `a` of link `l`, zero when its condition keeps it inactive.
     #[inline]
-    pub(crate) fn link_force(&self, l: usize, active: &mut bool) -> V {
-        let [a, b] = self.ends[l];
-        let (sa, sb) = (self.state[a as usize], self.state[b as usize]);
-        let delta = sb.position - sa.position;
-        *active = match self.activity[l] {
-            Activity::Always => true,
-            condition => condition.allows(delta.length()),
-        };
-        if *active {
-            self.law[l].force(delta, sb.velocity - sa.velocity)
-        } else {
-            V::ZERO
-        }
+    fn link_force(&self, l: usize, active: &mut bool) -> V {
+        force_of(self.state, self.ends, self.law, self.activity, l, active)
     }
 
     /// Member `t` of `threads`: walks, in link order, the links touching the masses

@@ -55,6 +55,25 @@ pub enum Legend {
     Beside,
 }
 
+/// A chart's title and, under it, its note, in the strip `top`.
+fn header(
+    top: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    title: &str,
+    note: &str,
+) -> Result<()> {
+    top.draw(&Text::new(
+        title.to_string(),
+        (20, 8),
+        ("sans-serif", 22).into_font(),
+    ))?;
+    top.draw(&Text::new(
+        note.to_string(),
+        (20, 32),
+        ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90)),
+    ))?;
+    Ok(())
+}
+
 /// A log-log chart of `series`, with a note under the title.
 pub fn loglog(
     path: &Path,
@@ -89,16 +108,7 @@ pub fn loglog_with(
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(50);
     let (body, column) = body.split_horizontally(900);
-    top.draw(&Text::new(
-        title.to_string(),
-        (20, 8),
-        ("sans-serif", 22).into_font(),
-    ))?;
-    top.draw(&Text::new(
-        note.to_string(),
-        (20, 32),
-        ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90)),
-    ))?;
+    header(&top, title, note)?;
     let mut chart = ChartBuilder::on(&body)
         .margin(15)
         .x_label_area_size(45)
@@ -178,16 +188,11 @@ pub fn stability_map(
     let root = BitMapBackend::new(path, (1350, 860)).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(50);
-    top.draw(&Text::new(
-        "Stability maps: one mass on a spring-damper to a fixed point".to_string(),
-        (20, 8),
-        ("sans-serif", 22).into_font(),
-    ))?;
-    top.draw(&Text::new(
-        "red: measured divergence within 2000 steps; black: theoretical boundary from each scheme's amplification matrix (LeapFrog Ka + 2Za < 4, Za < 2; RK4 Ka ≤ 8 undamped; explicit Euler Ka < Za)".to_string(),
-        (20, 32),
-        ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90)),
-    ))?;
+    header(
+        &top,
+        "Stability maps: one mass on a spring-damper to a fixed point",
+        "red: measured divergence within 2000 steps; black: theoretical boundary from each scheme's amplification matrix (LeapFrog Ka + 2Za < 4, Za < 2; RK4 Ka ≤ 8 undamped; explicit Euler Ka < Za)",
+    )?;
     for (panel, area) in panels.iter().zip(body.split_evenly((2, 3))) {
         let mut chart = ChartBuilder::on(&area)
             .caption(&panel.title, ("sans-serif", 17))
@@ -243,16 +248,7 @@ pub fn modes_chart(path: &Path, title: &str, note: &str, rows: &[ModeRow]) -> Re
     let root = BitMapBackend::new(path, (900, 760)).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, body) = root.split_vertically(50);
-    top.draw(&Text::new(
-        title.to_string(),
-        (20, 8),
-        ("sans-serif", 22).into_font(),
-    ))?;
-    top.draw(&Text::new(
-        note.to_string(),
-        (20, 32),
-        ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90)),
-    ))?;
+    header(&top, title, note)?;
     let (upper, lower) = body.split_vertically(420);
     let n = rows.len() as f64;
     let f_max = rows

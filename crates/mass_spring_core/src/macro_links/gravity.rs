@@ -27,10 +27,17 @@ pub fn clear_forces_to_gravity<V: Vector>(
 ) {
     let (mass, inv_mass, groups) = (&masses.mass, &masses.inv_mass, &masses.groups);
     par.for_each(&mut masses.force, |i, f| {
-        let mut weight = V::ZERO;
-        if feels(inv_mass[i], groups[i], mask) {
-            weight += g * mass[i];
-        }
-        *f = weight;
+        *f = weight(g, mass[i], inv_mass[i], groups[i], mask);
     });
+}
+
+/// The weight `0 + m g` of a mass of `mask`'s groups if it is mobile, zero otherwise: a cleared
+/// force and then gravity's addition, with their bits.
+#[inline]
+pub(crate) fn weight<V: Vector>(g: V, mass: f32, inv_mass: f32, groups: u32, mask: u32) -> V {
+    let mut weight = V::ZERO;
+    if feels(inv_mass, groups, mask) {
+        weight += g * mass;
+    }
+    weight
 }

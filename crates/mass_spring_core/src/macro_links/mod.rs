@@ -14,6 +14,7 @@ mod wind;
 pub use contacts::{ContactGrid, ContactLaw, brute_force_contacts};
 pub use drag::apply_drag;
 pub use exclusion::Exclusion;
+pub(crate) use gravity::weight;
 pub use gravity::{apply_gravity, clear_forces_to_gravity};
 pub use obstacles::{
     MeshError, Obstacle, ObstacleGrid, ObstacleLaw, Reaction, Shape, Surface, TriMesh,
