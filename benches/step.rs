@@ -295,6 +295,14 @@ fn core_apart(c: &Net, threads: usize) -> Stepper<'static> {
     core_stepper(m, threads)
 }
 
+/// The `Vec3A` core on one thread in three passes — weights, links, integration — instead of
+/// the sweep (its baseline, the same bits).
+fn core_three_passes(c: &Net) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.keep_to_three_passes();
+    core_stepper(m, 1)
+}
+
 /// The core on a rayon pool, one job per stage: the baseline the team is measured against.
 fn core_rayon(c: &Net, threads: usize) -> Stepper<'static> {
     core_on(core_model::<Vec3A>(c), Parallelism::rayon(threads).unwrap())
@@ -348,6 +356,11 @@ fn assert_same_bits(c: &Net, steps: u32) -> usize {
             run(core_model(c), Parallelism::rayon(2).unwrap()),
         ),
         ("four lanes", run(four, Parallelism::Sequential)),
+        ("1 thread, three passes", {
+            let mut passes = core_model::<Vec3A>(c);
+            passes.keep_to_three_passes();
+            run(passes, Parallelism::Sequential)
+        }),
         ("2 threads, stages apart", {
             let mut apart = core_model::<Vec3A>(c);
             apart.keep_stages_apart();
@@ -468,6 +481,10 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         ("core Vec3A, 1 thread", core::<Vec3A>(c, 1)),
         ("core Vec3A, 2 threads", core::<Vec3A>(c, 2)),
         (
+            "core Vec3A, 1 thread, three passes (before the sweep)",
+            core_three_passes(c),
+        ),
+        (
             "core Vec3A, 1 thread, stages apart (before the fused passes)",
             core_apart(c, 1),
         ),
@@ -572,7 +589,7 @@ fn main() {
         }
         let compared = assert_same_bits(c, steps);
         println!(
-            "| {label} | {compared} | {} | same bits after {steps} steps: 1 thread, 2 threads (one region and stages apart), rayon, four lanes | – | – |",
+            "| {label} | {compared} | {} | same bits after {steps} steps: 1 thread (one sweep and three passes), 2 threads (one region and stages apart), rayon, four lanes | – | – |",
             c.links.len()
         );
         // Memory, from the core's own tables after a step (the link plan built).

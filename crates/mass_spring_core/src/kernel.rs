@@ -39,6 +39,8 @@ pub(crate) struct LinkPlan {
     mass_bound: usize,
     /// The link ranges each of several threads walks (see [`LinkPlan::shares`]).
     pub(crate) shares: Option<Shares>,
+    /// The one-thread sweep's frontiers ([`crate::sweep`]), built at its first step.
+    pub(crate) frontiers: Option<crate::sweep::Frontiers>,
     /// False when the table changed since the plan was built.
     built: bool,
     /// True when pairs of plain groups run through the eight-lane kernel
@@ -194,6 +196,7 @@ impl<V: Vector> LinkTable<V> {
                 .max()
                 .unwrap_or(0),
             shares: None,
+            frontiers: None,
             built: true,
             octets: octets_available::<V>(),
         };

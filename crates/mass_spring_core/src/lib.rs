@@ -24,6 +24,7 @@ pub mod parallel;
 pub mod spectrum;
 pub mod stability;
 pub mod stages;
+mod sweep;
 pub mod team;
 pub mod units;
 pub mod vector;

@@ -305,6 +305,9 @@ pub struct Model<V> {
     incidence_stale: bool,
     /// Set by [`Model::keep_stages_apart`]: [`Model::step`] runs one region per stage.
     pub(crate) stages_apart: bool,
+    /// Set by [`Model::keep_to_three_passes`]: a one-thread step makes three passes, not one
+    /// sweep.
+    pub(crate) three_passes: bool,
 }
 
 impl<V: Vector> Model<V> {

@@ -51,46 +51,22 @@ impl<V: Vector> Model<V> {
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
         let link_force =
             |l: usize, active: &mut bool| force_of(state, ends, law, activity, l, active);
-        let groups = links.len() / LANES;
         if !split {
-            // Slices, not the `Vec`s: the scatter's stores cannot move a slice's pointer, so it
-            // stays in a register.
             let force: &mut [V] = &mut masses.force;
             let active: &mut [bool] = &mut links.active;
-            // SAFETY: every end is below the plan's bound, checked against `force.len()` above.
-            let scatter = |force: &mut [V], [a, b]: [u32; 2], f: V| unsafe {
-                *force.get_unchecked_mut(a as usize) += f;
-                *force.get_unchecked_mut(b as usize) -= f;
+            // SAFETY: the plan is fresh and fits the state and the forces (checked above).
+            unsafe {
+                scatter_links(
+                    state,
+                    force,
+                    active,
+                    ends,
+                    law,
+                    activity,
+                    plan,
+                    0..ends.len(),
+                )
             };
-            let mut g = 0;
-            while g < groups {
-                let l = g * LANES;
-                let run = plan.octet_run(g, groups);
-                if run > g {
-                    // SAFETY: as below, for whole groups; `octet_run` checked `octets`; the
-                    // force table is this loop's alone.
-                    unsafe {
-                        scatter_octets(state, force.as_mut_ptr(), ends, plan, l..run * LANES, None)
-                    };
-                    g = run;
-                    continue;
-                }
-                if plan.is_plain(g) {
-                    // SAFETY: a fresh plan of this table, checked to fit it; a whole group.
-                    let f = unsafe { plain_group(state, ends, plan, l) };
-                    for (j, f) in f.into_iter().enumerate() {
-                        scatter(force, ends[l + j], f);
-                    }
-                } else {
-                    for l in l..l + LANES {
-                        scatter(force, ends[l], link_force(l, &mut active[l]));
-                    }
-                }
-                g += 1;
-            }
-            for l in groups * LANES..ends.len() {
-                scatter(force, ends[l], link_force(l, &mut active[l]));
-            }
             links.record_rupture_forces(state);
             return;
         }
@@ -157,6 +133,9 @@ impl<V: Vector> Model<V> {
         if let Some(finite) = self.step_in_one_region(h, integrator, par, gravity) {
             return finite;
         }
+        if let Some(finite) = self.step_in_one_sweep(h, integrator, par, gravity) {
+            return finite;
+        }
         let mut finite = true;
         for pass in 0..integrator.passes() {
             match gravity {
@@ -174,6 +153,66 @@ impl<V: Vector> Model<V> {
             finite &= integrator.integrate_pass(self, pass, h, par);
         }
         finite
+    }
+}
+
+/// Adds the forces of the links `links` to their ends on one thread, link by link in order
+/// (`+F` at end `a`, `−F` at end `b`), as they are computed: plain spring-dampers through the
+/// specialised kernels (eight links at once where pairs of plain groups follow each other, four
+/// otherwise), the others through their general law. `links` starts at a whole group; it ends
+/// at one, or at the table's end.
+///
+/// # Safety
+/// `plan` is a fresh plan of this table that fits `state` and `force` (`LinkPlan::fits`).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) unsafe fn scatter_links<V: Vector>(
+    state: &[State<V>],
+    force: &mut [V],
+    active: &mut [bool],
+    ends: &[[u32; 2]],
+    law: &[LinkLaw],
+    activity: &[Activity],
+    plan: &LinkPlan,
+    links: core::ops::Range<usize>,
+) {
+    debug_assert!(links.start.is_multiple_of(LANES) && links.end <= ends.len());
+    // Slices, not the `Vec`s: the scatter's stores cannot move a slice's pointer, so it stays
+    // in a register.
+    // SAFETY: every end is below the plan's bound, which fits `force` (the caller's contract).
+    let scatter = |force: &mut [V], [a, b]: [u32; 2], f: V| unsafe {
+        *force.get_unchecked_mut(a as usize) += f;
+        *force.get_unchecked_mut(b as usize) -= f;
+    };
+    let link_force = |l: usize, active: &mut bool| force_of(state, ends, law, activity, l, active);
+    // Whole groups up to `links.end`; the links after the last whole group one by one.
+    let groups = (links.end / LANES).min(ends.len() / LANES);
+    let mut g = links.start / LANES;
+    while g < groups {
+        let l = g * LANES;
+        let run = plan.octet_run(g, groups);
+        if run > g {
+            // SAFETY: as below, for whole groups; `octet_run` checked `octets`; the force
+            // table is this loop's alone.
+            unsafe { scatter_octets(state, force.as_mut_ptr(), ends, plan, l..run * LANES, None) };
+            g = run;
+            continue;
+        }
+        if plan.is_plain(g) {
+            // SAFETY: a fresh plan of this table, checked to fit it; a whole group.
+            let f = unsafe { plain_group(state, ends, plan, l) };
+            for (j, f) in f.into_iter().enumerate() {
+                scatter(force, ends[l + j], f);
+            }
+        } else {
+            for l in l..l + LANES {
+                scatter(force, ends[l], link_force(l, &mut active[l]));
+            }
+        }
+        g += 1;
+    }
+    for l in (groups * LANES).max(links.start)..links.end {
+        scatter(force, ends[l], link_force(l, &mut active[l]));
     }
 }
 
@@ -351,7 +390,7 @@ mod tests {
     }
 
     /// A chain with a second neighbour, one rupture link and a mass whose velocity is set
-    /// mid-run, stepped on one thread, on teams of two and three with the step in one region
+    /// mid-run, stepped on one thread (in one sweep and in three passes), on teams of two and three with the step in one region
     /// and with its stages apart, and on a rayon pool: the same states and the same recorded
     /// rupture force, to the bit.
     fn same_bits_on_any_threads<V: Vector>() {
@@ -390,6 +429,7 @@ mod tests {
             if apart {
                 m.keep_stages_apart();
             }
+            // One thread: the sweep unless the stages are apart (then three passes).
             let g = Some(V::from_vec3(Vec3::NEG_Y * 9.81));
             for step in 0..200 {
                 if step == 100 {
@@ -409,6 +449,7 @@ mod tests {
         };
         let one = run(Parallelism::Sequential, false);
         for (name, par, apart) in [
+            ("one, three passes", Parallelism::Sequential, true),
             (
                 "two, one region",
                 Parallelism::with_threads(2).unwrap(),

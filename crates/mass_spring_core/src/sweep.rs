@@ -1,0 +1,316 @@
+//! One step on one thread in one sweep: the clear, the links and the integration behind two
+//! frontiers, so that each mass is touched while it is still in the cache.
+//!
+//! [`Model::step`] otherwise makes three passes: one over the masses (every force set to its
+//! weight), one over the links (each force added to its ends), one over the masses again
+//! (LeapFrog). On a large model the second pass over the masses reads back from the far cache
+//! what the first wrote and the links read. Here the links run in chunks of [`CHUNK`] links;
+//! before a chunk, the masses its links may touch get their weight (every mass up to the
+//! largest end so far: `Frontiers::weighed`); after it, the masses no later link touches are
+//! integrated (every mass below the smallest end of the links still to come:
+//! `Frontiers::settled`). A model built in order (a rope, a cloth row by row) integrates each
+//! mass about one row after its weight was set; a table in no particular order degrades to the
+//! three passes.
+//!
+//! The operations are the three passes', on the same elements, in the same order: each force
+//! is `0 + m g`, then its links in link order, before its mass is integrated from the state the
+//! links read. The bits are the passes' (tested in `stages.rs` with the stages apart and
+//! together).
+
+use crate::integrator::{Integrator, kick_drift};
+use crate::kernel::LinkPlan;
+use crate::lanes::LANES;
+use crate::macro_links::weight;
+use crate::model::{ALL_GROUPS, Model, State};
+use crate::parallel::Parallelism;
+use crate::stages::scatter_links;
+use crate::vector::Vector;
+
+/// Links a chunk of the sweep runs between two moves of the frontiers (a multiple of the
+/// eight-lane kernel's width): about two rows of a 128-wide cloth (256 measured the same).
+pub(crate) const CHUNK: usize = 1024;
+
+/// Where the frontiers stand after each chunk of links, derived from the link ends.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Frontiers {
+    /// Per chunk `c`: one past the largest end of the links up to the end of chunk `c` (the
+    /// masses that must have their weight before it runs).
+    weighed: Vec<u32>,
+    /// Per chunk `c`: the smallest end of the links after chunk `c` (every mass below it is
+    /// final once chunk `c` has run; the mass count after the last chunk).
+    settled: Vec<u32>,
+}
+
+impl Frontiers {
+    /// The frontiers of `ends` over `masses` masses.
+    pub(crate) fn new(ends: &[[u32; 2]], masses: usize) -> Self {
+        let chunks = ends.len().div_ceil(CHUNK);
+        let mut weighed = Vec::with_capacity(chunks);
+        let mut most = 0;
+        for chunk in ends.chunks(CHUNK) {
+            most = chunk.iter().fold(most, |m, &[a, b]| m.max(a.max(b) + 1));
+            weighed.push(most);
+        }
+        let mut settled = vec![masses as u32; chunks];
+        let mut least = masses as u32;
+        for c in (0..chunks).rev() {
+            settled[c] = least;
+            let chunk = &ends[c * CHUNK..((c + 1) * CHUNK).min(ends.len())];
+            least = chunk.iter().fold(least, |m, &[a, b]| m.min(a.min(b)));
+        }
+        Frontiers { weighed, settled }
+    }
+}
+
+impl LinkPlan {
+    /// Builds the sweep's frontiers for `ends` over `masses` masses, unless they are built
+    /// (they are cached until the table changes).
+    pub(crate) fn build_frontiers(&mut self, ends: &[[u32; 2]], masses: usize) {
+        let fresh = self.frontiers.as_ref().is_some_and(|f| {
+            f.weighed.len() == ends.len().div_ceil(CHUNK)
+                && f.settled.last().is_none_or(|&s| s as usize == masses)
+                && self.fits(masses)
+        });
+        if !fresh {
+            self.frontiers = Some(Frontiers::new(ends, masses));
+        }
+    }
+}
+
+impl<V: Vector> Model<V> {
+    /// Runs a one-thread [`Model::step`] as three passes (weights, links, integration) instead
+    /// of one sweep: the baseline of `benches/step.rs` (the same bits either way).
+    pub fn keep_to_three_passes(&mut self) {
+        self.three_passes = true;
+    }
+
+    /// The step in one sweep, when it applies: a one-pass scheme and a link stage on one
+    /// thread. Returns whether the state stayed finite, or `None` when the separate stages
+    /// must run instead.
+    pub(crate) fn step_in_one_sweep(
+        &mut self,
+        h: f32,
+        integrator: Integrator,
+        par: &Parallelism,
+        gravity: Option<V>,
+    ) -> Option<bool> {
+        let half_start = match integrator {
+            Integrator::LeapFrog => true,
+            Integrator::SymplecticEuler => false,
+            _ => return None,
+        };
+        if self.stages_apart || self.three_passes || par.splits_links(self.links.len()) {
+            return None;
+        }
+        let (masses, links, _) = self.parts_mut();
+        links.refresh_plan();
+        let n = masses.len();
+        // The mass table is public: a caller who shrank it would leave links pointing past it.
+        assert!(
+            links.plan.fits(n) && masses.force.len() == n,
+            "a link names a mass the table no longer has ({n} masses, {} forces)",
+            masses.force.len()
+        );
+        // The rupture links' forces, recorded from the state before it moves.
+        links.record_rupture_forces(&masses.state);
+        let n_links = links.len();
+        links.plan.build_frontiers(&links.ends, n);
+        let frontiers = links.plan.frontiers.as_ref().expect("built above");
+        let (weighed, settled) = (&frontiers.weighed, &frontiers.settled);
+        let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
+        let active: &mut [bool] = &mut links.active;
+        let (mass, inv_mass, groups, fresh) = (
+            &masses.mass,
+            &masses.inv_mass,
+            &masses.groups,
+            &masses.fresh,
+        );
+        let (state, force) = (&mut masses.state[..], &mut masses.force[..]);
+        // Zipped slices, no index: the loops carry no bounds check.
+        let weigh = |force: &mut [V], range: core::ops::Range<usize>| {
+            let tables = mass[range.clone()].iter().zip(&inv_mass[range.clone()]);
+            for (f, ((&m, &w), &groups)) in force[range.clone()]
+                .iter_mut()
+                .zip(tables.zip(&groups[range]))
+            {
+                *f = match gravity {
+                    Some(g) => weight(g, m, w, groups, ALL_GROUPS),
+                    None => V::ZERO,
+                };
+            }
+        };
+        let settle = |state: &mut [State<V>], force: &[V], range: core::ops::Range<usize>| {
+            let tables = force[range.clone()].iter().zip(&inv_mass[range.clone()]);
+            state[range.clone()]
+                .iter_mut()
+                .zip(tables.zip(&fresh[range]))
+                .fold(true, |ok, (s, ((&f, &w), &fresh))| {
+                    kick_drift(s, f, w, fresh, h, half_start) & ok
+                })
+        };
+        let (mut weighed_to, mut settled_to, mut finite) = (0, 0, true);
+        for (c, (&w, &s)) in weighed.iter().zip(settled).enumerate() {
+            let w = w as usize;
+            if w > weighed_to {
+                weigh(force, weighed_to..w);
+                weighed_to = w;
+            }
+            let chunk = c * CHUNK..((c + 1) * CHUNK).min(n_links);
+            debug_assert!(chunk.start.is_multiple_of(LANES));
+            // SAFETY: the plan is fresh and fits the state and the forces (asserted above).
+            unsafe { scatter_links(state, force, active, ends, law, activity, plan, chunk) };
+            let s = (s as usize).min(weighed_to);
+            if s > settled_to {
+                finite &= settle(state, force, settled_to..s);
+                settled_to = s;
+            }
+        }
+        weigh(force, weighed_to..n);
+        finite &= settle(state, force, settled_to..n);
+        masses.fresh.fill(false);
+        Some(finite)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{CHUNK, Frontiers};
+    use crate::law::LinkLaw;
+    use crate::model::{Activity, Model};
+    use crate::parallel::Parallelism;
+    use crate::vector::Vector;
+    use crate::{BreakThresholds, Integrator};
+    use glam::{Vec2, Vec3, Vec3A};
+
+    /// A chain built in order: after chunk `c` the links up to `(c + 1) CHUNK` have run, the
+    /// largest end so far is `(c + 1) CHUNK` and every mass below `(c + 1) CHUNK` is final.
+    #[test]
+    fn a_chain_in_order_settles_one_chunk_behind_the_links() {
+        let n = 10 * CHUNK + 37;
+        let ends: Vec<[u32; 2]> = (0..n as u32 - 1).map(|i| [i, i + 1]).collect();
+        let f = Frontiers::new(&ends, n);
+        assert_eq!(f.weighed.len(), 11);
+        for c in 0..10 {
+            assert_eq!(f.weighed[c] as usize, (c + 1) * CHUNK + 1);
+            assert_eq!(f.settled[c] as usize, (c + 1) * CHUNK);
+        }
+        assert_eq!(f.weighed[10] as usize, n);
+        assert_eq!(f.settled[10] as usize, n);
+    }
+
+    /// A link from the first mass to the last at the end of the table holds both back to the
+    /// end: nothing below mass 0 settles early, and every mass is weighed at the first chunk.
+    #[test]
+    fn a_link_from_first_to_last_holds_the_frontiers() {
+        let n = 3 * CHUNK;
+        let mut ends: Vec<[u32; 2]> = (1..n as u32 - 1).map(|i| [i, i + 1]).collect();
+        ends.insert(0, [0, n as u32 - 1]);
+        ends.push([0, 1]);
+        let f = Frontiers::new(&ends, n);
+        assert!(f.weighed.iter().all(|&w| w as usize == n));
+        assert!(f.settled[..f.settled.len() - 1].iter().all(|&s| s == 0));
+    }
+
+    /// Links in no particular order, masses no link touches (among them the last ones), plain
+    /// and general links, a conditional link and a rupture link recorded by force, and a mass
+    /// thrown mid-run: the sweep gives the three passes' bits, in 1D, 2D and 3D.
+    fn sweep_gives_the_passes_bits<V: Vector>() {
+        let build = || {
+            let mut m = Model::<V>::new();
+            let mut seed = 11_u32;
+            let mut r = || {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (seed >> 8) as f32 / (1 << 24) as f32
+            };
+            let n = 3_000;
+            for i in 0..n {
+                let x = V::from_vec3(Vec3::new(r(), r(), r()) * 10.0);
+                if i % 97 == 0 {
+                    m.add_fixed(x).unwrap();
+                } else {
+                    m.add_particle(0.5 + r(), x, V::ZERO).unwrap();
+                }
+            }
+            // A chain in order, then links at random among the first 2,900 masses.
+            for i in 0..2_000 {
+                m.add_link(i, i + 1, LinkLaw::spring_damper(80.0, 0.05, 0.5))
+                    .unwrap();
+            }
+            for l in 0..1_500 {
+                let (a, b) = ((r() * 2_900.0) as u32, (r() * 2_900.0) as u32);
+                let law = if l % 3 == 0 {
+                    LinkLaw::spring(40.0, 1.0)
+                } else {
+                    LinkLaw::spring_damper(60.0, 0.1, 2.0)
+                };
+                match l {
+                    700 => m
+                        .add_conditional_link(a, b, law, Activity::Below(3.0), None)
+                        .unwrap(),
+                    900 => {
+                        let limits = BreakThresholds {
+                            break_distance: 1e6,
+                            break_force: 1e9,
+                        };
+                        m.add_conditional_link(a, b, law, Activity::Always, Some(limits))
+                            .unwrap()
+                    }
+                    _ => m.add_link(a, b, law).unwrap(),
+                };
+            }
+            m
+        };
+        let bits = |v: V| v.to_vec3().to_array().map(f32::to_bits);
+        let run = |three_passes: bool, integrator: Integrator| {
+            let mut m = build();
+            if three_passes {
+                m.keep_to_three_passes();
+            }
+            let g = Some(V::from_vec3(Vec3::NEG_Y * 9.81));
+            for step in 0..60 {
+                if step == 30 {
+                    m.masses.state[1_234].velocity = V::from_vec3(Vec3::X);
+                    m.masses.fresh[1_234] = true;
+                }
+                assert!(m.step(1e-3, integrator, &Parallelism::Sequential, g));
+            }
+            let states: Vec<_> = m
+                .masses
+                .state
+                .iter()
+                .map(|s| (bits(s.position), bits(s.velocity)))
+                .collect();
+            let forces: Vec<_> = m.masses.force.iter().map(|&f| bits(f)).collect();
+            let active = m.links.active.clone();
+            (
+                states,
+                forces,
+                active,
+                m.links.force.iter().map(|&f| bits(f)).collect::<Vec<_>>(),
+            )
+        };
+        for integrator in [Integrator::LeapFrog, Integrator::SymplecticEuler] {
+            let swept = run(false, integrator);
+            assert!(
+                swept == run(true, integrator),
+                "{integrator:?}: the sweep changed the bits"
+            );
+            // The masses moved: the comparison is not of a model at rest.
+            assert!(
+                swept
+                    .0
+                    .iter()
+                    .zip(&build().masses.state)
+                    .any(|(s, s0)| s.0 != bits(s0.position))
+            );
+        }
+    }
+
+    #[test]
+    fn sweep_gives_the_passes_bits_in_every_dimension() {
+        sweep_gives_the_passes_bits::<f32>();
+        sweep_gives_the_passes_bits::<Vec2>();
+        sweep_gives_the_passes_bits::<Vec3>();
+        sweep_gives_the_passes_bits::<Vec3A>();
+    }
+}
