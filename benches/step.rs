@@ -408,10 +408,35 @@ fn watch_passes(c: &Net, steps: u32) -> Vec<(f64, f64)> {
     let mut steppers = vec![
         naive(c),
         pass(|m, g| m.masses.motion_energy(g).kinetic),
+        pass(|m, g| motion_energy_one_chain(m, g)),
         pass(|m, g| m.masses.external_work(H, g)),
         pass(|m, _| f64::from(m.kinetic_energy())),
     ];
     interleaved(&mut steppers, steps, 9)
+}
+
+/// The watch's energy of motion as it was summed before the coordinate-wise sums: one chain
+/// of f32 additions a block of 256 masses, two dot products a mass (the baseline of its row).
+fn motion_energy_one_chain(m: &Model<Vec3A>, gravity: Option<GravityField<Vec3A>>) -> f64 {
+    let (g, mask) = gravity.map_or((Vec3A::ZERO, 0), |g| (g.acceleration, g.groups));
+    let masses = &m.masses;
+    let (mut kinetic, mut potential) = (0.0_f64, 0.0_f64);
+    for start in (0..masses.len()).step_by(256) {
+        let end = (start + 256).min(masses.len());
+        let (mut t, mut u) = (0.0_f32, 0.0_f32);
+        for i in start..end {
+            if masses.inv_mass[i] > 0.0 {
+                let s = masses.state[i];
+                t += 0.5 * masses.mass[i] * s.velocity.length_squared();
+                if masses.groups[i] & mask != 0 {
+                    u -= masses.mass[i] * g.dot(s.position);
+                }
+            }
+        }
+        kinetic += f64::from(t);
+        potential += f64::from(u);
+    }
+    kinetic + potential
 }
 
 /// Steps per frame in the plugin rows: 1 kHz physics in a 64 Hz game.
@@ -603,6 +628,18 @@ fn main() {
             mass_bytes as f64 / c.positions.len() as f64,
             link_bytes as f64 / links,
         );
+        let watch = watch_passes(c, steps);
+        for (name, &(t, ratio)) in [
+            "divergence watch: energy of motion, a step",
+            "divergence watch: energy of motion, one chain of dot products (before the coordinate-wise sums), a step",
+            "divergence watch: active macro-links' work, a step",
+            "divergence watch before the budget: kinetic energy alone, a step",
+        ]
+        .iter()
+        .zip(&watch[1..])
+        {
+            row(name, t, ratio);
+        }
         if scene != "cloth" {
             continue;
         }
@@ -613,17 +650,6 @@ fn main() {
             ("stability predictor, Lanczos (80 iterations)", lanczos),
         ] {
             row(name, t, t / base);
-        }
-        let watch = watch_passes(c, steps);
-        for (name, &(t, ratio)) in [
-            "divergence watch: energy of motion, a step",
-            "divergence watch: active macro-links' work, a step",
-            "divergence watch before the budget: kinetic energy alone, a step",
-        ]
-        .iter()
-        .zip(&watch[1..])
-        {
-            row(name, t, ratio);
         }
     }
     if let Some(path) = csv_path {

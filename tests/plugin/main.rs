@@ -11,6 +11,7 @@ mod conditional;
 mod determinism;
 mod divergence;
 mod empty_and_free;
+mod fusion;
 mod gravity;
 mod integrators;
 mod long_run;

@@ -30,6 +30,7 @@ mod compile;
 pub mod dimension;
 pub mod divergence;
 pub mod errors;
+mod fusion;
 pub mod gravity;
 pub mod link;
 pub mod macro_links;

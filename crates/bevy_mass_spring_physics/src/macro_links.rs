@@ -219,6 +219,7 @@ pub(crate) fn apply_drag_system<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
 ) {
     let solver = &mut *solver;
+    solver.forces_ready();
     apply_drag(
         &mut solver.model.masses,
         drag.coefficient,
@@ -233,6 +234,7 @@ pub(crate) fn apply_wind_system<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
 ) {
     let solver = &mut *solver;
+    solver.forces_ready();
     solver.driven = true;
     let t = clock.simulated_seconds() as f32;
     let w = |x: V::Dense| wind.at(V::from_dense(x), t).to_dense();
@@ -278,6 +280,7 @@ pub(crate) fn apply_ground_system<V: PhysicsVector>(
         friction: ground.friction,
     };
     let solver = &mut *solver;
+    solver.forces_ready();
     apply_plane_contacts(
         &mut solver.model.masses,
         &planes,
@@ -308,6 +311,7 @@ pub(crate) fn apply_contacts_system<V: PhysicsVector>(
         damping: contacts.damping,
     };
     let solver = &mut *solver;
+    solver.forces_ready();
     let hops = contacts.exclude_within_links;
     let key = (solver.rebuilds, hops);
     if hops > 0 && exclusion.as_ref().is_none_or(|(_, r, k)| (*r, *k) != key) {
@@ -345,6 +349,7 @@ pub(crate) fn apply_external_forces<V: PhysicsVector>(
     if constant.is_empty() && functions.is_empty() {
         return;
     }
+    solver.forces_ready();
     solver.driven = true;
     let masses = &mut solver.model.masses;
     for (index, force) in &constant {

@@ -462,6 +462,7 @@ pub(crate) fn apply_obstacles_system<V: PhysicsVector>(
     }
     let wants = track.swept.iter().any(|s| s.wants_reaction);
     let solver = &mut *solver;
+    solver.forces_ready();
     // A moving obstacle does work on what it pushes: the watch counts it.
     solver.driven = true;
     track

@@ -185,8 +185,10 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             )
                 .chain(),
         );
-        crate::stage_times::add_laps(&mut step, &mut pass);
+        let mut own = crate::fusion::PassSystems::default();
+        crate::stage_times::add_laps(&mut step, &mut pass, &mut own);
         app.insert_resource(clock)
+            .insert_resource(own)
             .add_schedule(step)
             .add_schedule(pass)
             .add_message::<ModelError>()
@@ -215,6 +217,23 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
 
     /// This dimension's solver and its stage systems.
     fn add_world(&self, app: &mut App) {
+        // This world's systems of the pass schedule, by type: while they are alone there, its
+        // passes may run fused (`crate::fusion`).
+        {
+            let mut own = app
+                .world_mut()
+                .get_resource_or_init::<crate::fusion::PassSystems>();
+            own.own(clear_forces::<V>);
+            own.own(apply_drag_system::<V>);
+            own.own(apply_wind_system::<V>);
+            own.own(apply_ground_system::<V>);
+            own.own(apply_contacts_system::<V>);
+            own.own(apply_obstacles_system::<V>);
+            own.own(apply_external_forces::<V>);
+            own.own(distribute_link_forces::<V>);
+            own.own(integrate::<V>);
+            own.own(break_links::<V>);
+        }
         let mut solver = MassSpringSolver::<V>::new(self.threads);
         solver.set_integrator(self.integrator);
         solver.set_substeps(self.substeps);

@@ -145,6 +145,7 @@ pub fn compile<V: PhysicsVector>(world: &mut World) {
 /// `Substeps`: runs [`MassSpringSubstepSchedule`] once per pass the worlds asked for at
 /// `SyncIn` (the largest number of passes any world needs this step).
 pub(crate) fn run_substeps(world: &mut World) {
+    crate::fusion::check_alone(world);
     let passes = world.resource::<MassSpringClock>().passes();
     for pass in 0..passes {
         world.resource_mut::<MassSpringClock>().set_pass(pass);

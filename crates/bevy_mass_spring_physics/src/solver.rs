@@ -75,6 +75,13 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     /// True when an active macro-link (wind, obstacles, external forces) acted in this pass:
     /// its power then goes into the watch's budget.
     pub(crate) driven: bool,
+    /// The pass's clear, left pending by `ClearForces` for a fused pass (the gravity it sets,
+    /// if any): see [`crate::fusion`].
+    pub(crate) pending_clear: Option<Option<(V::Dense, u32)>>,
+    /// Whether the state stayed finite, when `Links` ran the whole pass fused.
+    pub(crate) fused_finite: Option<bool>,
+    /// Passes run fused so far.
+    pub(crate) fused_passes: u64,
     pub(crate) stability: Option<StabilityReport>,
     pub(crate) recheck: bool,
     pub(crate) rebuilds: u64,
@@ -112,6 +119,9 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             gravity_kick: 0.0,
             gravity: None,
             driven: false,
+            pending_clear: None,
+            fused_finite: None,
+            fused_passes: 0,
             stability: None,
             recheck: true,
             rebuilds: 0,
@@ -342,6 +352,15 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// True while this world is stopped by [`DivergencePolicy::Freeze`].
     pub fn is_frozen(&self) -> bool {
         self.frozen
+    }
+
+    /// How many force passes ran fused so far — weights, links and integration in one call
+    /// (one parallel region, or one sweep on one thread) instead of one system a stage: every
+    /// pass of a one-pass integrator while no system but the plugin's runs in
+    /// [`MassSpringSubstepSchedule`](crate::MassSpringSubstepSchedule) and gravity is the only
+    /// macro-link that acts (the bits are the same either way).
+    pub fn fused_passes(&self) -> u64 {
+        self.fused_passes
     }
 
     /// How many times the dense tables were rebuilt from the components. Dense indices (and

@@ -104,9 +104,15 @@ fn end_step(mut times: ResMut<StageTimes>) {
 }
 
 /// The lap systems, in the step schedule and the pass schedule.
-pub(crate) fn add_laps(step: &mut Schedule, pass: &mut Schedule) {
+pub(crate) fn add_laps(
+    step: &mut Schedule,
+    pass: &mut Schedule,
+    own: &mut crate::fusion::PassSystems,
+) {
     let timed = resource_exists::<StageTimes>;
     let lap = |stage: Stage| move |mut t: ResMut<StageTimes>| t.lap(stage);
+    // Every lap is one closure type: the pass schedule's laps are the plugin's own.
+    own.own(lap(Stage::Links));
     step.add_systems((
         start_step.before(MassSpringSystems::SyncIn).run_if(timed),
         lap(Stage::SyncIn)

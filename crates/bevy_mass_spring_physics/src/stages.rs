@@ -3,31 +3,38 @@
 //! need (`theory.md` §2). The macro-links' systems are in [`macro_links`](crate::macro_links).
 
 use bevy::prelude::*;
-use mass_spring_core::macro_links::clear_forces_to_gravity;
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
 use crate::divergence::{DivergencePolicy, SimulationDiverged};
+use crate::fusion::PassSystems;
 use crate::gravity::Gravity;
 use crate::solver::MassSpringSolver;
+use crate::stage_times::StageTimes;
 use crate::watch::watch_divergence;
 
 /// `ClearForces`: every mass's force accumulator starts the pass at zero — or, where
 /// [`Gravity`] is present, at its weight: gravity, the first of the macro-links, is added in the
-/// same pass over the forces (`0 + m g`, the bits of a clear and then gravity's pass).
+/// same pass over the forces (`0 + m g`, the bits of a clear and then gravity's pass). When the
+/// pass may run fused ([`crate::fusion`]), the clear is left pending for `Links`.
 pub(crate) fn clear_forces<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
     gravity: Option<Res<Gravity<V>>>,
+    passes: Option<Res<PassSystems>>,
+    times: Option<Res<StageTimes>>,
 ) {
     let solver = &mut *solver;
-    match gravity {
-        Some(gravity) => {
-            let g = gravity.acceleration.to_dense();
-            clear_forces_to_gravity(&mut solver.model.masses, g, gravity.groups, &solver.par);
-        }
-        None => solver.model.clear_forces(&solver.par),
+    let gravity = gravity.map(|g| (g.acceleration.to_dense(), g.groups));
+    let fusable =
+        passes.is_some_and(|p| p.alone) && times.is_none() && solver.integrator.passes() == 1;
+    solver.pending_clear = None;
+    if fusable {
+        solver.pending_clear = Some(gravity);
+    } else {
+        solver.clear_forces_now(gravity);
     }
     solver.driven = false;
+    solver.fused_finite = None;
 }
 
 /// True when this world takes part in the current pass (its integrator and substeps need it,
@@ -66,6 +73,18 @@ pub(crate) fn distribute_link_forces<V: PhysicsVector>(
         let work = solver.model.masses.external_work(solver.h, solver.gravity);
         solver.watch.supply(work);
     }
+    if let Some(gravity) = solver.pending_clear.take() {
+        // Nothing but gravity acted: the whole pass in one call, or the clear now.
+        let (h, integrator) = (solver.h, solver.integrator);
+        match solver.model.step_fused(h, integrator, &solver.par, gravity) {
+            Some(finite) => {
+                solver.fused_finite = Some(finite);
+                solver.fused_passes += 1;
+                return;
+            }
+            None => solver.clear_forces_now(gravity),
+        }
+    }
     solver.model.distribute_link_forces(&solver.par);
 }
 
@@ -80,9 +99,13 @@ pub(crate) fn integrate<V: PhysicsVector>(
     let solver = &mut *solver;
     // The pass within this world's current (sub)step.
     let pass = clock.pass() % solver.integrator.passes();
-    let finite = solver
-        .integrator
-        .integrate_pass(&mut solver.model, pass, solver.h, &solver.par);
+    let finite = match solver.fused_finite.take() {
+        // `Links` ran the pass fused: the masses are integrated.
+        Some(finite) => finite,
+        None => solver
+            .integrator
+            .integrate_pass(&mut solver.model, pass, solver.h, &solver.par),
+    };
     // The watch looks at the end of each of this world's (sub)steps, whatever other worlds do.
     if pass + 1 == solver.integrator.passes() {
         let policy = policy.map(|p| *p).unwrap_or_default();

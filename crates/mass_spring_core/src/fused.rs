@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::integrator::{Integrator, kick_drift};
 use crate::macro_links::weight;
-use crate::model::{ALL_GROUPS, Model};
+use crate::model::Model;
 use crate::parallel::{Parallelism, Shared};
 use crate::stages::OwnedLinks;
 use crate::team::share;
@@ -37,7 +37,7 @@ impl<V: Vector> Model<V> {
         h: f32,
         integrator: Integrator,
         par: &Parallelism,
-        gravity: Option<V>,
+        gravity: Option<(V, u32)>,
     ) -> Option<bool> {
         let half_start = match integrator {
             Integrator::LeapFrog => true,
@@ -73,7 +73,7 @@ impl<V: Vector> Model<V> {
         let forces = |t: usize, threads: usize| {
             for i in share(n, threads, t, 1) {
                 let f = match gravity {
-                    Some(g) => weight(g, mass[i], inv_mass[i], groups[i], ALL_GROUPS),
+                    Some((g, mask)) => weight(g, mass[i], inv_mass[i], groups[i], mask),
                     None => V::ZERO,
                 };
                 // SAFETY: the masses of this member's share are its own.

@@ -130,10 +130,8 @@ impl<V: Vector> Model<V> {
         par: &Parallelism,
         gravity: Option<V>,
     ) -> bool {
-        if let Some(finite) = self.step_in_one_region(h, integrator, par, gravity) {
-            return finite;
-        }
-        if let Some(finite) = self.step_in_one_sweep(h, integrator, par, gravity) {
+        if let Some(finite) = self.step_fused(h, integrator, par, gravity.map(|g| (g, ALL_GROUPS)))
+        {
             return finite;
         }
         let mut finite = true;
@@ -213,6 +211,25 @@ pub(crate) unsafe fn scatter_links<V: Vector>(
     }
     for l in (groups * LANES).max(links.start)..links.end {
         scatter(force, ends[l], link_force(l, &mut active[l]));
+    }
+}
+
+impl<V: Vector> Model<V> {
+    /// One step of a one-pass scheme (LeapFrog, symplectic Euler) with uniform gravity `g` on
+    /// the groups of `mask` as its only macro-link, its stages fused: on several threads one
+    /// parallel region, on one a single sweep. Returns whether the state stayed finite, or
+    /// `None` — nothing done — when the stages must run apart (another scheme, a table in no
+    /// particular order on several threads, [`Model::keep_stages_apart`]). The bits are the
+    /// stages' either way.
+    pub fn step_fused(
+        &mut self,
+        h: f32,
+        integrator: Integrator,
+        par: &Parallelism,
+        gravity: Option<(V, u32)>,
+    ) -> Option<bool> {
+        self.step_in_one_region(h, integrator, par, gravity)
+            .or_else(|| self.step_in_one_sweep(h, integrator, par, gravity))
     }
 }
 

@@ -21,7 +21,7 @@ use crate::integrator::{Integrator, kick_drift};
 use crate::kernel::LinkPlan;
 use crate::lanes::LANES;
 use crate::macro_links::weight;
-use crate::model::{ALL_GROUPS, Model, State};
+use crate::model::{Model, State};
 use crate::parallel::Parallelism;
 use crate::stages::scatter_links;
 use crate::vector::Vector;
@@ -92,7 +92,7 @@ impl<V: Vector> Model<V> {
         h: f32,
         integrator: Integrator,
         par: &Parallelism,
-        gravity: Option<V>,
+        gravity: Option<(V, u32)>,
     ) -> Option<bool> {
         let half_start = match integrator {
             Integrator::LeapFrog => true,
@@ -134,7 +134,7 @@ impl<V: Vector> Model<V> {
                 .zip(tables.zip(&groups[range]))
             {
                 *f = match gravity {
-                    Some(g) => weight(g, m, w, groups, ALL_GROUPS),
+                    Some((g, mask)) => weight(g, m, w, groups, mask),
                     None => V::ZERO,
                 };
             }

@@ -31,6 +31,15 @@ pub trait Vector:
     /// Scalar product.
     fn dot(self, other: Self) -> f32;
 
+    /// The product coordinate by coordinate.
+    fn mul_each(self, other: Self) -> Self;
+
+    /// The sum of the coordinates, `(x + y) + z`.
+    #[inline]
+    fn sum_coords(self) -> f32 {
+        (1..Self::DIM).fold(self.coord(0), |s, i| s + self.coord(i))
+    }
+
     /// Euclidean norm (in 1D, the absolute value).
     #[inline]
     fn length(self) -> f32 {
@@ -72,6 +81,11 @@ pub const TINY: f32 = 1e-30;
 
 impl Vector for f32 {
     #[inline]
+    fn mul_each(self, other: Self) -> Self {
+        self * other
+    }
+
+    #[inline]
     fn flush_tiny(self) -> Self {
         if self.abs() < TINY { 0.0 } else { self }
     }
@@ -109,6 +123,11 @@ impl Vector for f32 {
 
 impl Vector for Vec2 {
     #[inline]
+    fn mul_each(self, other: Self) -> Self {
+        self * other
+    }
+
+    #[inline]
     fn flush_tiny(self) -> Self {
         Vec2::select(self.abs().cmplt(Vec2::splat(TINY)), Vec2::ZERO, self)
     }
@@ -143,6 +162,11 @@ impl Vector for Vec2 {
 
 impl Vector for Vec3 {
     #[inline]
+    fn mul_each(self, other: Self) -> Self {
+        self * other
+    }
+
+    #[inline]
     fn flush_tiny(self) -> Self {
         Vec3::select(self.abs().cmplt(Vec3::splat(TINY)), Vec3::ZERO, self)
     }
@@ -175,6 +199,11 @@ impl Vector for Vec3 {
 }
 
 impl Vector for Vec3A {
+    #[inline]
+    fn mul_each(self, other: Self) -> Self {
+        self * other
+    }
+
     #[inline]
     fn flush_tiny(self) -> Self {
         Vec3A::select(self.abs().cmplt(Vec3A::splat(TINY)), Vec3A::ZERO, self)

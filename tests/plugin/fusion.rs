@@ -1,0 +1,126 @@
+//! A force pass runs fused — weights, links and integration in one call — only while nothing
+//! can tell: no system but the plugin's in the pass schedule, gravity the only macro-link, a
+//! one-pass integrator, no stage timing. Fused or not, the states have the same bits.
+
+use crate::common::*;
+use bevy::prelude::*;
+use bevy_mass_spring::prelude::*;
+
+/// How the app differs from the bare one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Extra {
+    Nothing,
+    /// A system of the game's between `Links` and `Integrate` (it reads the forces).
+    Probe,
+    /// A drag macro-link.
+    Drag,
+    /// The stage timer.
+    StageTimes,
+}
+
+/// Forces seen by the probe, summed over the run.
+#[derive(Resource, Default)]
+struct Seen(f32);
+
+fn probe(solver: Res<MassSpringSolver<Vec3>>, mut seen: ResMut<Seen>) {
+    seen.0 += solver
+        .model()
+        .masses
+        .force
+        .iter()
+        .map(|f| f.length())
+        .sum::<f32>();
+}
+
+/// A hanging net of 12 × 12 masses (structural and shear spring-dampers, the top row fixed)
+/// after `steps` steps on `threads` threads: the bits of every state and the fused passes.
+fn run(extra: Extra, threads: usize, steps: u64) -> (Vec<[u32; 6]>, u64, f32) {
+    let mut app = headless_app::<Vec3>(1000.0, threads);
+    app.insert_resource(Gravity::new(Vec3::new(0.0, -9.81, 0.0)))
+        .init_resource::<Seen>();
+    match extra {
+        Extra::Nothing => {}
+        Extra::Probe => {
+            use MassSpringSubstepSystems::*;
+            app.add_systems(
+                MassSpringSubstepSchedule,
+                probe.after(Links).before(Integrate),
+            );
+        }
+        Extra::Drag => {
+            app.insert_resource(Drag::new(0.5));
+        }
+        Extra::StageTimes => {
+            app.init_resource::<StageTimes>();
+        }
+    }
+    let side = 12;
+    let ids: Vec<Entity> = (0..side * side)
+        .map(|k| {
+            let (i, j) = (k % side, k / side);
+            let x = Vec3::new(i as f32 * 0.1, -(j as f32) * 0.1, 0.02 * (i % 3) as f32);
+            let pmat = if j == 0 {
+                PMat::fixed(x)
+            } else {
+                PMat::particle(0.01, x)
+            };
+            spawn(&mut app, pmat)
+        })
+        .collect();
+    let link = |a: usize, b: usize| {
+        Link::spring_damper(ids[a], ids[b])
+            .stiffness(40.0)
+            .damping(0.01)
+    };
+    for j in 0..side {
+        for i in 0..side {
+            let k = j * side + i;
+            if i + 1 < side {
+                spawn(&mut app, link(k, k + 1));
+            }
+            if j + 1 < side {
+                spawn(&mut app, link(k, k + side));
+                if i + 1 < side {
+                    spawn(&mut app, link(k, k + side + 1));
+                    spawn(&mut app, link(k + 1, k + side));
+                }
+            }
+        }
+    }
+    run_until(&mut app, steps);
+    let world = app.world();
+    let solver = world.resource::<MassSpringSolver<Vec3>>();
+    let bits = ids
+        .iter()
+        .map(|&e| {
+            let s = solver.state(e).unwrap();
+            let (x, v) = (s.position.to_array(), s.velocity.to_array());
+            [x[0], x[1], x[2], v[0], v[1], v[2]].map(f32::to_bits)
+        })
+        .collect();
+    (bits, solver.fused_passes(), world.resource::<Seen>().0)
+}
+
+#[test]
+fn a_pass_runs_fused_only_while_nothing_can_tell_with_the_same_bits() {
+    let steps = 125; // 8 frames of 15.625 steps
+    for threads in [1, 2] {
+        let (fused, passes, _) = run(Extra::Nothing, threads, steps);
+        // The first step initialises the pass schedule: from the second, every pass is fused.
+        assert_eq!(
+            passes,
+            steps - 1,
+            "{threads} threads: the bare app's passes"
+        );
+        let (probed, passes, seen) = run(Extra::Probe, threads, steps);
+        assert_eq!(passes, 0, "a system of the game's in the pass schedule");
+        // The probe saw forces (it ran between the stages), and the bits did not move.
+        assert!(seen > 0.0, "the probe saw the forces of every pass");
+        assert!(probed == fused, "{threads} threads: fused and apart differ");
+        let (_, passes, _) = run(Extra::StageTimes, threads, steps);
+        assert_eq!(passes, 0, "the stage timer times each stage");
+        let (dragged, passes, _) = run(Extra::Drag, threads, steps);
+        assert_eq!(passes, 0, "drag acts between the clear and the links");
+        assert!(dragged != fused, "drag changed the motion");
+    }
+}
