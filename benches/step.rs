@@ -408,7 +408,7 @@ fn watch_passes(c: &Net, steps: u32) -> Vec<(f64, f64)> {
     let mut steppers = vec![
         naive(c),
         pass(|m, g| m.masses.motion_energy(g).kinetic),
-        pass(|m, g| motion_energy_one_chain(m, g)),
+        pass(motion_energy_one_chain),
         pass(|m, g| m.masses.external_work(H, g)),
         pass(|m, _| f64::from(m.kinetic_energy())),
     ];
