@@ -7,15 +7,17 @@ use bevy::prelude::*;
 use bevy_mass_spring::prelude::*;
 
 /// How the app differs from the bare one.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Extra {
-    Nothing,
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Extra {
     /// A system of the game's between `Links` and `Integrate` (it reads the forces).
-    Probe,
-    /// A drag macro-link.
-    Drag,
+    probe: bool,
+    /// Drag and a floor just under the net's lowest row: they start the forces with gravity,
+    /// in the fused pass too.
+    drag_and_floor: bool,
+    /// Wind, a macro-link system of its own between the start of the forces and the links.
+    wind: bool,
     /// The stage timer.
-    StageTimes,
+    stage_times: bool,
 }
 
 /// Forces seen by the probe, summed over the run.
@@ -38,21 +40,22 @@ fn run(extra: Extra, threads: usize, steps: u64) -> (Vec<[u32; 6]>, u64, f32) {
     let mut app = headless_app::<Vec3>(1000.0, threads);
     app.insert_resource(Gravity::new(Vec3::new(0.0, -9.81, 0.0)))
         .init_resource::<Seen>();
-    match extra {
-        Extra::Nothing => {}
-        Extra::Probe => {
-            use MassSpringSubstepSystems::*;
-            app.add_systems(
-                MassSpringSubstepSchedule,
-                probe.after(Links).before(Integrate),
-            );
-        }
-        Extra::Drag => {
-            app.insert_resource(Drag::new(0.5));
-        }
-        Extra::StageTimes => {
-            app.init_resource::<StageTimes>();
-        }
+    if extra.probe {
+        use MassSpringSubstepSystems::*;
+        app.add_systems(
+            MassSpringSubstepSchedule,
+            probe.after(Links).before(Integrate),
+        );
+    }
+    if extra.drag_and_floor {
+        app.insert_resource(Drag::new(0.02))
+            .insert_resource(Ground::<Vec3>::floor(-1.15, 50.0, 0.1).with_friction(0.3));
+    }
+    if extra.wind {
+        app.insert_resource(Wind::constant(Vec3::new(0.0, 0.0, 2.0), 0.001));
+    }
+    if extra.stage_times {
+        app.init_resource::<StageTimes>();
     }
     let side = 12;
     let ids: Vec<Entity> = (0..side * side)
@@ -104,23 +107,63 @@ fn run(extra: Extra, threads: usize, steps: u64) -> (Vec<[u32; 6]>, u64, f32) {
 #[test]
 fn a_pass_runs_fused_only_while_nothing_can_tell_with_the_same_bits() {
     let steps = 125; // 8 frames of 15.625 steps
+    let none = Extra::default();
+    let probed = Extra {
+        probe: true,
+        ..none
+    };
+    let dragged = Extra {
+        drag_and_floor: true,
+        ..none
+    };
     for threads in [1, 2] {
-        let (fused, passes, _) = run(Extra::Nothing, threads, steps);
+        let (fused, passes, _) = run(none, threads, steps);
         // The first step initialises the pass schedule: from the second, every pass is fused.
         assert_eq!(
             passes,
             steps - 1,
             "{threads} threads: the bare app's passes"
         );
-        let (probed, passes, seen) = run(Extra::Probe, threads, steps);
+        let (apart, passes, seen) = run(probed, threads, steps);
         assert_eq!(passes, 0, "a system of the game's in the pass schedule");
         // The probe saw forces (it ran between the stages), and the bits did not move.
         assert!(seen > 0.0, "the probe saw the forces of every pass");
-        assert!(probed == fused, "{threads} threads: fused and apart differ");
-        let (_, passes, _) = run(Extra::StageTimes, threads, steps);
+        assert!(apart == fused, "{threads} threads: fused and apart differ");
+        let (_, passes, _) = run(
+            Extra {
+                stage_times: true,
+                ..none
+            },
+            threads,
+            steps,
+        );
         assert_eq!(passes, 0, "the stage timer times each stage");
-        let (dragged, passes, _) = run(Extra::Drag, threads, steps);
-        assert_eq!(passes, 0, "drag acts between the clear and the links");
-        assert!(dragged != fused, "drag changed the motion");
+        // Drag and a floor start the forces with gravity: still fused, the same bits as apart.
+        let (fused_drag, passes, _) = run(dragged, threads, steps);
+        assert_eq!(passes, steps - 1, "drag and a floor run fused");
+        let (apart_drag, passes, _) = run(
+            Extra {
+                probe: true,
+                ..dragged
+            },
+            threads,
+            steps,
+        );
+        assert_eq!(passes, 0);
+        assert!(
+            apart_drag == fused_drag,
+            "{threads} threads: drag fused and apart differ"
+        );
+        assert!(fused_drag != fused, "drag and the floor changed the motion");
+        // Wind acts between the start of the forces and the links: the stages run apart.
+        let (_, passes, _) = run(
+            Extra {
+                wind: true,
+                ..dragged
+            },
+            threads,
+            steps,
+        );
+        assert_eq!(passes, 0, "wind keeps the stages apart");
     }
 }

@@ -2,12 +2,15 @@
 //! threads, one sweep on one) through the plugin's stage systems.
 //!
 //! The pass's stages are systems — `ClearForces`, `MacroLinks`, `Links`, `Integrate` — so that
-//! a game can put its own between them and see or add to the forces. When it has not, and the
-//! pass has nothing but gravity to add, the stages are fused: `ClearForces` leaves the clear
-//! pending, a macro-link system that acts settles it first ([`MassSpringSolver::forces_ready`]),
-//! and `Links`, finding it still pending, runs the whole pass — weights, links, integration —
-//! in one call of [`Model::step_fused`](mass_spring_core::Model::step_fused); `Integrate` then
-//! only hands its result to the divergence watch. The bits are the stages' either way (the core
+//! a game can put its own between them and see or add to the forces. `ClearForces` starts the
+//! forces at what the macro-links of each mass's own state put there — gravity, drag, the
+//! ground — in one pass ([`StartingForces`]). When no system of the game's sits in the pass and
+//! nothing else acts, the stages are fused: `ClearForces` leaves that start pending, a
+//! macro-link system that acts (wind, contacts, obstacles, external forces) settles it first
+//! ([`MassSpringSolver::forces_ready`]), and `Links`, finding it still pending, runs the whole
+//! pass — starting forces, links, integration — in one call of
+//! [`Model::step_fused`](mass_spring_core::Model::step_fused); `Integrate` then only hands its
+//! result to the divergence watch. The bits are the stages' either way (the core
 //! tests it; `tests/plugin` compares the plugin with the core step by step).
 //!
 //! The pass is fused only while every system of [`MassSpringSubstepSchedule`] is one of the
@@ -21,6 +24,7 @@ use bevy::ecs::schedule::ApplyDeferred;
 use bevy::ecs::system::IntoSystem;
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
+use mass_spring_core::macro_links::{HalfSpace, MassField, PlaneContact, set_forces_to_field};
 
 use crate::dimension::PhysicsVector;
 use crate::schedule::MassSpringSubstepSchedule;
@@ -88,25 +92,45 @@ pub(crate) fn check_alone(world: &mut World) {
     }
 }
 
+/// The macro-links a mass feels from its own state — [`Gravity`](crate::Gravity),
+/// [`Drag`](crate::Drag), [`Ground`](crate::Ground) — as `ClearForces` found them this pass:
+/// they start each pass's forces in one pass over the masses
+/// ([`MassField`](mass_spring_core::macro_links::MassField)).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct StartingForces<D> {
+    pub(crate) gravity: Option<(D, u32)>,
+    pub(crate) drag: Option<(f32, u32)>,
+    /// The ground's planes (unit normals; planes whose normal is zero or not finite left out),
+    /// its law and groups, when there is a ground.
+    pub(crate) planes: Vec<HalfSpace<D>>,
+    pub(crate) ground: Option<(PlaneContact, u32)>,
+}
+
+impl<D: mass_spring_core::Vector> StartingForces<D> {
+    /// As the core's field.
+    pub(crate) fn field(&self) -> MassField<'_, D> {
+        MassField {
+            gravity: self.gravity,
+            drag: self.drag,
+            planes: self
+                .ground
+                .map(|(law, groups)| (self.planes.as_slice(), law, groups)),
+        }
+    }
+}
+
 impl<V: PhysicsVector> MassSpringSolver<V> {
-    /// Settles a clear the fused pass left pending (every force to its weight, or to zero):
+    /// Settles the start of the pass's forces that `ClearForces` left pending for a fused pass:
     /// what a system must call before it adds to this pass's forces.
     pub(crate) fn forces_ready(&mut self) {
-        if let Some(gravity) = self.pending_clear.take() {
-            self.clear_forces_now(gravity);
+        if std::mem::take(&mut self.pending_clear) {
+            self.start_forces_now();
         }
     }
 
-    /// Every force to its weight under `gravity` (acceleration, groups), or to zero.
-    pub(crate) fn clear_forces_now(&mut self, gravity: Option<(V::Dense, u32)>) {
-        match gravity {
-            Some((g, groups)) => mass_spring_core::macro_links::clear_forces_to_gravity(
-                &mut self.model.masses,
-                g,
-                groups,
-                &self.par,
-            ),
-            None => self.model.clear_forces(&self.par),
-        }
+    /// Every force to what gravity, drag and the ground put there ([`StartingForces`]).
+    pub(crate) fn start_forces_now(&mut self) {
+        let field = self.starting.field();
+        set_forces_to_field(&mut self.model.masses, &field, &self.par);
     }
 }

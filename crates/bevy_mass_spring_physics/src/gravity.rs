@@ -13,7 +13,7 @@ use crate::pmat::MacroLinkGroups;
 /// [`MacroLinkGroups`] meet `groups` (all of them by default). Insert the resource to switch it
 /// on, remove it to switch it off: while absent, an isolated particle feels nothing. Its weight
 /// is put in the force accumulators by the `ClearForces` stage, in the same pass that clears
-/// them.
+/// them (with [`Drag`](crate::Drag) and the [`Ground`](crate::Ground)).
 ///
 /// ```
 /// # use bevy::prelude::*;

@@ -8,12 +8,11 @@
 use std::sync::Arc;
 
 use bevy::prelude::*;
+use mass_spring_core::State;
 use mass_spring_core::macro_links::{
-    ContactGrid, ContactLaw, Exclusion, PlaneContact, apply_drag, apply_plane_contacts,
-    apply_surface_wind, apply_wind,
+    ContactGrid, ContactLaw, Exclusion, apply_surface_wind, apply_wind,
 };
 use mass_spring_core::model::ALL_GROUPS;
-use mass_spring_core::{State, Vector};
 
 use crate::clock::MassSpringClock;
 use crate::dimension::PhysicsVector;
@@ -214,20 +213,6 @@ impl<V: PhysicsVector> ForceFn<V> {
     }
 }
 
-pub(crate) fn apply_drag_system<V: PhysicsVector>(
-    drag: Res<Drag>,
-    mut solver: ResMut<MassSpringSolver<V>>,
-) {
-    let solver = &mut *solver;
-    solver.forces_ready();
-    apply_drag(
-        &mut solver.model.masses,
-        drag.coefficient,
-        drag.groups,
-        &solver.par,
-    );
-}
-
 pub(crate) fn apply_wind_system<V: PhysicsVector>(
     wind: Res<Wind<V>>,
     clock: Res<MassSpringClock>,
@@ -256,38 +241,6 @@ pub(crate) fn apply_wind_system<V: PhysicsVector>(
             &solver.par,
         );
     }
-}
-
-pub(crate) fn apply_ground_system<V: PhysicsVector>(
-    ground: Res<Ground<V>>,
-    mut solver: ResMut<MassSpringSolver<V>>,
-    mut planes: Local<Vec<mass_spring_core::macro_links::HalfSpace<V::Dense>>>,
-) {
-    planes.clear();
-    for p in &ground.planes {
-        let n = p.normal.to_dense();
-        let len = n.length();
-        if len > 0.0 && len.is_finite() {
-            planes.push(mass_spring_core::macro_links::HalfSpace {
-                normal: n * (1.0 / len),
-                offset: p.offset,
-            });
-        }
-    }
-    let law = PlaneContact {
-        stiffness: ground.stiffness,
-        damping: ground.damping,
-        friction: ground.friction,
-    };
-    let solver = &mut *solver;
-    solver.forces_ready();
-    apply_plane_contacts(
-        &mut solver.model.masses,
-        &planes,
-        law,
-        ground.groups,
-        &solver.par,
-    );
 }
 
 impl Contacts {

@@ -15,8 +15,8 @@ use crate::errors::{LinkBroken, ModelError};
 use crate::gravity::Gravity;
 use crate::link::{Condition, Link, LinkIndex, OnBreak, Param, Response, Rupture};
 use crate::macro_links::{
-    Contacts, Drag, ExternalForce, Ground, Wind, apply_contacts_system, apply_drag_system,
-    apply_external_forces, apply_ground_system, apply_wind_system,
+    Contacts, Drag, ExternalForce, Ground, Wind, apply_contacts_system, apply_external_forces,
+    apply_wind_system,
 };
 use crate::obstacles::{ObstacleTrack, apply_obstacles_system, gather_obstacles, write_reactions};
 use crate::pmat::{MacroLinkGroups, MassIndex, PMat};
@@ -224,9 +224,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
                 .world_mut()
                 .get_resource_or_init::<crate::fusion::PassSystems>();
             own.own(clear_forces::<V>);
-            own.own(apply_drag_system::<V>);
             own.own(apply_wind_system::<V>);
-            own.own(apply_ground_system::<V>);
             own.own(apply_contacts_system::<V>);
             own.own(apply_obstacles_system::<V>);
             own.own(apply_external_forces::<V>);
@@ -283,9 +281,8 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
                         .run_if(in_pass::<V>),
                     // Chained: forces add up in the same order every step.
                     (
-                        apply_drag_system::<V>.run_if(resource_exists::<Drag>),
+                        // Gravity, drag and the ground start the forces (`ClearForces`).
                         apply_wind_system::<V>.run_if(resource_exists::<Wind<V>>),
-                        apply_ground_system::<V>.run_if(resource_exists::<Ground<V>>),
                         apply_contacts_system::<V>.run_if(resource_exists::<Contacts>),
                         apply_obstacles_system::<V>,
                         apply_external_forces::<V>,

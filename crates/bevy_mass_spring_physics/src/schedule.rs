@@ -63,20 +63,24 @@ pub enum MassSpringSystems {
 }
 
 /// The stages of one force pass, run in this order inside [`MassSpringSubstepSchedule`]:
-/// 1. `ClearForces` — every mass's force accumulator starts at zero;
-/// 2. `MacroLinks` — gravity and the other macro-links add their forces;
+/// 1. `ClearForces` — every mass's force accumulator starts at what the macro-links of its own
+///    state put there: gravity, drag, the ground (one pass over the masses);
+/// 2. `MacroLinks` — the other macro-links (wind, contacts, obstacles, external forces) add
+///    their forces;
 /// 3. `Links` — every link decides whether it acts (conditional links), computes its force, and
 ///    every mass gathers the forces of its links;
 /// 4. `Integrate` — every PMat updates its state;
 /// 5. `Topology` — at the end of each substep, rupture links past their threshold break.
 ///
 /// Stage 4 waits for all of stage 3: that barrier is the only ordering explicit schemes need
-/// (`docs/theory.md`).
+/// (`docs/theory.md`). While no system but the plugin's is in the schedule and nothing acts in
+/// `MacroLinks`, a pass of LeapFrog or symplectic Euler runs stages 1–4 in one call, with the
+/// same bits ([`MassSpringSolver::fused_passes`](crate::MassSpringSolver::fused_passes)).
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MassSpringSubstepSystems {
-    /// Force accumulators are cleared.
+    /// Force accumulators start at gravity's, drag's and the ground's forces.
     ClearForces,
-    /// Macro-links (resources such as [`Gravity`](crate::Gravity)) add their forces.
+    /// The other macro-links (resources such as [`Wind`](crate::Wind)) add their forces.
     MacroLinks,
     /// Links compute and distribute their forces.
     Links,

@@ -75,9 +75,11 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     /// True when an active macro-link (wind, obstacles, external forces) acted in this pass:
     /// its power then goes into the watch's budget.
     pub(crate) driven: bool,
-    /// The pass's clear, left pending by `ClearForces` for a fused pass (the gravity it sets,
-    /// if any): see [`crate::fusion`].
-    pub(crate) pending_clear: Option<Option<(V::Dense, u32)>>,
+    /// What starts each pass's forces (gravity, drag, ground), as `ClearForces` found it.
+    pub(crate) starting: crate::fusion::StartingForces<V::Dense>,
+    /// True when `ClearForces` left the start of the forces pending for a fused pass: see
+    /// [`crate::fusion`].
+    pub(crate) pending_clear: bool,
     /// Whether the state stayed finite, when `Links` ran the whole pass fused.
     pub(crate) fused_finite: Option<bool>,
     /// Passes run fused so far.
@@ -119,7 +121,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             gravity_kick: 0.0,
             gravity: None,
             driven: false,
-            pending_clear: None,
+            starting: Default::default(),
+            pending_clear: false,
             fused_finite: None,
             fused_passes: 0,
             stability: None,
@@ -349,7 +352,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         }
     }
 
-    /// True while this world is stopped by [`DivergencePolicy::Freeze`].
+    /// True while this world is stopped by [`DivergencePolicy::Freeze`](crate::DivergencePolicy::Freeze).
     pub fn is_frozen(&self) -> bool {
         self.frozen
     }

@@ -9,29 +9,53 @@ use crate::dimension::PhysicsVector;
 use crate::divergence::{DivergencePolicy, SimulationDiverged};
 use crate::fusion::PassSystems;
 use crate::gravity::Gravity;
+use crate::macro_links::{Drag, Ground};
 use crate::solver::MassSpringSolver;
 use crate::stage_times::StageTimes;
 use crate::watch::watch_divergence;
+use mass_spring_core::Vector;
+use mass_spring_core::macro_links::{HalfSpace, PlaneContact};
 
-/// `ClearForces`: every mass's force accumulator starts the pass at zero — or, where
-/// [`Gravity`] is present, at its weight: gravity, the first of the macro-links, is added in the
-/// same pass over the forces (`0 + m g`, the bits of a clear and then gravity's pass). When the
-/// pass may run fused ([`crate::fusion`]), the clear is left pending for `Links`.
+/// `ClearForces`: every mass's force accumulator starts the pass at what the macro-links of its
+/// own state put there — [`Gravity`]'s weight, [`Drag`], the [`Ground`]'s contacts — in one
+/// pass over the forces, with the bits of a clear and their passes one after the other. When
+/// the pass may run fused ([`crate::fusion`]), that start is left pending for `Links`.
 pub(crate) fn clear_forces<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
     gravity: Option<Res<Gravity<V>>>,
+    drag: Option<Res<Drag>>,
+    ground: Option<Res<Ground<V>>>,
     passes: Option<Res<PassSystems>>,
     times: Option<Res<StageTimes>>,
 ) {
     let solver = &mut *solver;
-    let gravity = gravity.map(|g| (g.acceleration.to_dense(), g.groups));
+    let starting = &mut solver.starting;
+    starting.gravity = gravity.map(|g| (g.acceleration.to_dense(), g.groups));
+    starting.drag = drag.map(|d| (d.coefficient, d.groups));
+    starting.planes.clear();
+    starting.ground = ground.map(|ground| {
+        for p in &ground.planes {
+            let n = p.normal.to_dense();
+            let len = n.length();
+            if len > 0.0 && len.is_finite() {
+                starting.planes.push(HalfSpace {
+                    normal: n * (1.0 / len),
+                    offset: p.offset,
+                });
+            }
+        }
+        let law = PlaneContact {
+            stiffness: ground.stiffness,
+            damping: ground.damping,
+            friction: ground.friction,
+        };
+        (law, ground.groups)
+    });
     let fusable =
         passes.is_some_and(|p| p.alone) && times.is_none() && solver.integrator.passes() == 1;
-    solver.pending_clear = None;
-    if fusable {
-        solver.pending_clear = Some(gravity);
-    } else {
-        solver.clear_forces_now(gravity);
+    solver.pending_clear = fusable;
+    if !fusable {
+        solver.start_forces_now();
     }
     solver.driven = false;
     solver.fused_finite = None;
@@ -73,16 +97,17 @@ pub(crate) fn distribute_link_forces<V: PhysicsVector>(
         let work = solver.model.masses.external_work(solver.h, solver.gravity);
         solver.watch.supply(work);
     }
-    if let Some(gravity) = solver.pending_clear.take() {
-        // Nothing but gravity acted: the whole pass in one call, or the clear now.
+    if std::mem::take(&mut solver.pending_clear) {
+        // Nothing but the starting forces acted: the whole pass in one call, or its start now.
         let (h, integrator) = (solver.h, solver.integrator);
-        match solver.model.step_fused(h, integrator, &solver.par, gravity) {
+        let field = solver.starting.field();
+        match solver.model.step_fused(h, integrator, &solver.par, &field) {
             Some(finite) => {
                 solver.fused_finite = Some(finite);
                 solver.fused_passes += 1;
                 return;
             }
-            None => solver.clear_forces_now(gravity),
+            None => solver.start_forces_now(),
         }
     }
     solver.model.distribute_link_forces(&solver.par);

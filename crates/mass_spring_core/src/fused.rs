@@ -14,7 +14,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::integrator::{Integrator, kick_drift};
-use crate::macro_links::weight;
+use crate::macro_links::MassField;
 use crate::model::Model;
 use crate::parallel::{Parallelism, Shared};
 use crate::stages::OwnedLinks;
@@ -37,7 +37,7 @@ impl<V: Vector> Model<V> {
         h: f32,
         integrator: Integrator,
         par: &Parallelism,
-        gravity: Option<(V, u32)>,
+        field: &MassField<'_, V>,
     ) -> Option<bool> {
         let half_start = match integrator {
             Integrator::LeapFrog => true,
@@ -69,15 +69,15 @@ impl<V: Vector> Model<V> {
         let active = Shared(links.active.as_mut_ptr());
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
         let (mass, inv_mass, groups) = (&masses.mass, &masses.inv_mass, &masses.groups);
-        let fresh = &masses.fresh;
+        let (fresh, radius) = (&masses.fresh, &masses.radius);
         let forces = |t: usize, threads: usize| {
             for i in share(n, threads, t, 1) {
-                let f = match gravity {
-                    Some((g, mask)) => weight(g, mass[i], inv_mass[i], groups[i], mask),
-                    None => V::ZERO,
-                };
-                // SAFETY: the masses of this member's share are its own.
-                unsafe { *force.at(i) = f };
+                // SAFETY: no one writes a state before the barrier; the masses of this
+                // member's share are its own.
+                unsafe {
+                    let s = &*state.at(i);
+                    *force.at(i) = field.force(s, mass[i], inv_mass[i], groups[i], radius[i]);
+                }
             }
             let walk = OwnedLinks {
                 // SAFETY: no one writes a state before the barrier.

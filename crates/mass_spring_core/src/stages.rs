@@ -12,7 +12,7 @@ use crate::integrator::Integrator;
 use crate::kernel::{LinkPlan, plain_group, scatter_octets};
 use crate::lanes::LANES;
 use crate::law::LinkLaw;
-use crate::macro_links::{apply_gravity, clear_forces_to_gravity};
+use crate::macro_links::{MassField, apply_gravity, clear_forces_to_gravity};
 use crate::model::{ALL_GROUPS, Activity, LinkTable, Model, State};
 use crate::parallel::{Parallelism, Shared};
 use crate::team::share;
@@ -130,8 +130,8 @@ impl<V: Vector> Model<V> {
         par: &Parallelism,
         gravity: Option<V>,
     ) -> bool {
-        if let Some(finite) = self.step_fused(h, integrator, par, gravity.map(|g| (g, ALL_GROUPS)))
-        {
+        let field = MassField::gravity(gravity.map(|g| (g, ALL_GROUPS)));
+        if let Some(finite) = self.step_fused(h, integrator, par, &field) {
             return finite;
         }
         let mut finite = true;
@@ -215,21 +215,21 @@ pub(crate) unsafe fn scatter_links<V: Vector>(
 }
 
 impl<V: Vector> Model<V> {
-    /// One step of a one-pass scheme (LeapFrog, symplectic Euler) with uniform gravity `g` on
-    /// the groups of `mask` as its only macro-link, its stages fused: on several threads one
-    /// parallel region, on one a single sweep. Returns whether the state stayed finite, or
-    /// `None` — nothing done — when the stages must run apart (another scheme, a table in no
-    /// particular order on several threads, [`Model::keep_stages_apart`]). The bits are the
-    /// stages' either way.
+    /// One step of a one-pass scheme (LeapFrog, symplectic Euler) with the macro-links of
+    /// `field` (gravity, drag, ground planes) as its only macro-links, its stages fused: on
+    /// several threads one parallel region, on one a single sweep. Returns whether the state
+    /// stayed finite, or `None` — nothing done — when the stages must run apart (another
+    /// scheme, a table in no particular order on several threads, [`Model::keep_stages_apart`]).
+    /// The bits are the stages' either way.
     pub fn step_fused(
         &mut self,
         h: f32,
         integrator: Integrator,
         par: &Parallelism,
-        gravity: Option<(V, u32)>,
+        field: &MassField<'_, V>,
     ) -> Option<bool> {
-        self.step_in_one_region(h, integrator, par, gravity)
-            .or_else(|| self.step_in_one_sweep(h, integrator, par, gravity))
+        self.step_in_one_region(h, integrator, par, field)
+            .or_else(|| self.step_in_one_sweep(h, integrator, par, field))
     }
 }
 

@@ -20,7 +20,7 @@
 use crate::integrator::{Integrator, kick_drift};
 use crate::kernel::LinkPlan;
 use crate::lanes::LANES;
-use crate::macro_links::weight;
+use crate::macro_links::{MassField, weight};
 use crate::model::{Model, State};
 use crate::parallel::Parallelism;
 use crate::stages::scatter_links;
@@ -92,7 +92,7 @@ impl<V: Vector> Model<V> {
         h: f32,
         integrator: Integrator,
         par: &Parallelism,
-        gravity: Option<(V, u32)>,
+        field: &MassField<'_, V>,
     ) -> Option<bool> {
         let half_start = match integrator {
             Integrator::LeapFrog => true,
@@ -125,18 +125,23 @@ impl<V: Vector> Model<V> {
             &masses.groups,
             &masses.fresh,
         );
+        let radius = &masses.radius;
         let (state, force) = (&mut masses.state[..], &mut masses.force[..]);
         // Zipped slices, no index: the loops carry no bounds check.
-        let weigh = |force: &mut [V], range: core::ops::Range<usize>| {
+        let weigh = |state: &[State<V>], force: &mut [V], range: core::ops::Range<usize>| {
             let tables = mass[range.clone()].iter().zip(&inv_mass[range.clone()]);
-            for (f, ((&m, &w), &groups)) in force[range.clone()]
+            let rows = force[range.clone()]
                 .iter_mut()
-                .zip(tables.zip(&groups[range]))
-            {
-                *f = match gravity {
-                    Some((g, mask)) => weight(g, m, w, groups, mask),
-                    None => V::ZERO,
-                };
+                .zip(tables.zip(&groups[range.clone()]));
+            if let (Some((g, mask)), true) = (field.gravity, field.gravity_alone()) {
+                for (f, ((&m, &w), &groups)) in rows {
+                    *f = weight(g, m, w, groups, mask);
+                }
+            } else {
+                let more = state[range.clone()].iter().zip(&radius[range]);
+                for ((f, ((&m, &w), &groups)), (s, &r)) in rows.zip(more) {
+                    *f = field.force(s, m, w, groups, r);
+                }
             }
         };
         let settle = |state: &mut [State<V>], force: &[V], range: core::ops::Range<usize>| {
@@ -152,7 +157,7 @@ impl<V: Vector> Model<V> {
         for (c, (&w, &s)) in weighed.iter().zip(settled).enumerate() {
             let w = w as usize;
             if w > weighed_to {
-                weigh(force, weighed_to..w);
+                weigh(state, force, weighed_to..w);
                 weighed_to = w;
             }
             let chunk = c * CHUNK..((c + 1) * CHUNK).min(n_links);
@@ -165,7 +170,7 @@ impl<V: Vector> Model<V> {
                 settled_to = s;
             }
         }
-        weigh(force, weighed_to..n);
+        weigh(state, force, weighed_to..n);
         finite &= settle(state, force, settled_to..n);
         masses.fresh.fill(false);
         Some(finite)

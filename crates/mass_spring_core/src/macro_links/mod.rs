@@ -6,6 +6,7 @@
 mod contacts;
 mod drag;
 mod exclusion;
+mod field;
 mod gravity;
 mod obstacles;
 mod plane;
@@ -14,6 +15,7 @@ mod wind;
 pub use contacts::{ContactGrid, ContactLaw, brute_force_contacts};
 pub use drag::apply_drag;
 pub use exclusion::Exclusion;
+pub use field::{MassField, set_forces_to_field};
 pub(crate) use gravity::weight;
 pub use gravity::{apply_gravity, clear_forces_to_gravity};
 pub use obstacles::{
