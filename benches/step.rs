@@ -303,6 +303,52 @@ fn core_three_passes(c: &Net) -> Stepper<'static> {
     core_stepper(m, 1)
 }
 
+/// The `Vec3A` core on one thread with drag and a floor just under the cloth besides gravity:
+/// `fused`, their forces set with the weights in the sweep (a `MassField`); otherwise as before,
+/// a pass over the masses for each (the clear and gravity, the drag, the floor), then the links
+/// and the integration.
+fn core_with_drag_and_floor(c: &Net, fused: bool) -> Stepper<'static> {
+    use mass_spring_core::macro_links::{
+        HalfSpace, MassField, PlaneContact, apply_drag, apply_plane_contacts,
+        clear_forces_to_gravity,
+    };
+    let mut m = core_model::<Vec3A>(c);
+    let lowest = c
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f32::INFINITY, f32::min);
+    let planes = [HalfSpace {
+        normal: Vec3A::Y,
+        offset: lowest - SPACING,
+    }];
+    let law = PlaneContact {
+        stiffness: 1e3,
+        damping: 1.0,
+        friction: 0.3,
+    };
+    let (g, drag, all) = (Vec3A::NEG_Y * 9.81, 0.01, u32::MAX);
+    let par = Parallelism::Sequential;
+    Box::new(move |n| {
+        for _ in 0..n {
+            if fused {
+                let field = MassField {
+                    gravity: Some((g, all)),
+                    drag: Some((drag, all)),
+                    planes: Some((&planes, law, all)),
+                };
+                m.step_fused(H, Integrator::LeapFrog, &par, &field);
+            } else {
+                clear_forces_to_gravity(&mut m.masses, g, all, &par);
+                apply_drag(&mut m.masses, drag, all, &par);
+                apply_plane_contacts(&mut m.masses, &planes, law, all, &par);
+                m.distribute_link_forces(&par);
+                Integrator::LeapFrog.integrate_pass(&mut m, 0, H, &par);
+            }
+        }
+    })
+}
+
 /// The core on a rayon pool, one job per stage: the baseline the team is measured against.
 fn core_rayon(c: &Net, threads: usize) -> Stepper<'static> {
     core_on(core_model::<Vec3A>(c), Parallelism::rayon(threads).unwrap())
@@ -442,19 +488,40 @@ fn motion_energy_one_chain(m: &Model<Vec3A>, gravity: Option<GravityField<Vec3A>
 /// Steps per frame in the plugin rows: 1 kHz physics in a 64 Hz game.
 const STEPS_PER_FRAME: u32 = 16;
 
+/// How a plugin row differs from a game's default app.
+#[derive(Clone, Copy, PartialEq)]
+enum PluginRow {
+    /// The default app: components once a frame, the passes fused.
+    Default,
+    /// Components in and out at every step instead of once a frame.
+    PerStepComponents,
+    /// A system of the game's (a no-op) in the pass schedule: the stages run as systems, one
+    /// by one, not fused.
+    StagesApart,
+}
+
+/// A no-op system between the plugin's stages: it keeps the passes from being fused.
+fn between_stages() {}
+
 /// The cloth as `PMat`/`Link` entities, stepped by `App::update` as a game does:
 /// [`STEPS_PER_FRAME`] steps a frame (sync-in, substeps, write-back, the driver and Bevy's own
-/// frame). `per_step_components`: components in and out at every step instead of once a frame.
-/// `n` steps are `n / 16` frames (a multiple of 16 is asked for).
-fn plugin(c: &Net, threads: usize, per_step_components: bool) -> Stepper<'static> {
+/// frame). `n` steps are `n / 16` frames (a multiple of 16 is asked for).
+fn plugin(c: &Net, threads: usize, row: PluginRow) -> Stepper<'static> {
     let mut plugin = MassSpringPlugin3d::default()
         .sample_rate(1.0 / H)
         .threads(threads)
         .headless(STEPS_PER_FRAME);
-    if per_step_components {
+    if row == PluginRow::PerStepComponents {
         plugin = plugin.per_step_components();
     }
     let mut app = App::new();
+    if row == PluginRow::StagesApart {
+        use MassSpringSubstepSystems::*;
+        app.add_systems(
+            MassSpringSubstepSchedule,
+            between_stages.after(Links).before(Integrate),
+        );
+    }
     app.add_plugins((MinimalPlugins, plugin))
         .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
             15_625,
@@ -517,8 +584,16 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
             "core Vec3A, 2 threads, stages apart (one region a stage)",
             core_apart(c, 2),
         ),
-        ("plugin, 1 thread", plugin(c, 1, false)),
-        ("plugin, 2 threads", plugin(c, 2, false)),
+        ("plugin, 1 thread", plugin(c, 1, PluginRow::Default)),
+        ("plugin, 2 threads", plugin(c, 2, PluginRow::Default)),
+        (
+            "plugin, 1 thread, stages apart (a system of the game's in the pass)",
+            plugin(c, 1, PluginRow::StagesApart),
+        ),
+        (
+            "plugin, 2 threads, stages apart (a system of the game's in the pass)",
+            plugin(c, 2, PluginRow::StagesApart),
+        ),
     ];
     if scene == "cloth" {
         let more: Vec<(&'static str, Stepper<'static>)> = vec![
@@ -542,7 +617,18 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
                 core_2d_four_lanes(c),
             ),
             ("core Vec2 (the cloth in 2D), 2 threads", core_2d(c, 2)),
-            ("plugin, 1 thread, per-step components", plugin(c, 1, true)),
+            (
+                "plugin, 1 thread, per-step components",
+                plugin(c, 1, PluginRow::PerStepComponents),
+            ),
+            (
+                "core Vec3A + drag and a floor, 1 thread",
+                core_with_drag_and_floor(c, true),
+            ),
+            (
+                "core Vec3A + drag and a floor, 1 thread, a pass a macro-link (before)",
+                core_with_drag_and_floor(c, false),
+            ),
         ];
         v.extend(more);
     }
