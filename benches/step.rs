@@ -515,6 +515,7 @@ fn plugin(c: &Net, threads: usize, row: PluginRow) -> Stepper<'static> {
         plugin = plugin.per_step_components();
     }
     let mut app = App::new();
+    app.add_plugins((MinimalPlugins, plugin));
     if row == PluginRow::StagesApart {
         use MassSpringSubstepSystems::*;
         app.add_systems(
@@ -522,11 +523,10 @@ fn plugin(c: &Net, threads: usize, row: PluginRow) -> Stepper<'static> {
             between_stages.after(Links).before(Integrate),
         );
     }
-    app.add_plugins((MinimalPlugins, plugin))
-        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
-            15_625,
-        )))
-        .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
+        15_625,
+    )))
+    .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     let world = app.world_mut();
     let ids: Vec<Entity> = c
         .positions
