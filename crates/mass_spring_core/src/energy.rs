@@ -12,7 +12,9 @@
 //! `f64`), so they have the same bits on any thread count.
 
 use crate::macro_links::feels;
-use crate::model::{Activity, MassTable, Model, State};
+use core::ops::Range;
+
+use crate::model::{Activity, MassTable, Model};
 use crate::vector::Vector;
 
 /// Interleaved partial sums of the per-step passes.
@@ -38,77 +40,43 @@ pub struct MotionEnergy {
     pub gravity_potential: f64,
 }
 
-/// The energy of motion summed mass by mass, in mass order: in f32 along blocks of masses,
-/// each block's sums added in f64 (the pass runs every step, and f32 chains over a block cost
-/// what the kinetic energy alone used to). [`MassTable::motion_energy`] runs it over the table;
-/// the one-thread sweep runs it as it integrates, with the same bits.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct EnergyStream<V> {
-    g: V,
-    mask: u32,
-    /// The first mass of the next block.
-    block_end: usize,
-    /// The block's sums coordinate by coordinate (`m v_c² / 2` and `−m g_c x_c`): no dot
-    /// product a mass, and the coordinates' chains of additions run side by side.
-    t: V,
-    u: V,
-    e: MotionEnergy,
-}
-
-impl<V: Vector> EnergyStream<V> {
-    /// An empty sum under `gravity`.
-    pub(crate) fn new(gravity: Option<GravityField<V>>) -> Self {
-        let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
-        EnergyStream {
-            g,
-            mask,
-            block_end: BLOCK,
-            t: V::ZERO,
-            u: V::ZERO,
-            e: MotionEnergy::default(),
-        }
-    }
-
-    /// Adds mass `i` (state `s`, mass `m`, inverse mass `w`, `groups`): the masses are added
-    /// in order, from 0, each once.
-    #[inline(always)]
-    pub(crate) fn add(&mut self, i: usize, s: &State<V>, m: f32, w: f32, groups: u32) {
-        if i == self.block_end {
-            self.end_block();
-            self.block_end += BLOCK;
-        }
-        if w > 0.0 {
-            self.t += s.velocity.mul_each(s.velocity) * (0.5 * m);
-            if groups & self.mask != 0 {
-                self.u -= self.g.mul_each(s.position) * m;
-            }
-        }
-    }
-
-    /// Adds the block's sums to the totals.
-    #[inline]
-    fn end_block(&mut self) {
-        self.e.kinetic += f64::from(self.t.sum_coords());
-        self.e.gravity_potential += f64::from(self.u.sum_coords());
-        (self.t, self.u) = (V::ZERO, V::ZERO);
-    }
-
-    /// The sums.
-    pub(crate) fn finish(mut self) -> MotionEnergy {
-        self.end_block();
-        self.e
-    }
-}
-
 impl<V: Vector> MassTable<V> {
     /// Kinetic energy and gravity's potential, in one pass.
     pub fn motion_energy(&self, gravity: Option<GravityField<V>>) -> MotionEnergy {
-        let mut e = EnergyStream::new(gravity);
-        let rows = self.state.iter().zip(&self.mass).zip(&self.inv_mass);
-        for (i, (((s, &m), &w), &groups)) in rows.zip(&self.groups).enumerate() {
-            e.add(i, s, m, w, groups);
+        // Each block of masses summed in f32, the blocks added in f64, in mass order. (On two
+        // threads the pass took as long: `docs/perf/`.)
+        let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
+        let n = self.len();
+        let mut e = MotionEnergy::default();
+        for start in (0..n).step_by(BLOCK) {
+            let (t, u) = self.block_energy(start..(start + BLOCK).min(n), g, mask);
+            e.kinetic += f64::from(t);
+            e.gravity_potential += f64::from(u);
         }
-        e.finish()
+        e
+    }
+
+    /// The kinetic energy and gravity's potential of the masses `range`, in f32 (the pass runs
+    /// every step; f64 a term cost what the kinetic energy alone used to), each summed
+    /// coordinate by coordinate — `m v_c² / 2` and `−m g_c x_c` — so that there is no dot
+    /// product a mass and the coordinates' chains of additions run side by side.
+    fn block_energy(&self, range: Range<usize>, g: V, mask: u32) -> (f32, f32) {
+        let (mut t, mut u) = (V::ZERO, V::ZERO);
+        let rows = self.state[range.clone()]
+            .iter()
+            .zip(&self.mass[range.clone()]);
+        let rows = rows
+            .zip(&self.inv_mass[range.clone()])
+            .zip(&self.groups[range]);
+        for (((s, &m), &w), &groups) in rows {
+            if w > 0.0 {
+                t += s.velocity.mul_each(s.velocity) * (0.5 * m);
+                if groups & mask != 0 {
+                    u -= g.mul_each(s.position) * m;
+                }
+            }
+        }
+        (t.sum_coords(), u.sum_coords())
     }
 
     /// `Σ m` over the mobile masses gravity acts on.
