@@ -349,6 +349,14 @@ fn core_with_drag_and_floor(c: &Net, fused: bool) -> Stepper<'static> {
     })
 }
 
+/// The `Vec3A` core on one thread with stretches of chain through the general eight-lane
+/// kernel (its baseline, the same bits).
+fn core_chains_general(c: &Net) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.links.keep_chains_general();
+    core_stepper(m, 1)
+}
+
 /// The core on a rayon pool, one job per stage: the baseline the team is measured against.
 fn core_rayon(c: &Net, threads: usize) -> Stepper<'static> {
     core_on(core_model::<Vec3A>(c), Parallelism::rayon(threads).unwrap())
@@ -575,6 +583,10 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         (
             "core Vec3A, 1 thread, three passes (before the sweep)",
             core_three_passes(c),
+        ),
+        (
+            "core Vec3A, 1 thread, chains through the general octet kernel (before the chain kernel)",
+            core_chains_general(c),
         ),
         (
             "core Vec3A, 1 thread, stages apart (before the fused passes)",

@@ -46,6 +46,10 @@ pub(crate) struct LinkPlan {
     /// True when pairs of plain groups run through the eight-lane kernel
     /// ([`scatter_octets`]: `Vec3A` or `Vec2` states on a processor with AVX).
     pub(crate) octets: bool,
+    /// Per group `g`: whether links `4g .. 4g + 8` are a stretch of chain, link `j` joining
+    /// masses `a + j` and `a + j + 1` (a rope): its eight-lane kernel then loads nine states
+    /// instead of sixteen and writes each of nine forces once.
+    pub(crate) chain: Vec<bool>,
 }
 
 impl LinkPlan {
@@ -155,6 +159,14 @@ impl<V: Vector> LinkTable<V> {
         self.plan.octets = false;
     }
 
+    /// Runs stretches of chain through the general eight-lane kernel (sixteen states loaded an
+    /// octet) instead of the chain's (nine): the baseline of `benches/step.rs`. The same bits
+    /// either way; the next change to the table restores the default.
+    pub fn keep_chains_general(&mut self) {
+        self.refresh_plan();
+        self.plan.chain.fill(false);
+    }
+
     /// Rebuilds the plan if the table changed since it was built.
     pub(crate) fn refresh_plan(&mut self) {
         if self.plan.built && self.plan.stiffness.len() == self.len() {
@@ -199,6 +211,17 @@ impl<V: Vector> LinkTable<V> {
             frontiers: None,
             built: true,
             octets: octets_available::<V>(),
+            chain: (0..n / LANES)
+                .map(|g| {
+                    let l = g * LANES;
+                    l + 2 * LANES <= n && {
+                        let a = self.ends[l][0];
+                        (0..2 * LANES as u32).all(|j| {
+                            self.ends[l + j as usize] == [a.wrapping_add(j), a.wrapping_add(j + 1)]
+                        })
+                    }
+                })
+                .collect(),
         };
     }
 }
@@ -299,7 +322,8 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
             if TypeId::of::<V>() == TypeId::of::<glam::Vec3A>() {
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
                 let force = force.cast::<glam::Vec3A>();
-                crate::wide::scatter_octets_3d(state, force, ends, k, l0, z, links, owned);
+                let chain = &plan.chain;
+                crate::wide::scatter_octets_3d(state, force, ends, chain, k, l0, z, links, owned);
             } else if TypeId::of::<V>() == TypeId::of::<glam::Vec2>() {
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
                 let force = force.cast::<glam::Vec2>();
@@ -349,7 +373,7 @@ mod tests {
             seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
             (seed >> 8) as f32 / (1 << 24) as f32
         };
-        let n = if ordered { 14_000 } else { 37 };
+        let n = if ordered { 31_000 } else { 37 };
         for i in 0..n {
             let p = V::from_vec3(Vec3::new(r(), r(), r()) * 2.0);
             let v = V::from_vec3(Vec3::new(r(), r(), r()) - 0.5);
@@ -365,10 +389,17 @@ mod tests {
             .unwrap();
         // Past the parallel cut-off, so that two threads split the stage; not a multiple of four.
         for l in 0..40_002_u32 {
-            // Ordered: each link between neighbours along a chain, so that several threads own
-            // a stretch each; or random: every thread's masses touched from end to end.
+            // Ordered: each link between near neighbours, 24 links of 32 a stretch of chain
+            // (`a + j` to `a + j + 1`: its eight-lane kernel loads nine states; long enough to
+            // hold whole octets however the octets fall), so that several threads own a
+            // stretch each; or random: every thread's masses touched from end to end.
             let (a, b) = if ordered {
-                (l / 3 % n, (l / 3 + 1 + l % 3) % n)
+                let (base, j) = (l / 32 * 24, l % 32);
+                if j < 24 {
+                    (base + j, base + j + 1)
+                } else {
+                    (base + j - 24, base + j - 24 + 2 + l % 3)
+                }
             } else {
                 (l % n, (l * 7 + 1) % n)
             };
@@ -397,7 +428,12 @@ mod tests {
     fn same_bits_as_the_law<V: Vector>() {
         for (mixed, ordered) in [(false, false), (true, false), (false, true), (true, true)] {
             let mut m = model::<V>(mixed, ordered);
-            let mut expected = vec![V::ZERO; m.masses.len()];
+            // Forces already there (the macro-links'), so that the order of the additions on
+            // each mass shows in the bits.
+            let start: Vec<V> = (0..m.masses.len())
+                .map(|i| V::from_vec3(Vec3::new(1.0, -2.0, 0.5) * (0.37 + (i % 17) as f32)))
+                .collect();
+            let mut expected = start.clone();
             for l in 0..m.links.len() {
                 let f = m.link_force(l);
                 let [a, b] = m.links.ends[l];
@@ -420,7 +456,7 @@ mod tests {
                 (Parallelism::with_threads(2).unwrap(), false),
             ] {
                 m.links.plan.octets = octets;
-                m.clear_forces(&par);
+                m.masses.force.copy_from_slice(&start);
                 m.distribute_link_forces(&par);
                 let bits = |f: &[V]| -> Vec<u32> {
                     f.iter()
@@ -433,6 +469,9 @@ mod tests {
                     assert_eq!(worth, ordered, "each thread walks its own stretch");
                 }
             }
+            // A chain's windows of eight links take the chain kernel (the ordered tables).
+            let chains = m.links.plan.chain.iter().filter(|&&c| c).count();
+            assert_eq!(chains > 2_000, ordered, "{chains} stretches of chain");
             let plain = m.links.plain_links();
             // 40,003 links: 10,000 whole groups, one of them general when mixed (the
             // conditional link's; the rupture link's group stays plain until it breaks).

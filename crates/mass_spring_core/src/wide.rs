@@ -91,6 +91,7 @@ pub(crate) unsafe fn scatter_octets_3d(
     state: &[State<Vec3A>],
     force: *mut Vec3A,
     ends: &[[u32; 2]],
+    chain: &[bool],
     k: &[f32],
     l0: &[f32],
     z: &[f32],
@@ -98,11 +99,40 @@ pub(crate) unsafe fn scatter_octets_3d(
     owned: Option<Range<usize>>,
 ) {
     for l in links.step_by(WIDTH) {
-        // SAFETY: the caller's contract, for the eight links from `l`.
+        // SAFETY: the caller's contract, for the eight links from `l`; a chain's nine masses
+        // are its links' ends.
         unsafe {
-            let f = plain_octet(state, ends, k, l0, z, l);
-            scatter(force, ends, l, f, &owned);
+            let a = ends.get_unchecked(l)[0] as usize;
+            let whole = owned
+                .as_ref()
+                .is_none_or(|mine| mine.start <= a && a + 9 <= mine.end);
+            if *chain.get_unchecked(l / 4) && whole {
+                let f = octet_forces(chain_rows(state, a), k, l0, z, l);
+                scatter_chain(force.add(a), f);
+            } else {
+                let f = octet_forces(octet_rows(state, ends, l), k, l0, z, l);
+                scatter(force, ends, l, f, &owned);
+            }
         }
+    }
+}
+
+/// Adds the forces `f` of a stretch of chain — link `j` from mass `a + j` to `a + j + 1`, `p`
+/// pointing at mass `a`'s force — with the bits of the link-by-link scatter: mass `a + j`
+/// receives `−F_{j−1}` then `+F_j`, in link order, each of the nine forces read and written
+/// once (no store waits for the one before).
+///
+/// # Safety
+/// `p .. p + 9` are forces no other thread writes.
+#[inline(always)]
+unsafe fn scatter_chain(p: *mut Vec3A, f: [Vec3A; WIDTH]) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        *p += f[0];
+        for j in 1..WIDTH {
+            *p.add(j) = (*p.add(j) - f[j - 1]) + f[j];
+        }
+        *p.add(WIDTH) -= f[WIDTH - 1];
     }
 }
 
@@ -137,7 +167,7 @@ pub(crate) unsafe fn scatter_octets_2d(
 /// with link `j + 4`'s, so one in-lane 4 × 4 transpose gives the eight links' coordinates.
 ///
 /// # Safety
-/// As [`plain_octet`].
+/// As [`octet_rows`] and [`octet_forces`].
 #[inline]
 #[target_feature(enable = "avx")]
 unsafe fn plain_octet_2d(
@@ -213,24 +243,16 @@ unsafe fn plain_octet_2d(
     out
 }
 
-/// The forces on end `a` of the plain links `l .. l + 8` (end `b` receives the opposite);
-/// `k`, `l0` and `z` are the links' stiffnesses, rest lengths and viscosities.
+/// The state differences `s_b − s_a` of the links `l .. l + 8`, one row a link:
+/// `[Δx Δy Δz _ Δvx Δvy Δvz _]`.
 ///
 /// # Safety
-/// AVX is available ([`available`]); `l + 8 <= ends.len()`, `k.len()`, `l0.len()`, `z.len()`;
-/// every end of the eight links is below `state.len()`.
+/// AVX is available; `l + 8 <= ends.len()`; every end of the eight links is below
+/// `state.len()`.
 #[inline]
 #[target_feature(enable = "avx")]
-unsafe fn plain_octet(
-    state: &[State<Vec3A>],
-    ends: &[[u32; 2]],
-    k: &[f32],
-    l0: &[f32],
-    z: &[f32],
-    l: usize,
-) -> [Vec3A; WIDTH] {
+unsafe fn octet_rows(state: &[State<Vec3A>], ends: &[[u32; 2]], l: usize) -> [__m256; WIDTH] {
     let s = state.as_ptr().cast::<f32>();
-    // Row j: [Δx Δy Δz _ Δvx Δvy Δvz _] of link l + j.
     let mut r = [_mm256_setzero_ps(); WIDTH];
     for (j, r) in r.iter_mut().enumerate() {
         // SAFETY: `l + j < ends.len()`, and both ends index `state` (the caller's contract):
@@ -242,6 +264,51 @@ unsafe fn plain_octet(
             *r = _mm256_sub_ps(sb, sa);
         }
     }
+    r
+}
+
+/// The rows of [`octet_rows`] for a stretch of chain from mass `a` (link `j` from `a + j` to
+/// `a + j + 1`): nine states loaded, each row `s_{a+j+1} − s_{a+j}` (the same subtraction).
+///
+/// # Safety
+/// AVX is available; `a + 9 <= state.len()`.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn chain_rows(state: &[State<Vec3A>], a: usize) -> [__m256; WIDTH] {
+    // SAFETY: the nine states from `a` (the caller's contract).
+    let s = unsafe { state.as_ptr().add(a).cast::<f32>() };
+    // A macro, not a closure: a closure would not inherit the target feature.
+    macro_rules! load {
+        ($j:expr) => {
+            // SAFETY: state `a + j`, `j <= 8`.
+            unsafe { _mm256_loadu_ps(s.add(8 * $j)) }
+        };
+    }
+    let mut r = [_mm256_setzero_ps(); WIDTH];
+    let mut sa = load!(0);
+    for (j, r) in r.iter_mut().enumerate() {
+        let sb = load!(j + 1);
+        *r = _mm256_sub_ps(sb, sa);
+        sa = sb;
+    }
+    r
+}
+
+/// The forces on end `a` of the plain links `l .. l + 8` (end `b` receives the opposite) from
+/// their rows `r` ([`octet_rows`]); `k`, `l0` and `z` are the links' stiffnesses, rest lengths
+/// and viscosities.
+///
+/// # Safety
+/// AVX is available ([`available`]); `l + 8 <= k.len()`, `l0.len()`, `z.len()`.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn octet_forces(
+    r: [__m256; WIDTH],
+    k: &[f32],
+    l0: &[f32],
+    z: &[f32],
+    l: usize,
+) -> [Vec3A; WIDTH] {
     // Transpose: coordinate c of the eight links in one register.
     let u0 = _mm256_unpacklo_ps(r[0], r[1]);
     let u1 = _mm256_unpackhi_ps(r[0], r[1]);
