@@ -507,15 +507,52 @@ impl ContactGrid {
                 }
             });
         }
+        // The running sum over (bucket, thread), split by ranges of buckets: each member sums
+        // its range, one pass adds the ranges' totals in order, then each member writes its
+        // range's first slots (integers: the one-thread sums exactly). A dense grid has many
+        // more buckets than participants: on one thread this pass was the sort's longest.
+        let mut totals = vec![0u32; threads];
+        {
+            let counts = &self.thread_start;
+            let out = Shared(totals.as_mut_ptr());
+            par.members(|m, n| {
+                assert!(n == threads && m < threads, "a team of {threads}");
+                let sum = (0..threads)
+                    .map(|t| {
+                        let row = &counts[t * buckets..(t + 1) * buckets];
+                        row[share(buckets, n, m, 1)].iter().sum::<u32>()
+                    })
+                    .sum();
+                // SAFETY: each member its own entry.
+                unsafe { *out.at(m) = sum };
+            });
+        }
         let mut total = 0u32;
-        for k in 0..buckets {
-            self.start[k] = total;
-            for t in 0..threads {
-                let slot = &mut self.thread_start[t * buckets + k];
-                let c = *slot;
-                *slot = total;
-                total += c;
-            }
+        for sum in &mut totals {
+            (*sum, total) = (total, total + *sum);
+        }
+        {
+            let (counts, start) = (
+                Shared(self.thread_start.as_mut_ptr()),
+                Shared(self.start.as_mut_ptr()),
+            );
+            let totals = &totals;
+            par.members(|m, n| {
+                let mut running = totals[m];
+                for k in share(buckets, n, m, 1) {
+                    // SAFETY: bucket `k` is this member's alone: its start and its slot in
+                    // every thread's row; `k < buckets`, `t < threads`.
+                    unsafe {
+                        *start.at(k) = running;
+                        for t in 0..threads {
+                            let slot = counts.at(t * buckets + k);
+                            let c = *slot;
+                            *slot = running;
+                            running += c;
+                        }
+                    }
+                }
+            });
         }
         self.start[buckets] = total;
         let fill = Shared(self.thread_start.as_mut_ptr());
