@@ -3,10 +3,11 @@
 //!
 //! [`Model::step`] otherwise runs each stage (clear, gravity, links, integration) as a stage of
 //! its own: the team's helpers are woken and joined four times a step. Here they are woken once:
-//! each member owns a range of masses; it sets their forces to gravity's (the clear and the
-//! macro-link fused), walks the links that touch them adding each force to its own masses only
-//! ([`crate::stages::OwnedLinks`]), waits at one barrier for the others (every force is final,
-//! and no state is read any more), then integrates its own masses — still in its cache.
+//! each member owns a range of masses; it sets their forces to what gravity, drag and the
+//! ground put there (the clear and those macro-links fused: [`MassField`]), walks the links
+//! that touch them adding each force to its own masses only ([`crate::stages::OwnedLinks`]),
+//! waits at one barrier for the others (every force is final, and no state is read any more),
+//! then integrates its own masses — still in its cache.
 //!
 //! The operations are the separate stages', on the same elements, in the same order: the bits
 //! are those of one thread (tested in `stages.rs` with the stages apart and together).

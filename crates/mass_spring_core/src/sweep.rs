@@ -2,20 +2,20 @@
 //! frontiers, so that each mass is touched while it is still in the cache.
 //!
 //! [`Model::step`] otherwise makes three passes: one over the masses (every force set to its
-//! weight), one over the links (each force added to its ends), one over the masses again
-//! (LeapFrog). On a large model the second pass over the masses reads back from the far cache
-//! what the first wrote and the links read. Here the links run in chunks of [`CHUNK`] links;
-//! before a chunk, the masses its links may touch get their weight (every mass up to the
-//! largest end so far: `Frontiers::weighed`); after it, the masses no later link touches are
-//! integrated (every mass below the smallest end of the links still to come:
-//! `Frontiers::settled`). A model built in order (a rope, a cloth row by row) integrates each
-//! mass about one row after its weight was set; a table in no particular order degrades to the
-//! three passes.
+//! weight, or to what gravity, drag and the ground put there: [`MassField`]), one over the
+//! links (each force added to its ends), one over the masses again (LeapFrog). On a large model
+//! the second pass over the masses reads back from the far cache what the first wrote and the
+//! links read. Here the links run in chunks of [`CHUNK`] links; before a chunk, the masses its
+//! links may touch get their starting force (every mass up to the largest end so far:
+//! `Frontiers::weighed`); after it, the masses no later link touches are integrated (every mass
+//! below the smallest end of the links still to come: `Frontiers::settled`). A model built in
+//! order (a rope, a cloth row by row) integrates each mass about one row after its force was
+//! started; a table in no particular order degrades to the three passes.
 //!
 //! The operations are the three passes', on the same elements, in the same order: each force
-//! is `0 + m g`, then its links in link order, before its mass is integrated from the state the
-//! links read. The bits are the passes' (tested in `stages.rs` with the stages apart and
-//! together).
+//! is `0 + m g` (then the drag and the ground's contacts), then its links in link order, before
+//! its mass is integrated from the state the links read. The bits are the passes' (tested here,
+//! in `stages.rs` with the stages apart and together, and in `macro_links/field.rs`).
 
 use crate::integrator::{Integrator, kick_drift};
 use crate::kernel::LinkPlan;
