@@ -167,3 +167,36 @@ fn a_pass_runs_fused_only_while_nothing_can_tell_with_the_same_bits() {
         assert_eq!(passes, 0, "wind keeps the stages apart");
     }
 }
+
+/// A system the game adds to the pass schedule before the plugin runs too (the plugin keeps
+/// the schedule it finds), once a pass, and keeps the stages apart.
+#[test]
+fn a_system_added_before_the_plugin_runs_every_pass() {
+    #[derive(Resource, Default)]
+    struct Passes(u64);
+    let mut app = App::new();
+    app.init_resource::<Passes>().add_systems(
+        MassSpringSubstepSchedule,
+        (|mut n: ResMut<Passes>| n.0 += 1)
+            .after(MassSpringSubstepSystems::Links)
+            .before(MassSpringSubstepSystems::Integrate),
+    );
+    app.add_plugins((
+        MinimalPlugins,
+        MassSpringPlugin::<Vec3>::default().sample_rate(1000.0),
+    ))
+    .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(FRAME))
+    .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
+    let anchor = spawn(&mut app, PMat::fixed(Vec3::ZERO));
+    let bob = spawn(&mut app, PMat::particle(1.0, Vec3::new(0.1, 0.0, 0.0)));
+    spawn(&mut app, Link::spring_damper(anchor, bob).stiffness(100.0));
+    run_until(&mut app, 125);
+    let steps = steps(&app);
+    assert_eq!(app.world().resource::<Passes>().0, steps, "one pass a step");
+    let solver = app.world().resource::<MassSpringSolver<Vec3>>();
+    assert_eq!(
+        solver.fused_passes(),
+        0,
+        "the game's system keeps the stages apart"
+    );
+}

@@ -161,7 +161,15 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
         if let Some(cap) = self.max_steps_per_frame {
             clock.max_steps_per_frame = cap;
         }
-        let mut step = Schedule::new(MassSpringSchedule);
+        // A game may have added its systems to the two schedules before the plugin: they are
+        // kept (a new schedule under the same label would drop them).
+        let mut schedules = app.world_mut().resource_mut::<Schedules>();
+        let mut step = schedules
+            .remove(MassSpringSchedule)
+            .unwrap_or_else(|| Schedule::new(MassSpringSchedule));
+        let mut pass = schedules
+            .remove(MassSpringSubstepSchedule)
+            .unwrap_or_else(|| Schedule::new(MassSpringSubstepSchedule));
         // The stages run one after the other; parallelism lives inside them (a team of threads).
         step.set_executor(SingleThreadedExecutor::new());
         step.configure_sets(
@@ -173,7 +181,6 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
                 .chain(),
         );
         step.add_systems(run_substeps.in_set(MassSpringSystems::Substeps));
-        let mut pass = Schedule::new(MassSpringSubstepSchedule);
         pass.set_executor(SingleThreadedExecutor::new());
         pass.configure_sets(
             (
