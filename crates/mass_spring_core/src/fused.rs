@@ -40,11 +40,7 @@ impl<V: Vector> Model<V> {
         par: &Parallelism,
         field: &MassField<'_, V>,
     ) -> Option<bool> {
-        let half_start = match integrator {
-            Integrator::LeapFrog => true,
-            Integrator::SymplecticEuler => false,
-            _ => return None,
-        };
+        let half_start = integrator.kick_drift_half_start()?;
         if self.stages_apart || !par.splits_links(self.links.len()) {
             return None;
         }

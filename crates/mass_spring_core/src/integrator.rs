@@ -81,6 +81,17 @@ impl Integrator {
         }
     }
 
+    /// For the one-pass kick-then-drift schemes ([`kick_drift`]), whether a fresh mass starts
+    /// with a half kick: `Some(true)` for LeapFrog, `Some(false)` for symplectic Euler, `None`
+    /// for the others (the fused steps run for these two only).
+    pub(crate) fn kick_drift_half_start(self) -> Option<bool> {
+        match self {
+            Integrator::LeapFrog => Some(true),
+            Integrator::SymplecticEuler => Some(false),
+            _ => None,
+        }
+    }
+
     /// Order of accuracy.
     pub fn order(self) -> u32 {
         match self {

@@ -64,12 +64,12 @@ impl Frontiers {
 
 impl LinkPlan {
     /// Builds the sweep's frontiers for `ends` over `masses` masses, unless they are built
-    /// (they are cached until the table changes).
+    /// (the plan, and they with it, is rebuilt when the link table changes; the mass count may
+    /// change alone).
     pub(crate) fn build_frontiers(&mut self, ends: &[[u32; 2]], masses: usize) {
         let fresh = self.frontiers.as_ref().is_some_and(|f| {
             f.weighed.len() == ends.len().div_ceil(CHUNK)
                 && f.settled.last().is_none_or(|&s| s as usize == masses)
-                && self.fits(masses)
         });
         if !fresh {
             self.frontiers = Some(Frontiers::new(ends, masses));
@@ -94,11 +94,7 @@ impl<V: Vector> Model<V> {
         par: &Parallelism,
         field: &MassField<'_, V>,
     ) -> Option<bool> {
-        let half_start = match integrator {
-            Integrator::LeapFrog => true,
-            Integrator::SymplecticEuler => false,
-            _ => return None,
-        };
+        let half_start = integrator.kick_drift_half_start()?;
         if self.stages_apart || self.three_passes || par.splits_links(self.links.len()) {
             return None;
         }
