@@ -8,7 +8,9 @@
 //!   LeapFrog), and the same cloth plus one rupture link (a scene pays only for what it uses);
 //! - `plugin`: the same model as `PMat`/`Link` entities stepped by `App::update`, 16 steps a
 //!   frame (sync-in and write-back once a frame; and, as a baseline in the same run, at every
-//!   step with `per_step_components`).
+//!   step with `per_step_components`);
+//! - `in wind`: the cloth as a flag in a gusting wind, whose forces start each pass with the
+//!   weights (in the core's fused step; in the plugin's `ClearForces`, the stages then apart).
 //!
 //! The variants are timed in interleaved rounds (one batch each per round, nine rounds) and each
 //! ratio is the median of its per-round ratios: a shared host's drift over a run hits every
@@ -336,6 +338,7 @@ fn core_with_drag_and_floor(c: &Net, fused: bool) -> Stepper<'static> {
                     gravity: Some((g, all)),
                     drag: Some((drag, all)),
                     planes: Some((&planes, law, all)),
+                    wind: None,
                 };
                 m.step_fused(H, Integrator::LeapFrog, &par, &field);
             } else {
@@ -345,6 +348,53 @@ fn core_with_drag_and_floor(c: &Net, fused: bool) -> Stepper<'static> {
                 m.distribute_link_forces(&par);
                 Integrator::LeapFrog.integrate_pass(&mut m, 0, H, &par);
             }
+        }
+    })
+}
+
+/// The wind of the bench's flags: 2 m/s along z, gusting ±50 % over 2 s, on every mass.
+const WIND: Vec3 = Vec3::new(0.0, 0.0, 2.0);
+/// The wind's coefficient, N·s/m.
+const WIND_C: f32 = 0.002;
+
+/// The wind velocity at simulated time `t`.
+fn gusting(t: f32) -> Vec3 {
+    WIND * (1.0 + 0.5 * (core::f32::consts::TAU * t / 2.0).sin())
+}
+
+/// The `Vec3A` core on one thread with gravity and a gusting wind on the masses (a flag):
+/// `fused`, the wind's forces set with the weights in the sweep; otherwise as before, a pass
+/// for the clear and gravity and one for the wind, then the links and the integration.
+fn core_in_wind(c: &Net, fused: bool) -> Stepper<'static> {
+    use mass_spring_core::macro_links::{
+        MassField, MassWind, WindVelocity, apply_wind, clear_forces_to_gravity,
+    };
+    let mut m = core_model::<Vec3A>(c);
+    let (g, all) = (Vec3A::NEG_Y * 9.81, u32::MAX);
+    let par = Parallelism::Sequential;
+    let mut steps = 0_u64;
+    Box::new(move |n| {
+        for _ in 0..n {
+            let w = Vec3A::from(gusting(steps as f32 * H));
+            let at = move |_: Vec3A| w;
+            if fused {
+                let field = MassField {
+                    gravity: Some((g, all)),
+                    wind: Some(MassWind {
+                        velocity: WindVelocity::Uniform(w),
+                        coefficient: WIND_C,
+                        groups: all,
+                    }),
+                    ..Default::default()
+                };
+                m.step_fused(H, Integrator::LeapFrog, &par, &field);
+            } else {
+                clear_forces_to_gravity(&mut m.masses, g, all, &par);
+                apply_wind(&mut m.masses, at, WIND_C, all, &par);
+                m.distribute_link_forces(&par);
+                Integrator::LeapFrog.integrate_pass(&mut m, 0, H, &par);
+            }
+            steps += 1;
         }
     })
 }
@@ -506,6 +556,8 @@ enum PluginRow {
     /// A system of the game's (a no-op) in the pass schedule: the stages run as systems, one
     /// by one, not fused.
     StagesApart,
+    /// A gusting [`Wind`] on the masses (a flag).
+    Wind,
 }
 
 /// A no-op system between the plugin's stages: it keeps the passes from being fused.
@@ -535,6 +587,14 @@ fn plugin(c: &Net, threads: usize, row: PluginRow) -> Stepper<'static> {
         15_625,
     )))
     .insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
+    if row == PluginRow::Wind {
+        let mut wind = Wind::constant(WIND, WIND_C);
+        wind.gust = Some(Gust {
+            amplitude: 0.5,
+            period: 2.0,
+        });
+        app.insert_resource(wind);
+    }
     let world = app.world_mut();
     let ids: Vec<Entity> = c
         .positions
@@ -641,6 +701,12 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
                 "core Vec3A + drag and a floor, 1 thread, a pass a macro-link (before)",
                 core_with_drag_and_floor(c, false),
             ),
+            ("core Vec3A in wind, 1 thread", core_in_wind(c, true)),
+            (
+                "core Vec3A in wind, 1 thread, a pass for the wind (before)",
+                core_in_wind(c, false),
+            ),
+            ("plugin in wind, 1 thread", plugin(c, 1, PluginRow::Wind)),
         ];
         v.extend(more);
     }

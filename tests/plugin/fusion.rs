@@ -1,6 +1,7 @@
 //! A force pass runs fused — weights, links and integration in one call — only while nothing
-//! can tell: no system but the plugin's in the pass schedule, gravity the only macro-link, a
-//! one-pass integrator, no stage timing. Fused or not, the states have the same bits.
+//! can tell: no system but the plugin's in the pass schedule, no macro-link but gravity, drag
+//! and the ground (which start the forces), a one-pass integrator, no stage timing. Fused or
+//! not, the states have the same bits.
 
 use crate::common::*;
 use bevy::prelude::*;
@@ -14,8 +15,11 @@ struct Extra {
     /// Drag and a floor just under the net's lowest row: they start the forces with gravity,
     /// in the fused pass too.
     drag_and_floor: bool,
-    /// Wind, a macro-link system of its own between the start of the forces and the links.
+    /// Wind on masses: it starts the forces with gravity.
     wind: bool,
+    /// Wind on surfaces (none here), a macro-link system between the start of the forces and
+    /// the links.
+    surface_wind: bool,
     /// The stage timer.
     stage_times: bool,
 }
@@ -35,7 +39,8 @@ fn probe(solver: Res<MassSpringSolver<Vec3>>, mut seen: ResMut<Seen>) {
 }
 
 /// A hanging net of 12 × 12 masses (structural and shear spring-dampers, the top row fixed)
-/// after `steps` steps on `threads` threads: the bits of every state and the fused passes.
+/// after `steps` steps on `threads` threads: the bits of every state, the fused passes, the
+/// forces the probe saw.
 fn run(extra: Extra, threads: usize, steps: u64) -> (Vec<[u32; 6]>, u64, f32) {
     let mut app = headless_app::<Vec3>(1000.0, threads);
     app.insert_resource(Gravity::new(Vec3::new(0.0, -9.81, 0.0)))
@@ -51,8 +56,15 @@ fn run(extra: Extra, threads: usize, steps: u64) -> (Vec<[u32; 6]>, u64, f32) {
         app.insert_resource(Drag::new(0.02))
             .insert_resource(Ground::<Vec3>::floor(-1.15, 50.0, 0.1).with_friction(0.3));
     }
-    if extra.wind {
-        app.insert_resource(Wind::constant(Vec3::new(0.0, 0.0, 2.0), 0.001));
+    if extra.wind || extra.surface_wind {
+        let mut wind = Wind::constant(Vec3::new(0.0, 0.0, 2.0), 0.001);
+        // Gusts: the wind of each pass is read at its own time.
+        wind.gust = Some(Gust {
+            amplitude: 0.5,
+            period: 0.05,
+        });
+        wind.surfaces = extra.surface_wind;
+        app.insert_resource(wind);
     }
     if extra.stage_times {
         app.init_resource::<StageTimes>();
@@ -155,16 +167,25 @@ fn a_pass_runs_fused_only_while_nothing_can_tell_with_the_same_bits() {
             "{threads} threads: drag fused and apart differ"
         );
         assert!(fused_drag != fused, "drag and the floor changed the motion");
-        // Wind acts between the start of the forces and the links: the stages run apart.
+        // Wind on masses starts the forces with them, but the watch reads its work from
+        // those forces: the stages run apart, and the wind acts.
+        let windy = Extra {
+            wind: true,
+            ..dragged
+        };
+        let (blown, passes, _) = run(windy, threads, steps);
+        assert_eq!(passes, 0, "wind keeps the stages apart");
+        assert!(blown != fused_drag, "the wind changed the motion");
+        // Wind on surfaces acts between the start of the forces and the links: apart.
         let (_, passes, _) = run(
             Extra {
-                wind: true,
+                surface_wind: true,
                 ..dragged
             },
             threads,
             steps,
         );
-        assert_eq!(passes, 0, "wind keeps the stages apart");
+        assert_eq!(passes, 0, "wind on surfaces keeps the stages apart");
     }
 }
 

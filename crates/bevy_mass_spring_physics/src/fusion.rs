@@ -15,8 +15,12 @@
 //!
 //! The pass is fused only while every system of [`MassSpringSubstepSchedule`] is one of the
 //! plugin's own (checked by type when the schedule's system count changes), the integrator
-//! makes one pass a substep, and [`StageTimes`](crate::StageTimes) is absent (it times each
-//! stage apart).
+//! makes one pass a substep, [`StageTimes`](crate::StageTimes) is absent (it times each
+//! stage apart) and there is no [`Wind`](crate::Wind): the wind starts the forces with gravity,
+//! in the same pass, but the divergence watch then reads its work from those forces before
+//! the links add theirs. (Computing that work from the field in a pass of its own, so as to
+//! fuse, was measured slower than the stages apart: 1.27–1.35 against 1.20–1.26 naive steps
+//! on the 128² and 316² cloths, `benches/step.rs`.)
 
 use core::any::TypeId;
 
@@ -24,7 +28,10 @@ use bevy::ecs::schedule::ApplyDeferred;
 use bevy::ecs::system::IntoSystem;
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
-use mass_spring_core::macro_links::{HalfSpace, MassField, PlaneContact, set_forces_to_field};
+use mass_spring_core::macro_links::{
+    HalfSpace, MassField, MassWind, PlaneContact, WindVelocity, set_forces_to_field,
+};
+use mass_spring_core::{Model, Parallelism};
 
 use crate::dimension::PhysicsVector;
 use crate::schedule::MassSpringSubstepSchedule;
@@ -93,8 +100,9 @@ pub(crate) fn check_alone(world: &mut World) {
 }
 
 /// The macro-links a mass feels from its own state — [`Gravity`](crate::Gravity),
-/// [`Drag`](crate::Drag), [`Ground`](crate::Ground) — as `ClearForces` found them this pass:
-/// they start each pass's forces in one pass over the masses
+/// [`Drag`](crate::Drag), [`Ground`](crate::Ground), and [`Wind`](crate::Wind) on masses
+/// (kept apart, in [`MassSpringSolver`], for its velocity field) — as `ClearForces` found them
+/// this pass: they start each pass's forces in one pass over the masses
 /// ([`MassField`](mass_spring_core::macro_links::MassField)).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct StartingForces<D> {
@@ -107,14 +115,15 @@ pub(crate) struct StartingForces<D> {
 }
 
 impl<D: mass_spring_core::Vector> StartingForces<D> {
-    /// As the core's field.
-    pub(crate) fn field(&self) -> MassField<'_, D> {
+    /// As the core's field, with the wind on masses.
+    pub(crate) fn field<'a>(&'a self, wind: Option<MassWind<'a, D>>) -> MassField<'a, D> {
         MassField {
             gravity: self.gravity,
             drag: self.drag,
             planes: self
                 .ground
                 .map(|(law, groups)| (self.planes.as_slice(), law, groups)),
+            wind,
         }
     }
 }
@@ -128,9 +137,35 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         }
     }
 
-    /// Every force to what gravity, drag and the ground put there ([`StartingForces`]).
+    /// Every force to what gravity, drag, the ground and the wind on masses put there
+    /// ([`StartingForces`]).
     pub(crate) fn start_forces_now(&mut self) {
-        let field = self.starting.field();
-        set_forces_to_field(&mut self.model.masses, &field, &self.par);
+        self.with_field(|model, par, field| set_forces_to_field(&mut model.masses, field, par));
+    }
+
+    /// Runs `f` on the model with the field that starts this pass's forces.
+    pub(crate) fn with_field<R>(
+        &mut self,
+        f: impl FnOnce(&mut Model<V::Dense>, &Parallelism, &MassField<'_, V::Dense>) -> R,
+    ) -> R {
+        let at = self.mass_wind.as_ref().map(|(wind, t)| {
+            let t = *t;
+            move |x: V::Dense| wind.at(V::from_dense(x), t).to_dense()
+        });
+        let wind = self
+            .mass_wind
+            .as_ref()
+            .zip(at.as_ref())
+            .map(|((wind, t), at)| MassWind {
+                // A constant or gusting wind is the same at every mass: read once.
+                velocity: match wind.field {
+                    Some(_) => WindVelocity::Field(at),
+                    None => WindVelocity::Uniform(wind.at(V::ZERO, *t).to_dense()),
+                },
+                coefficient: wind.coefficient,
+                groups: wind.groups,
+            });
+        let field = self.starting.field(wind);
+        f(&mut self.model, &self.par, &field)
     }
 }

@@ -9,9 +9,7 @@ use std::sync::Arc;
 
 use bevy::prelude::*;
 use mass_spring_core::State;
-use mass_spring_core::macro_links::{
-    ContactGrid, ContactLaw, Exclusion, apply_surface_wind, apply_wind,
-};
+use mass_spring_core::macro_links::{ContactGrid, ContactLaw, Exclusion, apply_surface_wind};
 use mass_spring_core::model::ALL_GROUPS;
 
 use crate::clock::MassSpringClock;
@@ -218,29 +216,23 @@ pub(crate) fn apply_wind_system<V: PhysicsVector>(
     clock: Res<MassSpringClock>,
     mut solver: ResMut<MassSpringSolver<V>>,
 ) {
+    // The wind on masses starts the forces with gravity (`ClearForces`, `crate::fusion`).
+    if !wind.surfaces {
+        return;
+    }
     let solver = &mut *solver;
     solver.forces_ready();
     solver.driven = true;
     let t = clock.simulated_seconds() as f32;
     let w = |x: V::Dense| wind.at(V::from_dense(x), t).to_dense();
-    if wind.surfaces {
-        let triangles = &solver.surfaces;
-        apply_surface_wind(
-            &mut solver.model.masses,
-            triangles,
-            w,
-            wind.coefficient,
-            wind.groups,
-        );
-    } else {
-        apply_wind(
-            &mut solver.model.masses,
-            w,
-            wind.coefficient,
-            wind.groups,
-            &solver.par,
-        );
-    }
+    let triangles = &solver.surfaces;
+    apply_surface_wind(
+        &mut solver.model.masses,
+        triangles,
+        w,
+        wind.coefficient,
+        wind.groups,
+    );
 }
 
 impl Contacts {

@@ -64,9 +64,10 @@ pub enum MassSpringSystems {
 
 /// The stages of one force pass, run in this order inside [`MassSpringSubstepSchedule`]:
 /// 1. `ClearForces` — every mass's force accumulator starts at what the macro-links of its own
-///    state put there: gravity, drag, the ground (one pass over the masses);
-/// 2. `MacroLinks` — the other macro-links (wind, contacts, obstacles, external forces) add
-///    their forces;
+///    state put there: gravity, drag, the ground, the wind on masses (one pass over the
+///    masses);
+/// 2. `MacroLinks` — the other macro-links (wind on surfaces, contacts, obstacles, external
+///    forces) add their forces;
 /// 3. `Links` — every link decides whether it acts (conditional links), computes its force, and
 ///    every mass gathers the forces of its links;
 /// 4. `Integrate` — every PMat updates its state;
@@ -78,9 +79,10 @@ pub enum MassSpringSystems {
 /// same bits ([`MassSpringSolver::fused_passes`](crate::MassSpringSolver::fused_passes)).
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MassSpringSubstepSystems {
-    /// Force accumulators start at gravity's, drag's and the ground's forces.
+    /// Force accumulators start at gravity's, drag's, the ground's and the wind's on masses.
     ClearForces,
-    /// The other macro-links (resources such as [`Wind`](crate::Wind)) add their forces.
+    /// The other macro-links (resources such as [`Contacts`](crate::Contacts), or a
+    /// [`Wind`](crate::Wind) on surfaces) add their forces.
     MacroLinks,
     /// Links compute and distribute their forces.
     Links,

@@ -77,6 +77,9 @@ pub struct MassSpringSolver<V: PhysicsVector> {
     pub(crate) driven: bool,
     /// What starts each pass's forces (gravity, drag, ground), as `ClearForces` found it.
     pub(crate) starting: crate::fusion::StartingForces<V::Dense>,
+    /// The wind on masses and the simulated time of this pass, which start the forces with
+    /// `starting`: `None` without a wind, or with one on surfaces.
+    pub(crate) mass_wind: Option<(crate::macro_links::Wind<V>, f32)>,
     /// True when `ClearForces` left the start of the forces pending for a fused pass: see
     /// [`crate::fusion`].
     pub(crate) pending_clear: bool,
@@ -122,6 +125,7 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
             gravity: None,
             driven: false,
             starting: Default::default(),
+            mass_wind: None,
             pending_clear: false,
             fused_finite: None,
             fused_passes: 0,

@@ -9,7 +9,7 @@ use crate::dimension::PhysicsVector;
 use crate::divergence::{DivergencePolicy, SimulationDiverged};
 use crate::fusion::PassSystems;
 use crate::gravity::Gravity;
-use crate::macro_links::{Drag, Ground};
+use crate::macro_links::{Drag, Ground, Wind};
 use crate::solver::MassSpringSolver;
 use crate::stage_times::StageTimes;
 use crate::watch::watch_divergence;
@@ -17,18 +17,25 @@ use mass_spring_core::Vector;
 use mass_spring_core::macro_links::{HalfSpace, PlaneContact};
 
 /// `ClearForces`: every mass's force accumulator starts the pass at what the macro-links of its
-/// own state put there — [`Gravity`]'s weight, [`Drag`], the [`Ground`]'s contacts — in one
-/// pass over the forces, with the bits of a clear and their passes one after the other. When
-/// the pass may run fused ([`crate::fusion`]), that start is left pending for `Links`.
+/// own state put there — [`Gravity`]'s weight, [`Drag`], the [`Ground`]'s contacts, the
+/// [`Wind`] on masses — in one pass over the forces, with the bits of a clear and their passes
+/// one after the other. When the pass may run fused ([`crate::fusion`]), that start is left
+/// pending for `Links`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn clear_forces<V: PhysicsVector>(
     mut solver: ResMut<MassSpringSolver<V>>,
     gravity: Option<Res<Gravity<V>>>,
     drag: Option<Res<Drag>>,
     ground: Option<Res<Ground<V>>>,
+    wind: Option<Res<Wind<V>>>,
+    clock: Res<MassSpringClock>,
     passes: Option<Res<PassSystems>>,
     times: Option<Res<StageTimes>>,
 ) {
     let solver = &mut *solver;
+    // The wind on surfaces acts in its own system, on the triangles.
+    let t = clock.simulated_seconds() as f32;
+    solver.mass_wind = wind.filter(|w| !w.surfaces).map(|w| (Wind::clone(&w), t));
     let starting = &mut solver.starting;
     starting.gravity = gravity.map(|g| (g.acceleration.to_dense(), g.groups));
     starting.drag = drag.map(|d| (d.coefficient, d.groups));
@@ -51,13 +58,17 @@ pub(crate) fn clear_forces<V: PhysicsVector>(
         };
         (law, ground.groups)
     });
-    let fusable =
-        passes.is_some_and(|p| p.alone) && times.is_none() && solver.integrator.passes() == 1;
+    // The watch reads the wind's work from the forces it started (`crate::fusion`).
+    let fusable = passes.is_some_and(|p| p.alone)
+        && times.is_none()
+        && solver.integrator.passes() == 1
+        && solver.mass_wind.is_none();
     solver.pending_clear = fusable;
     if !fusable {
         solver.start_forces_now();
     }
-    solver.driven = false;
+    // The wind gives energy: the watch counts its work (`Links`).
+    solver.driven = solver.mass_wind.is_some();
     solver.fused_finite = None;
 }
 
@@ -93,15 +104,16 @@ pub(crate) fn distribute_link_forces<V: PhysicsVector>(
     clock: Res<MassSpringClock>,
 ) {
     let solver = &mut *solver;
-    if solver.driven && clock.pass().is_multiple_of(solver.integrator.passes()) {
-        let work = solver.model.masses.external_work(solver.h, solver.gravity);
+    let (h, integrator, gravity) = (solver.h, solver.integrator, solver.gravity);
+    if solver.driven && clock.pass().is_multiple_of(integrator.passes()) {
+        let work = solver.model.masses.external_work(h, gravity);
         solver.watch.supply(work);
     }
     if std::mem::take(&mut solver.pending_clear) {
         // Nothing but the starting forces acted: the whole pass in one call, or its start now.
-        let (h, integrator) = (solver.h, solver.integrator);
-        let field = solver.starting.field();
-        match solver.model.step_fused(h, integrator, &solver.par, &field) {
+        let fused =
+            solver.with_field(|model, par, field| model.step_fused(h, integrator, par, field));
+        match fused {
             Some(finite) => {
                 solver.fused_finite = Some(finite);
                 solver.fused_passes += 1;

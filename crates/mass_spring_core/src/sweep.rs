@@ -20,7 +20,7 @@
 use crate::integrator::{Integrator, kick_drift};
 use crate::kernel::LinkPlan;
 use crate::lanes::LANES;
-use crate::macro_links::{MassField, weight};
+use crate::macro_links::{MassField, feels, weight};
 use crate::model::{Model, State};
 use crate::parallel::Parallelism;
 use crate::stages::scatter_links;
@@ -132,6 +132,15 @@ impl<V: Vector> Model<V> {
             if let (Some((g, mask)), true) = (field.gravity, field.gravity_alone()) {
                 for (f, ((&m, &w), &groups)) in rows {
                     *f = weight(g, m, w, groups, mask);
+                }
+            } else if let Some((g, mask, u, c, wind_mask)) = field.gravity_and_uniform_wind() {
+                // A flag: the field's terms for gravity and a uniform wind, with its bits.
+                for ((f, ((&m, &w), &groups)), s) in rows.zip(&state[range]) {
+                    let mut weight = weight(g, m, w, groups, mask);
+                    if feels(w, groups, wind_mask) {
+                        weight += (u - s.velocity) * c;
+                    }
+                    *f = weight;
                 }
             } else {
                 let more = state[range.clone()].iter().zip(&radius[range]);

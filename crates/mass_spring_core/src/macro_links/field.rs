@@ -1,15 +1,17 @@
-//! The macro-links a mass feels from its own state alone — gravity, drag, ground planes — set
-//! in one pass over the forces instead of one pass each.
+//! The macro-links a mass feels from its own state alone — gravity, drag, ground planes, wind
+//! on masses — set in one pass over the forces instead of one pass each.
 //!
 //! Each starts a force pass: the clear, then the weight `m g`, then the drag `−c v`, then each
-//! plane's contact, mass by mass, with the bits of [`clear_forces_to_gravity`],
-//! [`apply_drag`] and [`apply_plane_contacts`] run one after the other. The fused step
+//! plane's contact, then the wind's `c (w(x) − v)`, mass by mass, with the bits of
+//! [`clear_forces_to_gravity`], [`apply_drag`], [`apply_plane_contacts`] and [`apply_wind`] run
+//! one after the other. The fused step
 //! ([`Model::step_fused`](crate::Model::step_fused)) sets each mass's force this way just before
 //! its links add theirs.
 //!
 //! [`clear_forces_to_gravity`]: crate::macro_links::clear_forces_to_gravity
 //! [`apply_drag`]: crate::macro_links::apply_drag
 //! [`apply_plane_contacts`]: crate::macro_links::apply_plane_contacts
+//! [`apply_wind`]: crate::macro_links::apply_wind
 
 use crate::macro_links::plane::contact_force;
 use crate::macro_links::{HalfSpace, PlaneContact, feels, weight};
@@ -17,7 +19,7 @@ use crate::model::{MassTable, State};
 use crate::parallel::Parallelism;
 use crate::vector::Vector;
 
-/// Gravity, drag and ground planes, each with its group mask, or absent.
+/// Gravity, drag, ground planes and wind on masses, each with its group mask, or absent.
 #[derive(Clone, Copy, Debug)]
 pub struct MassField<'a, V> {
     /// `g` and the groups it acts on.
@@ -26,6 +28,48 @@ pub struct MassField<'a, V> {
     pub drag: Option<(f32, u32)>,
     /// The planes (unit normals), their contact law and their groups.
     pub planes: Option<(&'a [HalfSpace<V>], PlaneContact, u32)>,
+    /// The wind on masses.
+    pub wind: Option<MassWind<'a, V>>,
+}
+
+/// Wind on masses, `F = c (w(x) − v)` ([`apply_wind`](crate::macro_links::apply_wind)).
+#[derive(Clone, Copy, Debug)]
+pub struct MassWind<'a, V> {
+    /// The wind velocity at the time of the pass.
+    pub velocity: WindVelocity<'a, V>,
+    /// `c`, N·s/m.
+    pub coefficient: f32,
+    /// The groups it acts on.
+    pub groups: u32,
+}
+
+/// The wind velocity `w(x)` of a pass, m/s.
+#[derive(Clone, Copy)]
+pub enum WindVelocity<'a, V> {
+    /// The same everywhere (a constant or gusting wind): no call a mass.
+    Uniform(V),
+    /// A field of position, called at every mass.
+    Field(&'a (dyn Fn(V) -> V + Sync)),
+}
+
+impl<V: Vector> WindVelocity<'_, V> {
+    /// `w(x)`.
+    #[inline(always)]
+    pub fn at(&self, x: V) -> V {
+        match self {
+            WindVelocity::Uniform(w) => *w,
+            WindVelocity::Field(w) => w(x),
+        }
+    }
+}
+
+impl<V: core::fmt::Debug> core::fmt::Debug for WindVelocity<'_, V> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            WindVelocity::Uniform(w) => f.debug_tuple("Uniform").field(w).finish(),
+            WindVelocity::Field(_) => f.write_str("Field(..)"),
+        }
+    }
 }
 
 impl<V> Default for MassField<'_, V> {
@@ -34,6 +78,7 @@ impl<V> Default for MassField<'_, V> {
             gravity: None,
             drag: None,
             planes: None,
+            wind: None,
         }
     }
 }
@@ -50,7 +95,26 @@ impl<'a, V: Vector> MassField<'a, V> {
     /// True when gravity is all the field holds.
     #[inline]
     pub(crate) fn gravity_alone(&self) -> bool {
-        self.drag.is_none() && self.planes.is_none()
+        self.drag.is_none() && self.planes.is_none() && self.wind.is_none()
+    }
+
+    /// `(g, its groups, w, c, the wind's groups)` when the field is gravity and a uniform wind
+    /// alone (a flag's): the sweep's loop for it.
+    #[inline]
+    pub(crate) fn gravity_and_uniform_wind(&self) -> Option<(V, u32, V, f32, u32)> {
+        match (self.gravity, self.drag, self.planes, self.wind) {
+            (
+                Some((g, mask)),
+                None,
+                None,
+                Some(MassWind {
+                    velocity: WindVelocity::Uniform(u),
+                    coefficient,
+                    groups,
+                }),
+            ) => Some((g, mask, u, coefficient, groups)),
+            _ => None,
+        }
     }
 
     /// The force the field puts at the start of a pass on a mass at `s` of mass `m`, inverse
@@ -76,6 +140,11 @@ impl<'a, V: Vector> MassField<'a, V> {
                 }
             }
         }
+        if let Some(wind) = self.wind
+            && feels(w, groups, wind.groups)
+        {
+            f += (wind.velocity.at(s.position) - s.velocity) * wind.coefficient;
+        }
         f
     }
 }
@@ -96,9 +165,10 @@ pub fn set_forces_to_field<V: Vector>(
 
 #[cfg(test)]
 mod tests {
-    use super::{MassField, set_forces_to_field};
+    use super::{MassField, MassWind, WindVelocity, set_forces_to_field};
     use crate::macro_links::{
-        HalfSpace, PlaneContact, apply_drag, apply_plane_contacts, clear_forces_to_gravity,
+        HalfSpace, PlaneContact, apply_drag, apply_plane_contacts, apply_wind,
+        clear_forces_to_gravity,
     };
     use crate::model::Model;
     use crate::parallel::Parallelism;
@@ -136,10 +206,17 @@ mod tests {
             friction: 0.3,
         };
         let g = Vec3::new(0.0, -9.81, 0.0);
+        // A wind that varies along the chain, so that each mass is read where it is.
+        let breeze = |x: Vec3| Vec3::new(0.3, 0.0, 2.0 * x.x.sin());
         let field = MassField {
             gravity: Some((g, u32::MAX)),
             drag: Some((0.002, u32::MAX)),
             planes: Some((&planes, law, u32::MAX)),
+            wind: Some(MassWind {
+                velocity: WindVelocity::Field(&breeze),
+                coefficient: 0.004,
+                groups: u32::MAX,
+            }),
         };
         let bits = |m: &Model<Vec3>| {
             m.masses
@@ -157,11 +234,15 @@ mod tests {
             clear_forces_to_gravity(&mut stages.masses, g, u32::MAX, &one);
             apply_drag(&mut stages.masses, 0.002, u32::MAX, &one);
             apply_plane_contacts(&mut stages.masses, &planes, law, u32::MAX, &one);
+            apply_wind(&mut stages.masses, breeze, 0.004, u32::MAX, &one);
             stages.distribute_link_forces(&one);
             assert!(Integrator::LeapFrog.integrate_pass(&mut stages, 0, h, &one));
         }
-        // The floor acted: the lowest masses, 6 mm up, reach it by then.
+        // The floor acted: the lowest masses, 6 mm up, reach it by then; the wind pushed
+        // masses along z both ways.
         assert!(stages.masses.state.iter().any(|s| s.position.y < 0.005));
+        assert!(stages.masses.state.iter().any(|s| s.position.z > 1e-6));
+        assert!(stages.masses.state.iter().any(|s| s.position.z < -1e-6));
         for par in [one.clone(), Parallelism::with_threads(2).unwrap()] {
             let mut fused = m.clone();
             for _ in 0..40 {
@@ -169,6 +250,36 @@ mod tests {
                 assert_eq!(finite, Some(true), "the fused step runs");
             }
             assert!(bits(&fused) == bits(&stages), "{} threads", par.threads());
+        }
+        // Gravity and a uniform wind alone (a flag's field: the sweep has a loop for it).
+        let w = Vec3::new(0.3, 0.1, 2.0);
+        let mut stages = m.clone();
+        for _ in 0..40 {
+            clear_forces_to_gravity(&mut stages.masses, g, u32::MAX, &one);
+            apply_wind(&mut stages.masses, |_| w, 0.004, 1, &one);
+            stages.distribute_link_forces(&one);
+            assert!(Integrator::LeapFrog.integrate_pass(&mut stages, 0, h, &one));
+        }
+        let flag = MassField {
+            gravity: Some((g, u32::MAX)),
+            wind: Some(MassWind {
+                velocity: WindVelocity::Uniform(w),
+                coefficient: 0.004,
+                groups: 1,
+            }),
+            ..Default::default()
+        };
+        assert!(flag.gravity_and_uniform_wind().is_some());
+        for par in [one.clone(), Parallelism::with_threads(2).unwrap()] {
+            let mut fused = m.clone();
+            for _ in 0..40 {
+                fused.step_fused(h, Integrator::LeapFrog, &par, &flag);
+            }
+            assert!(
+                bits(&fused) == bits(&stages),
+                "a flag, {} threads",
+                par.threads()
+            );
         }
     }
 
@@ -213,15 +324,22 @@ mod tests {
             Parallelism::Sequential,
             Parallelism::with_threads(2).unwrap(),
         ] {
+            let gust = |x: Vec3| Vec3::new(4.0 * x.y, 1.0, -2.0);
             let mut passes = m.masses.clone();
             clear_forces_to_gravity(&mut passes, g, 1, &par);
             apply_drag(&mut passes, 0.7, 3, &par);
             apply_plane_contacts(&mut passes, &planes, law, 1, &par);
+            apply_wind(&mut passes, gust, 0.3, 2, &par);
             let mut one = m.masses.clone();
             let field = MassField {
                 gravity: Some((g, 1)),
                 drag: Some((0.7, 3)),
                 planes: Some((&planes, law, 1)),
+                wind: Some(MassWind {
+                    velocity: WindVelocity::Field(&gust),
+                    coefficient: 0.3,
+                    groups: 2,
+                }),
             };
             set_forces_to_field(&mut one, &field, &par);
             let bits = |f: &[Vec3]| {
@@ -230,9 +348,38 @@ mod tests {
                     .collect::<Vec<_>>()
             };
             assert!(bits(&one.force) == bits(&passes.force));
-            // Every term acted somewhere: weights, drags and contacts differ from the weight.
+            // Every term acted somewhere: weights, drags and contacts differ from the weight,
+            // and the wind changed the force of every mobile mass of its group, and of no other.
             let pushed = passes.force.iter().filter(|f| f.y > 0.0).count();
             assert!(pushed > 1_000, "{pushed} masses pushed up by the planes");
+            let mut calm = m.masses.clone();
+            let still = MassField {
+                wind: None,
+                ..field
+            };
+            set_forces_to_field(&mut calm, &still, &par);
+            let blown: Vec<bool> = (0..m.masses.len())
+                .map(|i| calm.force[i] != one.force[i])
+                .collect();
+            let in_wind: Vec<bool> = (0..m.masses.len())
+                .map(|i| m.masses.inv_mass[i] > 0.0 && m.masses.groups[i] & 2 != 0)
+                .collect();
+            assert!(blown == in_wind);
+            // A uniform wind, as a constant closure gives it.
+            let w = Vec3::new(0.5, -1.0, 3.0);
+            let mut uniform = m.masses.clone();
+            let field = MassField {
+                wind: Some(MassWind {
+                    velocity: WindVelocity::Uniform(w),
+                    coefficient: 0.3,
+                    groups: 2,
+                }),
+                ..field
+            };
+            set_forces_to_field(&mut uniform, &field, &par);
+            let mut passes = calm;
+            apply_wind(&mut passes, |_| w, 0.3, 2, &par);
+            assert!(bits(&uniform.force) == bits(&passes.force));
         }
     }
 }

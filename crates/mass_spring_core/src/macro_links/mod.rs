@@ -15,7 +15,7 @@ mod wind;
 pub use contacts::{ContactGrid, ContactLaw, brute_force_contacts};
 pub use drag::apply_drag;
 pub use exclusion::Exclusion;
-pub use field::{MassField, set_forces_to_field};
+pub use field::{MassField, MassWind, WindVelocity, set_forces_to_field};
 pub(crate) use gravity::weight;
 pub use gravity::{apply_gravity, clear_forces_to_gravity};
 pub use obstacles::{
