@@ -17,8 +17,9 @@
 //! variant of a round alike.
 //!
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench step [-- [--scene
-//! cloth|rope|lattice] SIZE ... [--csv PATH] [--only TEXT]]` (SIZE: the cloth's or the lattice's side, the
-//! rope's masses)
+//! cloth|rope|lattice] SIZE ... [--csv PATH] [--only TEXT] [--rounds N]]` (SIZE: the cloth's or
+//! the lattice's side, the rope's masses; `--only` keeps the variants whose name contains TEXT, or
+//! is TEXT without a final `$`; `--rounds`, nine by default, for a profile)
 
 mod common;
 
@@ -45,11 +46,40 @@ struct Net {
     break_distance: Option<f32>,
 }
 
+impl Net {
+    /// The side of a square cloth.
+    fn side(&self) -> usize {
+        self.positions.len().isqrt()
+    }
+}
+
 /// Spacing of the nets' masses at rest (m).
 const SPACING: f32 = 0.01;
 
-/// A side × side cloth: structural and shear links, top row fixed.
+/// A side × side cloth: structural and shear links, top row fixed. Its links run row by row,
+/// a kind at a time — along the row, down, both diagonals — so that eight links in a row join
+/// eight consecutive masses to eight consecutive masses (a run, read from the state's columns).
 fn cloth(side: usize) -> Net {
+    let id = |i: usize, j: usize| (j * side + i) as u32;
+    let mut links = Vec::new();
+    for j in 0..side {
+        links.extend((0..side - 1).map(|i| [id(i, j), id(i + 1, j)]));
+        if j + 1 < side {
+            links.extend((0..side).map(|i| [id(i, j), id(i, j + 1)]));
+            links.extend((0..side - 1).map(|i| [id(i, j), id(i + 1, j + 1)]));
+            links.extend((0..side - 1).map(|i| [id(i + 1, j), id(i, j + 1)]));
+        }
+    }
+    Net {
+        links,
+        ..cloth_mass_by_mass(side)
+    }
+}
+
+/// The same cloth with its links mass by mass (each mass's four links in turn: along the row,
+/// down, the diagonal, the anti-diagonal from its neighbour): the order of the bench before the
+/// runs, where no eight links form a run.
+fn cloth_mass_by_mass(side: usize) -> Net {
     let mut positions = Vec::new();
     let mut fixed = Vec::new();
     for j in 0..side {
@@ -669,6 +699,14 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
     ];
     if scene == "cloth" {
         let more: Vec<(&'static str, Stepper<'static>)> = vec![
+            (
+                "core Vec3A, 1 thread, links mass by mass (no runs: the cloth's order before)",
+                core::<Vec3A>(Box::leak(Box::new(cloth_mass_by_mass(c.side()))), 1),
+            ),
+            (
+                "naive dense, 1 thread, links mass by mass",
+                naive(Box::leak(Box::new(cloth_mass_by_mass(c.side())))),
+            ),
             ("core Vec3, 1 thread", core::<Vec3>(c, 1)),
             ("core Vec3, 2 threads", core::<Vec3>(c, 2)),
             (
@@ -729,7 +767,14 @@ fn main() {
         "lattice" => (lattice, |n| format!("{n}³"), vec![10, 24, 48]),
         other => panic!("--scene {other}: expected cloth, rope or lattice"),
     };
-    let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    // `--rounds N`: more rounds than nine, for a profile.
+    let rounds = flag("--rounds").and_then(|r| r.parse().ok()).unwrap_or(9);
+    let sizes: Vec<usize> = args
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| i == 0 || args[i - 1] != "--rounds")
+        .filter_map(|(_, a)| a.parse().ok())
+        .collect();
     let sizes = if sizes.is_empty() { defaults } else { sizes };
     // `--csv PATH`: the rows also as CSV, for `mass-spring-lab --perf-csv` (`scripts/perf.sh`).
     let csv_path = flag("--csv");
@@ -752,18 +797,22 @@ fn main() {
         // A multiple of a frame's steps, ≈ 2M link-steps a batch.
         let steps =
             (2_000_000 / c.links.len()).clamp(16, 2000) as u32 / STEPS_PER_FRAME * STEPS_PER_FRAME;
-        // `--only TEXT`: the naive baseline and the variants whose name contains TEXT (for a
-        // profile of one variant).
+        // `--only TEXT`: the naive baseline and the variants whose name contains TEXT, or is
+        // TEXT without its final `$` (for a profile of one variant).
         let only = flag("--only");
         let (names, mut steppers): (Vec<_>, Vec<_>) = variants(&scene, c)
             .into_iter()
             .enumerate()
             .filter(|(i, (name, _))| {
-                *i == 0 || only.as_ref().is_none_or(|o| name.contains(o.as_str()))
+                *i == 0
+                    || only.as_ref().is_none_or(|o| match o.strip_suffix('$') {
+                        Some(exact) => *name == exact,
+                        None => name.contains(o.as_str()),
+                    })
             })
             .map(|(_, v)| v)
             .unzip();
-        let measured = interleaved(&mut steppers, steps, 9);
+        let measured = interleaved(&mut steppers, steps, rounds);
         drop(steppers);
         // The naive step's median, for the predictor's ratio below.
         let base = measured[0].0;

@@ -50,9 +50,22 @@ pub(crate) struct LinkPlan {
     /// masses `a + j` and `a + j + 1` (a rope): its eight-lane kernel then loads nine states
     /// instead of sixteen and writes each of nine forces once.
     pub(crate) chain: Vec<bool>,
+    /// Per group `g`: whether links `4g .. 4g + 8` are a run, link `j` joining masses `a + j`
+    /// and `b + j`: from the state's columns ([`crate::columns`]), its kernel loads twelve
+    /// registers and transposes nothing.
+    pub(crate) runs: Vec<bool>,
+    /// The share of the groups that start a run.
+    runs_share: f32,
 }
 
 impl LinkPlan {
+    /// Whether the runs are worth the state's columns (the eight-lane kernel runs for `Vec3A`
+    /// and a quarter of the octets at least are runs): the sweep then keeps them, copying every
+    /// state once a step.
+    pub(crate) fn reads_columns<V: Vector>(&self) -> bool {
+        self.octets && V::DIM == 3 && self.runs_share >= 0.25
+    }
+
     /// Marks the plan for a rebuild before the next link stage.
     pub(crate) fn invalidate(&mut self) {
         self.built = false;
@@ -196,6 +209,20 @@ impl<V: Vector> LinkTable<V> {
         for (g, _) in plain.iter().enumerate().filter(|(_, p)| **p) {
             self.active[g * LANES..(g + 1) * LANES].fill(true);
         }
+        let runs: Vec<bool> = (0..n / LANES)
+            .map(|g| {
+                let l = g * LANES;
+                l + 2 * LANES <= n && {
+                    let [a, b] = self.ends[l];
+                    (0..2 * LANES as u32).all(|j| {
+                        self.ends[l + j as usize] == [a.wrapping_add(j), b.wrapping_add(j)]
+                    })
+                }
+            })
+            .collect();
+        // An octet starts at every other group: a table of runs has half its groups starting one.
+        let runs_share =
+            2.0 * runs.iter().filter(|&&r| r).count() as f32 / runs.len().max(1) as f32;
         self.plan = LinkPlan {
             plain,
             stiffness,
@@ -222,6 +249,8 @@ impl<V: Vector> LinkTable<V> {
                     }
                 })
                 .collect(),
+            runs,
+            runs_share,
         };
     }
 }
@@ -300,7 +329,8 @@ fn octets_available<V: Vector>() -> bool {
 /// # Safety
 /// As [`plain_group`] for every group of `links`, `force` points to a table of every mass the
 /// links name, written by no one else (or, with `owned`, in that range), and `plan.octets` (so
-/// `V` is `Vec3A` or `Vec2` and AVX runs).
+/// `V` is `Vec3A` or `Vec2` and AVX runs); `columns`, when given, hold every end of the runs
+/// among `links` ([`crate::columns`], `V` then `Vec3A`).
 #[inline(always)]
 pub(crate) unsafe fn scatter_octets<V: Vector>(
     state: &[State<V>],
@@ -309,6 +339,7 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
     plan: &LinkPlan,
     links: core::ops::Range<usize>,
     owned: Option<core::ops::Range<usize>>,
+    columns: Option<&[*const f32; 6]>,
 ) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -323,7 +354,10 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
                 let force = force.cast::<glam::Vec3A>();
                 let chain = &plan.chain;
-                crate::wide::scatter_octets_3d(state, force, ends, chain, k, l0, z, links, owned);
+                let runs = &plan.runs;
+                crate::wide::scatter_octets_3d(
+                    state, force, ends, chain, runs, columns, k, l0, z, links, owned,
+                );
             } else if TypeId::of::<V>() == TypeId::of::<glam::Vec2>() {
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
                 let force = force.cast::<glam::Vec2>();
@@ -335,7 +369,7 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let _ = (state, force, ends, plan, links, owned);
+        let _ = (state, force, ends, plan, links, owned, columns);
         unreachable!("no eight-lane kernel on this architecture")
     }
 }

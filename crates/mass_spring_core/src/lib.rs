@@ -11,6 +11,7 @@
 //! The model is generic over its [`Vector`] type: `f32` (1D), `glam::Vec2`, `glam::Vec3`.
 
 pub mod audio;
+mod columns;
 pub mod divergence;
 pub mod energy;
 mod fused;

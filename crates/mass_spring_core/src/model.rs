@@ -308,6 +308,8 @@ pub struct Model<V> {
     /// Set by [`Model::keep_to_three_passes`]: a one-thread step makes three passes, not one
     /// sweep.
     pub(crate) three_passes: bool,
+    /// The state's columns, for the sweep's link runs ([`crate::columns`]).
+    pub(crate) columns: crate::columns::Columns,
 }
 
 impl<V: Vector> Model<V> {
@@ -499,9 +501,10 @@ impl<V: Vector> Model<V> {
         }
     }
 
-    /// Bytes the model's tables hold per mass and per link (element sizes times lengths, not
-    /// counting the integrators' scratch tables, which only multi-pass and implicit schemes
-    /// fill): `(masses, links)` in bytes, for `docs/perf/`'s memory table.
+    /// Bytes the model's tables hold per mass and per link (element sizes times lengths, the
+    /// state's columns of the link runs included, not counting the integrators' scratch
+    /// tables, which only multi-pass and implicit schemes fill): `(masses, links)` in bytes,
+    /// for `docs/perf/`'s memory table.
     pub fn table_bytes(&self) -> (usize, usize) {
         use core::mem::size_of;
         let n = self.masses.len();
@@ -510,8 +513,9 @@ impl<V: Vector> Model<V> {
             + 3 * size_of::<f32>()
             + size_of::<u32>()
             + size_of::<bool>();
-        // The incidence: one start offset per mass, two entries per link.
-        let masses = n * (per_mass + size_of::<u32>());
+        // The incidence: one start offset per mass, two entries per link; the state's columns
+        // where the sweep keeps them.
+        let masses = n * (per_mass + size_of::<u32>()) + self.columns.bytes();
         let l = self.links.len();
         let per_link = size_of::<[u32; 2]>()
             + size_of::<LinkLaw>()

@@ -65,6 +65,7 @@ impl<V: Vector> Model<V> {
                     activity,
                     plan,
                     0..ends.len(),
+                    None,
                 )
             };
             links.record_rupture_forces(state);
@@ -161,7 +162,9 @@ impl<V: Vector> Model<V> {
 /// at one, or at the table's end.
 ///
 /// # Safety
-/// `plan` is a fresh plan of this table that fits `state` and `force` (`LinkPlan::fits`).
+/// `plan` is a fresh plan of this table that fits `state` and `force` (`LinkPlan::fits`);
+/// `columns`, when given, hold the state of every end of the runs among `links`
+/// ([`crate::columns`]).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub(crate) unsafe fn scatter_links<V: Vector>(
@@ -173,6 +176,7 @@ pub(crate) unsafe fn scatter_links<V: Vector>(
     activity: &[Activity],
     plan: &LinkPlan,
     links: core::ops::Range<usize>,
+    columns: Option<&[*const f32; 6]>,
 ) {
     debug_assert!(links.start.is_multiple_of(LANES) && links.end <= ends.len());
     // Slices, not the `Vec`s: the scatter's stores cannot move a slice's pointer, so it stays
@@ -192,7 +196,10 @@ pub(crate) unsafe fn scatter_links<V: Vector>(
         if run > g {
             // SAFETY: as below, for whole groups; `octet_run` checked `octets`; the force
             // table is this loop's alone.
-            unsafe { scatter_octets(state, force.as_mut_ptr(), ends, plan, l..run * LANES, None) };
+            unsafe {
+                let force = force.as_mut_ptr();
+                scatter_octets(state, force, ends, plan, l..run * LANES, None, columns)
+            };
             g = run;
             continue;
         }
@@ -334,6 +341,7 @@ impl<V: Vector> OwnedLinks<'_, V> {
                         plan,
                         l..run * LANES,
                         Some(mine.clone()),
+                        None,
                     )
                 };
                 g = run;

@@ -17,6 +17,7 @@
 //! its mass is integrated from the state the links read. The bits are the passes' (tested here,
 //! in `stages.rs` with the stages apart and together, and in `macro_links/field.rs`).
 
+use crate::columns::copy_states;
 use crate::integrator::{Integrator, kick_drift};
 use crate::kernel::LinkPlan;
 use crate::lanes::LANES;
@@ -98,7 +99,12 @@ impl<V: Vector> Model<V> {
         if self.stages_apart || self.three_passes || par.splits_links(self.links.len()) {
             return None;
         }
-        let (masses, links, _) = self.parts_mut();
+        let Model {
+            masses,
+            links,
+            columns,
+            ..
+        } = self;
         links.refresh_plan();
         let n = masses.len();
         // The mass table is public: a caller who shrank it would leave links pointing past it.
@@ -114,6 +120,14 @@ impl<V: Vector> Model<V> {
         let frontiers = links.plan.frontiers.as_ref().expect("built above");
         let (weighed, settled) = (&frontiers.weighed, &frontiers.settled);
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
+        // The state's columns, for the link runs: copied with each mass's starting force.
+        let reads_columns = plan.reads_columns::<V>();
+        if reads_columns {
+            columns.resize(n);
+        }
+        let columns = columns.pointers();
+        let read = columns.map(|c| c.cast_const());
+        let read = reads_columns.then_some(&read);
         let active: &mut [bool] = &mut links.active;
         let (mass, inv_mass, groups, fresh) = (
             &masses.mass,
@@ -163,12 +177,17 @@ impl<V: Vector> Model<V> {
             let w = w as usize;
             if w > weighed_to {
                 weigh(state, force, weighed_to..w);
+                if reads_columns {
+                    // SAFETY: the columns have room for the `n` masses, and only the links
+                    // of chunks after this copy read them.
+                    unsafe { copy_states(&columns, state, weighed_to..w) };
+                }
                 weighed_to = w;
             }
             let chunk = c * CHUNK..((c + 1) * CHUNK).min(n_links);
             debug_assert!(chunk.start.is_multiple_of(LANES));
             // SAFETY: the plan is fresh and fits the state and the forces (asserted above).
-            unsafe { scatter_links(state, force, active, ends, law, activity, plan, chunk) };
+            unsafe { scatter_links(state, force, active, ends, law, activity, plan, chunk, read) };
             let s = (s as usize).min(weighed_to);
             if s > settled_to {
                 finite &= settle(state, force, settled_to..s);
@@ -219,6 +238,86 @@ mod tests {
         let f = Frontiers::new(&ends, n);
         assert!(f.weighed.iter().all(|&w| w as usize == n));
         assert!(f.settled[..f.settled.len() - 1].iter().all(|&s| s == 0));
+    }
+
+    /// A cloth whose links run row by row, a kind at a time (along the row, down, both
+    /// diagonals): most octets are runs, read from the state's columns, the row's own a chain.
+    /// The sweep gives the three passes' bits, a mass thrown and another moved mid-run.
+    #[test]
+    fn a_cloth_in_runs_gives_the_passes_bits() {
+        let side = 45;
+        let build = || {
+            let mut m = Model::<Vec3A>::new();
+            let id = |i: usize, j: usize| (j * side + i) as u32;
+            for j in 0..side {
+                for i in 0..side {
+                    let x = Vec3A::new(i as f32, 0.1 * (i % 3) as f32, j as f32) * 0.1;
+                    if j == 0 {
+                        m.add_fixed(x).unwrap();
+                    } else {
+                        m.add_particle(0.01, x, Vec3A::ZERO).unwrap();
+                    }
+                }
+            }
+            let law = |a: u32, b: u32, m: &Model<Vec3A>| {
+                let l0 = m.masses.state[a as usize]
+                    .position
+                    .distance(m.masses.state[b as usize].position);
+                LinkLaw::spring_damper(50.0, 0.01, l0)
+            };
+            let add = |m: &mut Model<Vec3A>, a: u32, b: u32| {
+                m.add_link(a, b, law(a, b, m)).unwrap();
+            };
+            for j in 0..side {
+                for i in 0..side - 1 {
+                    add(&mut m, id(i, j), id(i + 1, j));
+                }
+                if j + 1 < side {
+                    for i in 0..side {
+                        add(&mut m, id(i, j), id(i, j + 1));
+                    }
+                    for i in 0..side - 1 {
+                        add(&mut m, id(i, j), id(i + 1, j + 1));
+                    }
+                    for i in 0..side - 1 {
+                        add(&mut m, id(i + 1, j), id(i, j + 1));
+                    }
+                }
+            }
+            m
+        };
+        let run = |three_passes: bool| {
+            let mut m = build();
+            if three_passes {
+                m.keep_to_three_passes();
+            }
+            let g = Some(Vec3A::NEG_Y * 9.81);
+            for step in 0..50 {
+                if step == 20 {
+                    m.masses.state[700].velocity = Vec3A::new(0.0, 3.0, 1.0);
+                    m.masses.fresh[700] = true;
+                    // Moved, not thrown: a column copied a step ago would be stale.
+                    m.masses.state[1_000].position += Vec3A::new(0.0, 0.05, 0.0);
+                }
+                assert!(m.step(1e-3, Integrator::LeapFrog, &Parallelism::Sequential, g));
+            }
+            let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+            let states: Vec<_> = m
+                .masses
+                .state
+                .iter()
+                .map(|s| (bits(s.position), bits(s.velocity)))
+                .collect();
+            (states, m)
+        };
+        let (swept, m) = run(false);
+        if m.links.plan.octets {
+            let runs = m.links.plan.runs.iter().filter(|&&r| r).count();
+            let groups = m.links.len() / 4;
+            assert!(runs * 10 > groups * 7, "{runs} runs of {groups} groups");
+            assert!(m.links.plan.reads_columns::<Vec3A>());
+        }
+        assert!(swept == run(true).0, "the columns changed the bits");
     }
 
     /// Links in no particular order, masses no link touches (among them the last ones), plain

@@ -92,27 +92,89 @@ pub(crate) unsafe fn scatter_octets_3d(
     force: *mut Vec3A,
     ends: &[[u32; 2]],
     chain: &[bool],
+    runs: &[bool],
+    columns: Option<&[*const f32; 6]>,
     k: &[f32],
     l0: &[f32],
     z: &[f32],
     links: Range<usize>,
     owned: Option<Range<usize>>,
 ) {
+    // A macro, not a closure: a closure would not inherit the target feature.
+    macro_rules! forces {
+        ($l:expr) => {
+            // SAFETY: the caller's contract, for the eight links from `$l`.
+            unsafe { forces_at(state, ends, chain, runs, columns, k, l0, z, $l) }
+        };
+    }
     for l in links.step_by(WIDTH) {
-        // SAFETY: the caller's contract, for the eight links from `l`; a chain's nine masses
-        // are its links' ends.
-        unsafe {
-            let a = ends.get_unchecked(l)[0] as usize;
-            let whole = owned
-                .as_ref()
-                .is_none_or(|mine| mine.start <= a && a + 9 <= mine.end);
-            if *chain.get_unchecked(l / 4) && whole {
-                let f = octet_forces(chain_rows(state, a), k, l0, z, l);
-                scatter_chain(force.add(a), f);
-            } else {
-                let f = octet_forces(octet_rows(state, ends, l), k, l0, z, l);
-                scatter(force, ends, l, f, &owned);
+        let f = forces!(l);
+        // SAFETY: the caller's contract, for the eight links from `l`.
+        unsafe { put(force, ends, chain, runs, l, f, &owned) };
+    }
+}
+
+/// The forces of the eight plain links from `l`: a run's read from the state's columns, a
+/// chain's from its nine states, any other octet's from its sixteen.
+///
+/// # Safety
+/// As [`scatter_octets_3d`], for the eight links from `l`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn forces_at(
+    state: &[State<Vec3A>],
+    ends: &[[u32; 2]],
+    chain: &[bool],
+    runs: &[bool],
+    columns: Option<&[*const f32; 6]>,
+    k: &[f32],
+    l0: &[f32],
+    z: &[f32],
+    l: usize,
+) -> [Vec3A; WIDTH] {
+    // SAFETY: the caller's contract; a chain's nine masses are its links' ends, a run's
+    // sixteen too.
+    unsafe {
+        let [a, b] = ends.get_unchecked(l).map(|e| e as usize);
+        match columns {
+            Some(columns) if *runs.get_unchecked(l / 4) => {
+                lane_forces(run_lanes(columns, a, b), k, l0, z, l)
             }
+            _ if *chain.get_unchecked(l / 4) => octet_forces(chain_rows(state, a), k, l0, z, l),
+            _ => octet_forces(octet_rows(state, ends, l), k, l0, z, l),
+        }
+    }
+}
+
+/// Adds the forces `f` of the eight links from `l` to their ends (with `owned`, to those in
+/// that range only), link by link in order: a chain's nine forces each read and written once,
+/// a run's sixteen at addresses known without its ends.
+///
+/// # Safety
+/// As [`scatter_octets_3d`], for the eight links from `l`.
+#[inline(always)]
+unsafe fn put(
+    force: *mut Vec3A,
+    ends: &[[u32; 2]],
+    chain: &[bool],
+    runs: &[bool],
+    l: usize,
+    f: [Vec3A; WIDTH],
+    owned: &Option<Range<usize>>,
+) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        let [a, b] = ends.get_unchecked(l).map(|e| e as usize);
+        let whole = owned
+            .as_ref()
+            .is_none_or(|mine| mine.start <= a && a + 9 <= mine.end);
+        if *chain.get_unchecked(l / 4) && whole {
+            scatter_chain(force.add(a), f);
+        } else if owned.is_none() && *runs.get_unchecked(l / 4) && a.abs_diff(b) >= WIDTH {
+            scatter_run(force.add(a), force.add(b), f);
+        } else {
+            scatter(force, ends, l, f, owned);
         }
     }
 }
@@ -133,6 +195,24 @@ unsafe fn scatter_chain(p: *mut Vec3A, f: [Vec3A; WIDTH]) {
             *p.add(j) = (*p.add(j) - f[j - 1]) + f[j];
         }
         *p.add(WIDTH) -= f[WIDTH - 1];
+    }
+}
+
+/// Adds the forces `f` of a run whose ends do not overlap — link `j` from mass `a + j` to
+/// `b + j`, `pa` and `pb` pointing at the forces of masses `a` and `b`, `|b − a| ≥ 8` — with
+/// the bits of the link-by-link scatter (each mass receives one force of the eight), at
+/// addresses known without reading the ends.
+///
+/// # Safety
+/// `pa .. pa + 8` and `pb .. pb + 8` are forces no other thread writes.
+#[inline(always)]
+unsafe fn scatter_run(pa: *mut Vec3A, pb: *mut Vec3A, f: [Vec3A; WIDTH]) {
+    for (j, f) in f.into_iter().enumerate() {
+        // SAFETY: the caller's contract.
+        unsafe {
+            *pa.add(j) += f;
+            *pb.add(j) -= f;
+        }
     }
 }
 
@@ -309,6 +389,62 @@ unsafe fn octet_forces(
     z: &[f32],
     l: usize,
 ) -> [Vec3A; WIDTH] {
+    // SAFETY: the caller's contract.
+    unsafe { lane_forces(transposed(r), k, l0, z, l) }
+}
+
+/// The differences of the links `l .. l + 8` of a run — link `j` from mass `a + j` to mass
+/// `b + j` — read from the state's columns: `[Δx Δy Δz Δvx Δvy Δvz]`, a coordinate of the eight
+/// links a register, with the subtractions of [`octet_rows`] (no transpose).
+///
+/// # Safety
+/// AVX is available; the columns hold masses `a .. a + 8` and `b .. b + 8`.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn run_lanes(columns: &[*const f32; 6], a: usize, b: usize) -> [__m256; 6] {
+    // SAFETY: the caller's contract: eight floats from `a` and from `b` in each column.
+    core::array::from_fn(|c| unsafe {
+        _mm256_sub_ps(
+            _mm256_loadu_ps(columns[c].add(b)),
+            _mm256_loadu_ps(columns[c].add(a)),
+        )
+    })
+}
+
+/// Copies the states `range` of a `Vec3A` model into the six columns behind `p`, eight at a
+/// time through the kernel's transpose (the rest one by one).
+///
+/// # Safety
+/// AVX is available; `range.end <= state.len()`; the columns have room for `range.end` masses
+/// and nothing else reads or writes them during the copy.
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn copy_states_3d(
+    p: &[*mut f32; 6],
+    state: &[State<Vec3A>],
+    range: Range<usize>,
+) {
+    let s = state.as_ptr().cast::<f32>();
+    let mut i = range.start;
+    while i + WIDTH <= range.end {
+        // SAFETY: the eight states from `i`, and room for them in each column (the caller's
+        // contract).
+        unsafe {
+            let r: [__m256; WIDTH] = core::array::from_fn(|j| _mm256_loadu_ps(s.add(8 * (i + j))));
+            for (c, lane) in transposed(r).into_iter().enumerate() {
+                _mm256_storeu_ps(p[c].add(i), lane);
+            }
+        }
+        i += WIDTH;
+    }
+    // SAFETY: as above.
+    unsafe { crate::columns::copy_each(p, state, i..range.end) };
+}
+
+/// Rows `[Δx Δy Δz _ Δvx Δvy Δvz _]` of eight links to their coordinates, a register each:
+/// `[Δx Δy Δz Δvx Δvy Δvz]`.
+#[inline]
+#[target_feature(enable = "avx")]
+fn transposed(r: [__m256; WIDTH]) -> [__m256; 6] {
     // Transpose: coordinate c of the eight links in one register.
     let u0 = _mm256_unpacklo_ps(r[0], r[1]);
     let u1 = _mm256_unpackhi_ps(r[0], r[1]);
@@ -331,7 +467,22 @@ unsafe fn octet_forces(
     let dvy = _mm256_permute2f128_ps::<0x31>(y03, y47);
     let dz = _mm256_permute2f128_ps::<0x20>(z03, z47);
     let dvz = _mm256_permute2f128_ps::<0x31>(z03, z47);
+    [dx, dy, dz, dvx, dvy, dvz]
+}
 
+/// The forces of [`octet_forces`] from the eight links' coordinates `[Δx Δy Δz Δvx Δvy Δvz]`.
+///
+/// # Safety
+/// As [`octet_forces`].
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn lane_forces(
+    [dx, dy, dz, dvx, dvy, dvz]: [__m256; 6],
+    k: &[f32],
+    l0: &[f32],
+    z: &[f32],
+    l: usize,
+) -> [Vec3A; WIDTH] {
     // SAFETY: `l + 8` floats of each parameter table (the caller's contract).
     let (k, l0, z) = unsafe {
         (

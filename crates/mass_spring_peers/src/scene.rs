@@ -73,19 +73,15 @@ impl Scene {
             }
         }
         let id = |i: usize, j: usize| (j * side + i) as u32;
+        // Row by row, a kind of link at a time (along the row, down, both diagonals): eight
+        // links in a row join consecutive masses, the order `benches/step.rs` builds.
         let mut links = Vec::new();
         for j in 0..side {
-            for i in 0..side {
-                if i + 1 < side {
-                    links.push([id(i, j), id(i + 1, j)]);
-                }
-                if j + 1 < side {
-                    links.push([id(i, j), id(i, j + 1)]);
-                }
-                if i + 1 < side && j + 1 < side {
-                    links.push([id(i, j), id(i + 1, j + 1)]);
-                    links.push([id(i + 1, j), id(i, j + 1)]);
-                }
+            links.extend((0..side - 1).map(|i| [id(i, j), id(i + 1, j)]));
+            if j + 1 < side {
+                links.extend((0..side).map(|i| [id(i, j), id(i, j + 1)]));
+                links.extend((0..side - 1).map(|i| [id(i, j), id(i + 1, j + 1)]));
+                links.extend((0..side - 1).map(|i| [id(i + 1, j), id(i, j + 1)]));
             }
         }
         Scene {
