@@ -429,6 +429,14 @@ fn core_in_wind(c: &Net, fused: bool) -> Stepper<'static> {
     })
 }
 
+/// The `Vec3A` core on one thread with its runs read from the state's rows (its baseline, the
+/// same bits).
+fn core_runs_in_rows(c: &Net) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.links.keep_runs_in_rows();
+    core_stepper(m, 1)
+}
+
 /// The `Vec3A` core on one thread with stretches of chain through the general eight-lane
 /// kernel (its baseline, the same bits).
 fn core_chains_general(c: &Net) -> Stepper<'static> {
@@ -677,6 +685,10 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         (
             "core Vec3A, 1 thread, chains through the general octet kernel (before the chain kernel)",
             core_chains_general(c),
+        ),
+        (
+            "core Vec3A, 1 thread, runs read from the state's rows (before the columns)",
+            core_runs_in_rows(c),
         ),
         (
             "core Vec3A, 1 thread, stages apart (before the fused passes)",

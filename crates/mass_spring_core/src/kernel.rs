@@ -54,16 +54,19 @@ pub(crate) struct LinkPlan {
     /// and `b + j`: from the state's columns ([`crate::columns`]), its kernel loads twelve
     /// registers and transposes nothing.
     pub(crate) runs: Vec<bool>,
-    /// The share of the groups that start a run.
-    runs_share: f32,
+    /// How many octets are runs, counted as the eight-lane kernel takes them (an octet starts
+    /// at every other group of a stretch).
+    run_octets: usize,
 }
 
 impl LinkPlan {
-    /// Whether the runs are worth the state's columns (the eight-lane kernel runs for `Vec3A`
-    /// and a quarter of the octets at least are runs): the sweep then keeps them, copying every
-    /// state once a step.
-    pub(crate) fn reads_columns<V: Vector>(&self) -> bool {
-        self.octets && V::DIM == 3 && self.runs_share >= 0.25
+    /// Whether the runs are worth the state's columns for `masses` masses (the eight-lane
+    /// kernel runs for `Vec3A`, and there is a run of eight links for every four masses at
+    /// least): the sweep then keeps them, copying every state once a step. A cloth in runs has
+    /// one for every two masses and gains (×0.92 at 128², neutral at 316²); a rope, one for
+    /// every eight, loses what the copy costs (×1.03–1.3, `benches/step.rs`).
+    pub(crate) fn reads_columns<V: Vector>(&self, masses: usize) -> bool {
+        self.octets && V::DIM == 3 && 4 * self.run_octets >= masses.max(1)
     }
 
     /// Marks the plan for a rebuild before the next link stage.
@@ -180,6 +183,14 @@ impl<V: Vector> LinkTable<V> {
         self.plan.chain.fill(false);
     }
 
+    /// Reads the runs from the state's rows, as other octets, instead of from its columns
+    /// ([`crate::columns`]): the baseline of `benches/step.rs`. The same bits either way; the
+    /// next change to the table restores the default.
+    pub fn keep_runs_in_rows(&mut self) {
+        self.refresh_plan();
+        self.plan.run_octets = 0;
+    }
+
     /// Rebuilds the plan if the table changed since it was built.
     pub(crate) fn refresh_plan(&mut self) {
         if self.plan.built && self.plan.stiffness.len() == self.len() {
@@ -220,9 +231,8 @@ impl<V: Vector> LinkTable<V> {
                 }
             })
             .collect();
-        // An octet starts at every other group: a table of runs has half its groups starting one.
-        let runs_share =
-            2.0 * runs.iter().filter(|&&r| r).count() as f32 / runs.len().max(1) as f32;
+        // An octet starts at every other group of a stretch: about half the runs' groups.
+        let run_octets = runs.iter().filter(|&&r| r).count() / 2;
         self.plan = LinkPlan {
             plain,
             stiffness,
@@ -250,7 +260,7 @@ impl<V: Vector> LinkTable<V> {
                 })
                 .collect(),
             runs,
-            runs_share,
+            run_octets,
         };
     }
 }

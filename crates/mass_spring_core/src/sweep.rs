@@ -121,7 +121,7 @@ impl<V: Vector> Model<V> {
         let (weighed, settled) = (&frontiers.weighed, &frontiers.settled);
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
         // The state's columns, for the link runs: copied with each mass's starting force.
-        let reads_columns = plan.reads_columns::<V>();
+        let reads_columns = plan.reads_columns::<V>(n);
         if reads_columns {
             columns.resize(n);
         }
@@ -315,7 +315,7 @@ mod tests {
             let runs = m.links.plan.runs.iter().filter(|&&r| r).count();
             let groups = m.links.len() / 4;
             assert!(runs * 10 > groups * 7, "{runs} runs of {groups} groups");
-            assert!(m.links.plan.reads_columns::<Vec3A>());
+            assert!(m.links.plan.reads_columns::<Vec3A>(m.masses.len()));
         }
         assert!(swept == run(true).0, "the columns changed the bits");
     }
