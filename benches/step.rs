@@ -429,12 +429,12 @@ fn core_in_wind(c: &Net, fused: bool) -> Stepper<'static> {
     })
 }
 
-/// The `Vec3A` core on one thread with its runs read from the state's rows (its baseline, the
-/// same bits).
-fn core_runs_in_rows(c: &Net) -> Stepper<'static> {
+/// The `Vec3A` core on `threads` threads with its runs read from the state's rows (its
+/// baseline, the same bits).
+fn core_runs_in_rows(c: &Net, threads: usize) -> Stepper<'static> {
     let mut m = core_model::<Vec3A>(c);
     m.links.keep_runs_in_rows();
-    core_stepper(m, 1)
+    core_stepper(m, threads)
 }
 
 /// The `Vec3A` core on one thread with stretches of chain through the general eight-lane
@@ -688,7 +688,11 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         ),
         (
             "core Vec3A, 1 thread, runs read from the state's rows (before the columns)",
-            core_runs_in_rows(c),
+            core_runs_in_rows(c, 1),
+        ),
+        (
+            "core Vec3A, 2 threads, runs read from the state's rows (before the columns)",
+            core_runs_in_rows(c, 2),
         ),
         (
             "core Vec3A, 1 thread, stages apart (before the fused passes)",

@@ -29,17 +29,38 @@ impl Columns {
 
     /// The six tables' pointers, for the copy and the kernel: taken once a step, after
     /// [`Columns::resize`].
-    pub(crate) fn pointers(&mut self) -> [*mut f32; 6] {
+    pub(crate) fn pointers(&mut self) -> ColumnPointers {
         let mut p = [core::ptr::null_mut(); 6];
         for (p, c) in p.iter_mut().zip(&mut self.data) {
             *p = c.as_mut_ptr();
         }
-        p
+        ColumnPointers(p)
     }
 
     /// Bytes held.
     pub(crate) fn bytes(&self) -> usize {
         self.data.iter().map(|c| 4 * c.capacity()).sum()
+    }
+}
+
+/// The columns' pointers, sent to a step's threads: each writes the columns of its own masses
+/// in one phase, and all read them in the next.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ColumnPointers(pub(crate) [*mut f32; 6]);
+// SAFETY: the threads write disjoint elements, and read only after a barrier.
+unsafe impl Send for ColumnPointers {}
+unsafe impl Sync for ColumnPointers {}
+
+impl ColumnPointers {
+    /// The pointers for writing (a method, so that closures capture the `ColumnPointers`,
+    /// not the raw pointers inside).
+    pub(crate) fn write(&self) -> &[*mut f32; 6] {
+        &self.0
+    }
+
+    /// The pointers for reading.
+    pub(crate) fn read(&self) -> [*const f32; 6] {
+        self.0.map(|p| p.cast_const())
     }
 }
 

@@ -14,6 +14,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use crate::columns::copy_states;
 use crate::integrator::{Integrator, kick_drift};
 use crate::macro_links::MassField;
 use crate::model::Model;
@@ -45,7 +46,14 @@ impl<V: Vector> Model<V> {
             return None;
         }
         let threads = par.threads();
-        let (masses, links, incidence) = self.parts_mut();
+        self.refresh_incidence();
+        let Model {
+            masses,
+            links,
+            incidence,
+            columns,
+            ..
+        } = self;
         links.refresh_plan();
         let n = masses.len();
         if !links.plan.shares(threads, n, links.len(), incidence).worth {
@@ -67,6 +75,22 @@ impl<V: Vector> Model<V> {
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
         let (mass, inv_mass, groups) = (&masses.mass, &masses.inv_mass, &masses.groups);
         let (fresh, radius) = (&masses.fresh, &masses.radius);
+        // The state's columns for the link runs: each member copies its own masses' states,
+        // and after a barrier every member's links read them.
+        let reads_columns = plan.reads_columns::<V>(n);
+        if reads_columns {
+            columns.resize(n);
+        }
+        let columns = columns.pointers();
+        let copy = |t: usize, threads: usize| {
+            let mine = share(n, threads, t, 1);
+            // SAFETY: no one writes a state in this phase; each member writes the columns of
+            // its own masses, which have room for all `n`.
+            unsafe {
+                let state = core::slice::from_raw_parts(state.ptr(), n);
+                copy_states(columns.write(), state, mine);
+            }
+        };
         let forces = |t: usize, threads: usize| {
             for i in share(n, threads, t, 1) {
                 // SAFETY: no one writes a state before the barrier; the masses of this
@@ -85,6 +109,8 @@ impl<V: Vector> Model<V> {
                 law,
                 activity,
                 plan,
+                // The columns were written before the barrier, and are only read now.
+                columns: reads_columns.then(|| columns.read()),
             };
             // SAFETY: this member writes its own masses' forces and flags only.
             unsafe { walk.walk(t, threads) };
@@ -104,7 +130,11 @@ impl<V: Vector> Model<V> {
                 finite.store(false, Ordering::Relaxed);
             }
         };
-        par.members_in_phases([&forces, &integrate]);
+        if reads_columns {
+            par.members_in_phases([&copy, &forces, &integrate]);
+        } else {
+            par.members_in_phases([&forces, &integrate]);
+        }
         masses.fresh.fill(false);
         Some(finite.into_inner())
     }

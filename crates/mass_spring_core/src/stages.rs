@@ -85,6 +85,7 @@ impl<V: Vector> Model<V> {
                 law,
                 activity,
                 plan,
+                columns: None,
             };
             // SAFETY: each member writes its own masses only (`OwnedLinks::walk`).
             par.members(|t, threads| unsafe { walk.walk(t, threads) });
@@ -291,7 +292,12 @@ pub(crate) struct OwnedLinks<'a, V> {
     pub(crate) law: &'a [LinkLaw],
     pub(crate) activity: &'a [Activity],
     pub(crate) plan: &'a LinkPlan,
+    /// The state's columns, when they hold every end of the runs ([`crate::columns`]).
+    pub(crate) columns: Option<[*const f32; 6]>,
 }
+
+// SAFETY: the columns are only read during a walk, while no one writes them.
+unsafe impl<V: Send + Sync> Sync for OwnedLinks<'_, V> {}
 
 impl<V: Vector> OwnedLinks<'_, V> {
     /// The force on end `a` of link `l`, zero when its condition keeps it inactive.
@@ -341,7 +347,7 @@ impl<V: Vector> OwnedLinks<'_, V> {
                         plan,
                         l..run * LANES,
                         Some(mine.clone()),
-                        None,
+                        self.columns.as_ref(),
                     )
                 };
                 g = run;

@@ -126,7 +126,7 @@ impl<V: Vector> Model<V> {
             columns.resize(n);
         }
         let columns = columns.pointers();
-        let read = columns.map(|c| c.cast_const());
+        let read = columns.read();
         let read = reads_columns.then_some(&read);
         let active: &mut [bool] = &mut links.active;
         let (mass, inv_mass, groups, fresh) = (
@@ -180,7 +180,7 @@ impl<V: Vector> Model<V> {
                 if reads_columns {
                     // SAFETY: the columns have room for the `n` masses, and only the links
                     // of chunks after this copy read them.
-                    unsafe { copy_states(&columns, state, weighed_to..w) };
+                    unsafe { copy_states(columns.write(), state, weighed_to..w) };
                 }
                 weighed_to = w;
             }
@@ -242,10 +242,12 @@ mod tests {
 
     /// A cloth whose links run row by row, a kind at a time (along the row, down, both
     /// diagonals): most octets are runs, read from the state's columns, the row's own a chain.
-    /// The sweep gives the three passes' bits, a mass thrown and another moved mid-run.
+    /// The sweep, and the region on two threads (each copying its own masses' columns), give
+    /// the three passes' bits, a mass thrown and another moved mid-run.
     #[test]
     fn a_cloth_in_runs_gives_the_passes_bits() {
-        let side = 45;
+        // Past the parallel cut-off: 43,680 links.
+        let side = 105;
         let build = || {
             let mut m = Model::<Vec3A>::new();
             let id = |i: usize, j: usize| (j * side + i) as u32;
@@ -286,7 +288,8 @@ mod tests {
             }
             m
         };
-        let run = |three_passes: bool| {
+        let run = |three_passes: bool, threads: usize| {
+            let par = Parallelism::with_threads(threads).unwrap();
             let mut m = build();
             if three_passes {
                 m.keep_to_three_passes();
@@ -299,7 +302,7 @@ mod tests {
                     // Moved, not thrown: a column copied a step ago would be stale.
                     m.masses.state[1_000].position += Vec3A::new(0.0, 0.05, 0.0);
                 }
-                assert!(m.step(1e-3, Integrator::LeapFrog, &Parallelism::Sequential, g));
+                assert!(m.step(1e-3, Integrator::LeapFrog, &par, g));
             }
             let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
             let states: Vec<_> = m
@@ -310,14 +313,17 @@ mod tests {
                 .collect();
             (states, m)
         };
-        let (swept, m) = run(false);
+        let (swept, m) = run(false, 1);
         if m.links.plan.octets {
             let runs = m.links.plan.runs.iter().filter(|&&r| r).count();
             let groups = m.links.len() / 4;
             assert!(runs * 10 > groups * 7, "{runs} runs of {groups} groups");
             assert!(m.links.plan.reads_columns::<Vec3A>(m.masses.len()));
         }
-        assert!(swept == run(true).0, "the columns changed the bits");
+        assert!(swept == run(true, 1).0, "the columns changed the bits");
+        let (region, m) = run(false, 2);
+        assert!(m.links.plan.shares.is_some(), "the region ran");
+        assert!(swept == region, "two threads changed the bits");
     }
 
     /// Links in no particular order, masses no link touches (among them the last ones), plain
