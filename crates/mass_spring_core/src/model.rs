@@ -350,6 +350,10 @@ impl<V: Vector> Model<V> {
     }
 
     /// Adds a link between masses `a` and `b` and returns its index.
+    ///
+    /// Each mass sums its links' forces in link order. Eight plain links in a row joining
+    /// masses `a … a + 7` to `b … b + 7` (a run: a cloth built row by row, a kind of link at a
+    /// time) are read from per-coordinate copies of the state, without a transpose: faster.
     pub fn add_link(&mut self, a: u32, b: u32, law: LinkLaw) -> Result<u32, TableError> {
         self.add_conditional_link(a, b, law, Activity::Always, None)
     }
