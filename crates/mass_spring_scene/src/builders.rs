@@ -167,29 +167,29 @@ impl Builder {
                         masses.push(e);
                     }
                 }
-                for j in 0..*rows {
-                    for i in 0..*columns {
-                        if i + 1 < *columns {
-                            pending.push((*law, id(i, j), id(i + 1, j)));
-                        }
-                        if j + 1 < *rows {
-                            pending.push((*law, id(i, j), id(i, j + 1)));
-                        }
-                        if let Some(s) = shear
-                            && i + 1 < *columns
-                            && j + 1 < *rows
-                        {
-                            pending.push((*s, id(i, j), id(i + 1, j + 1)));
-                            pending.push((*s, id(i + 1, j), id(i, j + 1)));
-                        }
-                        if let Some(b) = bend {
-                            if i + 2 < *columns {
-                                pending.push((*b, id(i, j), id(i + 2, j)));
-                            }
-                            if j + 2 < *rows {
-                                pending.push((*b, id(i, j), id(i, j + 2)));
+                // Row by row, one kind of link at a time: eight links in a row then join eight
+                // consecutive masses to eight consecutive masses, which the solver reads as a
+                // run (`mass_spring_core`'s `Model::add_link`).
+                let (c, r) = (*columns, *rows);
+                let mut kind =
+                    |law: &LawEntry, ends: &dyn Fn(u32) -> Option<(u32, u32, u32, u32)>| {
+                        for i in 0..c {
+                            if let Some((ia, ja, ib, jb)) = ends(i) {
+                                pending.push((*law, id(ia, ja), id(ib, jb)));
                             }
                         }
+                    };
+                for j in 0..r {
+                    kind(law, &|i| (i + 1 < c).then_some((i, j, i + 1, j)));
+                    kind(law, &|i| (j + 1 < r).then_some((i, j, i, j + 1)));
+                    if let Some(s) = shear {
+                        let inside = |i: u32| i + 1 < c && j + 1 < r;
+                        kind(s, &|i| inside(i).then_some((i, j, i + 1, j + 1)));
+                        kind(s, &|i| inside(i).then_some((i + 1, j, i, j + 1)));
+                    }
+                    if let Some(b) = bend {
+                        kind(b, &|i| (i + 2 < c).then_some((i, j, i + 2, j)));
+                        kind(b, &|i| (j + 2 < r).then_some((i, j, i, j + 2)));
                     }
                 }
             }
