@@ -248,15 +248,13 @@ impl<V: Vector> LinkTable<V> {
             frontiers: None,
             built: true,
             octets: octets_available::<V>(),
-            chain: (0..n / LANES)
-                .map(|g| {
-                    let l = g * LANES;
-                    l + 2 * LANES <= n && {
-                        let a = self.ends[l][0];
-                        (0..2 * LANES as u32).all(|j| {
-                            self.ends[l + j as usize] == [a.wrapping_add(j), a.wrapping_add(j + 1)]
-                        })
-                    }
+            // A chain is a run from mass `a` to mass `a + 1`.
+            chain: runs
+                .iter()
+                .enumerate()
+                .map(|(g, &run)| {
+                    let [a, b] = self.ends[g * LANES];
+                    run && b == a.wrapping_add(1)
                 })
                 .collect(),
             runs,
