@@ -137,6 +137,26 @@ impl Parallelism {
         }
     }
 
+    /// Runs `f` on each of `pieces` near-equal ranges of `0..len`, the members taking the next
+    /// piece as they finish one: for a stage whose result does not depend on how its range is
+    /// split, on cores that do not run at one speed (a shared host's). Which member runs a
+    /// piece depends on timing; what each piece computes does not.
+    pub fn claimed<F>(&self, len: usize, pieces: usize, f: F)
+    where
+        F: Fn(core::ops::Range<usize>) + Send + Sync,
+    {
+        let next = core::sync::atomic::AtomicUsize::new(0);
+        self.members(|_, _| {
+            loop {
+                let piece = next.fetch_add(1, core::sync::atomic::Ordering::Relaxed);
+                if piece >= pieces {
+                    break;
+                }
+                f(share(len, pieces, piece, 1));
+            }
+        });
+    }
+
     /// Runs the phases in order, each as [`Parallelism::members`] would, every member done
     /// with a phase before any starts the next. On a team the phases are one stage with a
     /// barrier between them (one wake-up of the helpers, [`Team::run_phases`]); on a rayon

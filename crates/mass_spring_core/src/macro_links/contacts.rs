@@ -12,12 +12,19 @@
 //! the two forces of a pair are exact opposites in floating point, so this gives the bits of the
 //! per-mass gather at half the cost). Threads own contiguous ranges of the sorted masses; a mass
 //! whose neighbours reach into the range below computes those pairs itself first, so no mass
-//! is written by two threads and the order of every sum stays the same.
+//! is written by two threads and the order of every sum stays the same — whatever the ranges,
+//! so on several threads the pass is cut in more pieces than threads, taken as each finishes.
+//!
+//! A pile at rest keeps its cells from step to step: when every participant is where the last
+//! sort put it, that order is kept and only the states are copied again. Candidates are tested
+//! four at a time (their coordinates side by side in per-coordinate tables), and touching
+//! pairs' forces computed four at a time; every operation is the one-pair code's, so neither
+//! changes a bit.
 
 use core::ops::Range;
 use core::sync::atomic::{AtomicU64, Ordering};
 
-use crate::lanes::{LANES, tension_over_length};
+use crate::lanes::{LANES, cells_of_four, tension_over_length, touching_lanes};
 use crate::macro_links::exclusion::Exclusion;
 use crate::model::MassTable;
 use crate::parallel::{Parallelism, Shared};
@@ -54,15 +61,6 @@ impl ContactLaw {
     }
 }
 
-/// `x.floor() as i32` without the library call `floor` is on x86-64 without SSE4.1 (5 % of a
-/// cloth's contact pass): truncation, one less for negative non-integers. Saturates as `as`
-/// does (NaN gives 0).
-#[inline]
-fn floor_to_i32(x: f32) -> i32 {
-    let t = x as i32;
-    t.saturating_sub(i32::from(x < t as f32))
-}
-
 /// True when `i` takes part in contacts: it has a radius and is in the groups.
 #[inline]
 fn takes_part<V: Vector>(masses: &MassTable<V>, i: usize, mask: u32) -> bool {
@@ -79,20 +77,29 @@ fn takes_part<V: Vector>(masses: &MassTable<V>, i: usize, mask: u32) -> bool {
 /// case the three cells of a row are one contiguous range of the sorted arrays.
 #[derive(Clone, Debug, Default)]
 pub struct ContactGrid {
-    /// Participants in mass order, and their cells and keys (same order).
+    /// Participants in mass order, and their cells, keys and slots in cell order (same order).
     members: Vec<u32>,
     member_cell: Vec<[i32; 3]>,
     member_key: Vec<u32>,
+    member_slot: Vec<u32>,
+    /// The last sort's participants, keys and key map: when this sort finds them all again, it
+    /// keeps its order and only refreshes the states (a settled pile, most steps).
+    last_members: Vec<u32>,
+    last_key: Vec<u32>,
+    last_keys: Option<Keys>,
     /// Mass index of each participant, in cell order.
     sorted: Vec<u32>,
-    /// Per participant in cell order: its cell's key, position and velocity (`DIM` floats
-    /// each), radius, whether it moves, and its cell (hashed keys only).
+    /// Per participant in cell order: its cell's key, velocity (`DIM` floats each), radius,
+    /// whether it moves, and its cell (hashed keys only).
     key: Vec<u32>,
-    pos: Vec<f32>,
     vel: Vec<f32>,
     rad: Vec<f32>,
     mobile: Vec<bool>,
     cell: Vec<[i32; 3]>,
+    /// The positions, as `DIM` tables of one coordinate, [`ContactGrid::stride`] floats
+    /// apart, for [`touching_lanes`]; these, `rad` and `mobile` have [`LANES`] entries of
+    /// padding after the last participant, so that four candidates can always be loaded.
+    columns: Vec<f32>,
     /// Cell (or bucket) `c` holds sorted participants `start[c]..start[c + 1]`.
     start: Vec<u32>,
     /// On several threads: each thread's count of its participants in each bucket, then its
@@ -104,6 +111,9 @@ pub struct ContactGrid {
     /// dense case, plus the pairs across two threads' ranges again; from both sides in the
     /// hashed case), for benchmarks.
     pub candidates: u64,
+    /// Whether the last call found every participant in the cell of the call before, and so
+    /// kept that call's order instead of sorting again.
+    pub kept_order: bool,
 }
 
 /// Where the counting sort writes each participant (the grid's sorted tables, sized for every
@@ -111,12 +121,16 @@ pub struct ContactGrid {
 struct SortedTables {
     sorted: Shared<u32>,
     key: Shared<u32>,
-    pos: Shared<f32>,
     vel: Shared<f32>,
     rad: Shared<f32>,
     mobile: Shared<bool>,
     /// With hashed keys only.
     cell: Option<Shared<[i32; 3]>>,
+    /// The coordinate tables, `stride` floats apart.
+    columns: Shared<f32>,
+    stride: usize,
+    /// Each participant's slot, in mass order.
+    slot: Shared<u32>,
 }
 
 impl SortedTables {
@@ -135,41 +149,71 @@ impl SortedTables {
         q: usize,
         p: usize,
     ) {
-        let d = V::DIM;
         let i = members[q];
-        let s = masses.state[i as usize];
         // SAFETY: the caller's contract.
         unsafe {
+            *self.slot.at(q) = p as u32;
             *self.sorted.at(p) = i;
             *self.key.at(p) = member_key[q];
-            for c in 0..d {
-                *self.pos.at(p * d + c) = s.position.coord(c);
-                *self.vel.at(p * d + c) = s.velocity.coord(c);
-            }
-            *self.rad.at(p) = masses.radius[i as usize];
-            *self.mobile.at(p) = masses.inv_mass[i as usize] > 0.0;
+            self.refresh(masses, i as usize, p);
             if let Some(cell) = &self.cell {
                 *cell.at(p) = member_cell[q];
             }
         }
     }
+
+    /// Writes the state, radius and mobility of mass `i` at slot `p` (what changes from step
+    /// to step).
+    ///
+    /// # Safety
+    /// As [`SortedTables::place`]; `i` is a mass.
+    #[inline(always)]
+    unsafe fn refresh<V: Vector>(&self, masses: &MassTable<V>, i: usize, p: usize) {
+        let d = V::DIM;
+        // SAFETY: `i` is a mass (the caller's contract).
+        let (s, radius, inv_mass) = unsafe {
+            (
+                *masses.state.get_unchecked(i),
+                *masses.radius.get_unchecked(i),
+                *masses.inv_mass.get_unchecked(i),
+            )
+        };
+        // SAFETY: the caller's contract.
+        unsafe {
+            for c in 0..d {
+                *self.vel.at(p * d + c) = s.velocity.coord(c);
+                *self.columns.at(c * self.stride + p) = s.position.coord(c);
+            }
+            *self.rad.at(p) = radius;
+            *self.mobile.at(p) = inv_mass > 0.0;
+        }
+    }
 }
 
-/// A touching pair found by [`ContactGrid::pairs_once`], waiting for its force.
-struct Touching {
-    k: u32,
-    m: u32,
-    d2: f32,
-    reach: f32,
-    /// Whether `m` is in the finding thread's range (it then receives `−F`).
-    inside: bool,
+/// A touching pair `k, m` found by [`ContactGrid::pairs_once`], waiting for its force: `k` in
+/// the low half, `m` in the high one (one store).
+type Touching = u64;
+
+/// The pair `k, m`.
+#[inline(always)]
+fn touching(k: usize, m: usize) -> Touching {
+    k as u64 | (m as u64) << 32
 }
 
 /// Touching pairs computed together.
 const BATCH: usize = 64;
 
+/// The pieces of the pair pass for each thread ([`Parallelism::claimed`]).
+const PIECES: usize = 4;
+
+/// The mask of the first `n` of four lanes.
+#[inline(always)]
+fn first_lanes(n: usize) -> u32 {
+    (1u32 << n.min(LANES)) - 1
+}
+
 /// How cells map to keys.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum Keys {
     /// Row-major over the padded bounding box `lo - 1 ..= hi + 1`.
     Dense { lo: [i32; 3], stride: [i64; 3] },
@@ -262,24 +306,27 @@ impl ContactGrid {
             return;
         };
         let count = self.sorted.len();
-        self.acc.clear();
+        // Not cleared here: each member clears its own share (cleared by this thread, the
+        // other member's share would come from this core's cache).
         self.acc.resize(count * V::DIM, 0.0);
         let tested = AtomicU64::new(0);
         let acc = Shared(self.acc.as_mut_ptr());
         let this = &*self;
         match keys {
             Keys::Dense { stride, .. } => {
-                let run = |t: usize, threads: usize| {
-                    let mine = share(count, threads, t, 1);
+                let run = |mine: Range<usize>| {
                     // SAFETY: `pairs_once` writes only the entries of its own range `mine`,
-                    // and the ranges of the members are disjoint.
+                    // and the pieces are disjoint.
                     let n = unsafe { this.pairs_once::<V>(stride, law, exclude, mine, &acc) };
                     tested.fetch_add(n, Ordering::Relaxed);
                 };
                 if par.splits(count) {
-                    par.members(run);
+                    // Any split gives the same bits: pieces taken as the members finish, so
+                    // that a slower core takes fewer (a piece's first row of pairs, with the
+                    // range below it, is computed again: a few % more work).
+                    par.claimed(count, PIECES * par.threads(), run);
                 } else {
-                    run(0, 1);
+                    run(0..count);
                 }
             }
             Keys::Hashed { .. } => {
@@ -331,15 +378,22 @@ impl ContactGrid {
     ) -> Option<Keys> {
         let n = masses.len();
         let mut r_max = 0.0_f32;
-        self.members.clear();
+        core::mem::swap(&mut self.members, &mut self.last_members);
+        // Every mass written, those that take part kept: no branch, no push.
+        self.members.resize(n, 0);
+        let mut count = 0;
         for i in 0..n {
-            if takes_part(masses, i, mask) {
-                r_max = r_max.max(masses.radius[i]);
-                self.members.push(i as u32);
-            }
+            let r = masses.radius[i];
+            let part = takes_part(masses, i, mask);
+            // A radius that takes part is > 0, never NaN.
+            r_max = if part && r > r_max { r } else { r_max };
+            self.members[count] = i as u32;
+            count += usize::from(part);
         }
-        let count = self.members.len();
+        self.members.truncate(count);
+        self.kept_order = false;
         if count < 2 || !r_max.is_finite() {
+            self.last_keys = None;
             return None;
         }
         let threads = if par.splits(count) { par.threads() } else { 1 };
@@ -362,31 +416,38 @@ impl ContactGrid {
             Keys::Dense { .. } => (cells as usize, false),
             Keys::Hashed { mask } => (mask + 1, true),
         };
+        let same_keys = self.keys_of(keys, threads, par);
+        // The same participants with the same keys: the counting sort would give the last
+        // order again, slot for slot, and the same buckets.
+        let keep = same_keys && self.last_keys == Some(keys) && self.members == self.last_members;
+        self.last_keys = Some(keys);
         let d = V::DIM;
         self.sorted.resize(count, 0);
-        self.pos.resize(count * d, 0.0);
         self.vel.resize(count * d, 0.0);
-        self.rad.resize(count, 0.0);
-        self.mobile.resize(count, false);
+        self.rad.resize(count + LANES, 0.0);
+        self.mobile.resize(count + LANES, false);
+        self.columns.resize((count + LANES) * d, 0.0);
         self.key.resize(count, 0);
+        self.member_slot.resize(count, 0);
+        if keep {
+            self.kept_order = true;
+            self.place_again(masses, threads, par);
+            return Some(keys);
+        }
         self.cell.clear();
         if hashed {
             self.cell.resize(count, [0; 3]);
         }
         self.start.clear();
         self.start.resize(buckets + 1, 0);
-        self.member_key.clear();
-        self.member_key.resize(count, 0);
         if threads > 1 {
-            self.place_parallel(masses, keys, buckets, threads, par);
+            self.place_parallel(masses, buckets, threads, par);
             return Some(keys);
         }
 
         // Counting sort by key (stable: mass order within a cell).
-        for (q, &c) in self.member_cell.iter().enumerate() {
-            let k = keys.of(c);
-            self.member_key[q] = k as u32;
-            self.start[k + 1] += 1;
+        for &k in &self.member_key {
+            self.start[k as usize + 1] += 1;
         }
         // The running sum in a register: through memory, each bucket would wait for the
         // store of the one before (15 % of a pass, measured).
@@ -418,6 +479,65 @@ impl ContactGrid {
         Some(keys)
     }
 
+    /// Each participant's key into `member_key`; true when they are the last sort's keys.
+    fn keys_of(&mut self, keys: Keys, threads: usize, par: &Parallelism) -> bool {
+        core::mem::swap(&mut self.member_key, &mut self.last_key);
+        let count = self.member_cell.len();
+        // Every key is written below, each by the member that computes it.
+        self.member_key.resize(count, 0);
+        let comparable = self.last_key.len() == count;
+        let differ = core::sync::atomic::AtomicBool::new(!comparable);
+        let (key, cell, last) = (
+            Shared(self.member_key.as_mut_ptr()),
+            &self.member_cell,
+            &self.last_key,
+        );
+        let run = |t: usize, n: usize| {
+            let mut same = true;
+            for q in share(count, n, t, 1) {
+                let k = keys.of(cell[q]) as u32;
+                // SAFETY: `q < count`; each member writes its own range.
+                unsafe { *key.at(q) = k };
+                same &= !comparable || last[q] == k;
+            }
+            if !same {
+                differ.store(true, Ordering::Relaxed);
+            }
+        };
+        if threads > 1 {
+            par.members(run);
+        } else {
+            run(0, 1);
+        }
+        !differ.into_inner()
+    }
+
+    /// The last sort's order kept: each participant's state copied again to its slot.
+    fn place_again<V: Vector>(&mut self, masses: &MassTable<V>, threads: usize, par: &Parallelism) {
+        let count = self.members.len();
+        let out = self.sorted_tables();
+        let (members, member_cell, slot) = (&self.members, &self.member_cell, &self.member_slot);
+        let run = |t: usize, n: usize| {
+            for q in share(count, n, t, 1) {
+                let p = slot[q] as usize;
+                // SAFETY: the slots are a permutation of `0..count` (the last sort's, of the
+                // same participants): each member writes the slots of its own participants;
+                // the participants are masses. The slot, mass and key of `p` are unchanged.
+                unsafe {
+                    out.refresh(masses, members[q] as usize, p);
+                    if let Some(cell) = &out.cell {
+                        *cell.at(p) = member_cell[q];
+                    }
+                }
+            }
+        };
+        if threads > 1 {
+            par.members(run);
+        } else {
+            run(0, 1);
+        }
+    }
+
     /// Each participant's cell into `member_cell`, and the lowest and highest cell coordinates.
     fn cells<V: Vector>(
         &mut self,
@@ -427,17 +547,9 @@ impl ContactGrid {
         par: &Parallelism,
     ) -> ([i32; 3], [i32; 3]) {
         let count = self.members.len();
-        self.member_cell.clear();
+        // Every cell is written below, each by the member that computes it.
         self.member_cell.resize(count, [0; 3]);
-        let cell_of = |i: u32| {
-            let x = masses.state[i as usize].position;
-            let mut c = [0i32; 3];
-            for (d, cd) in c.iter_mut().enumerate().take(V::DIM) {
-                // `as` saturates: far-away masses share the extreme cells, still correct.
-                *cd = floor_to_i32(x.coord(d) * inv_cell).clamp(-(1 << 28), 1 << 28);
-            }
-            c
-        };
+        let state = &masses.state;
         let mut empty = ([0i32; 3], [0i32; 3]);
         empty.0[..V::DIM].fill(i32::MAX);
         empty.1[..V::DIM].fill(i32::MIN);
@@ -454,11 +566,27 @@ impl ContactGrid {
         let members = &self.members;
         let run = |t: usize, n: usize| {
             let mut b = empty;
-            for q in share(count, n, t, 1) {
-                let c = cell_of(members[q]);
-                b = widen(b, c);
-                // SAFETY: `q < count`; each member writes its own range.
-                unsafe { *cell.at(q) = c };
+            let mine = share(count, n, t, 1);
+            // Four participants at a time ([`cells_of_four`]); the last few padded with the
+            // first's position, their cells discarded.
+            for q in mine.clone().step_by(LANES) {
+                let mut x = [[0.0_f32; LANES]; 3];
+                for j in 0..LANES {
+                    let p = state[members[if q + j < mine.end { q + j } else { q }] as usize];
+                    for (d, x) in x.iter_mut().enumerate().take(V::DIM) {
+                        x[j] = p.position.coord(d);
+                    }
+                }
+                let mut c = [[0_i32; LANES]; 3];
+                for (c, x) in c.iter_mut().zip(&x).take(V::DIM) {
+                    *c = cells_of_four(*x, inv_cell);
+                }
+                for j in 0..LANES.min(mine.end - q) {
+                    let c = [c[0][j], c[1][j], c[2][j]];
+                    b = widen(b, c);
+                    // SAFETY: `q + j < count`; each member writes its own range.
+                    unsafe { *cell.at(q + j) = c };
+                }
             }
             // SAFETY: `t < threads`, each member its own entry.
             unsafe { *out.at(t) = b };
@@ -482,7 +610,6 @@ impl ContactGrid {
     fn place_parallel<V: Vector>(
         &mut self,
         masses: &MassTable<V>,
-        keys: Keys,
         buckets: usize,
         threads: usize,
         par: &Parallelism,
@@ -492,18 +619,13 @@ impl ContactGrid {
         self.thread_start.resize(threads * buckets, 0);
         {
             let counts = Shared(self.thread_start.as_mut_ptr());
-            let key = Shared(self.member_key.as_mut_ptr());
-            let member_cell = &self.member_cell;
+            let member_key = &self.member_key;
             par.members(|t, n| {
                 assert!(n == threads && t < threads, "a team of {threads}");
                 for q in share(count, n, t, 1) {
-                    let k = keys.of(member_cell[q]);
-                    // SAFETY: `q < count`, `k < buckets`; each member its own range of
-                    // participants and its own row of counts.
-                    unsafe {
-                        *key.at(q) = k as u32;
-                        *counts.at(t * buckets + k) += 1;
-                    }
+                    let k = member_key[q] as usize;
+                    // SAFETY: `k < buckets`; each member its own row of counts.
+                    unsafe { *counts.at(t * buckets + k) += 1 };
                 }
             });
         }
@@ -580,12 +702,45 @@ impl ContactGrid {
         SortedTables {
             sorted: Shared(self.sorted.as_mut_ptr()),
             key: Shared(self.key.as_mut_ptr()),
-            pos: Shared(self.pos.as_mut_ptr()),
             vel: Shared(self.vel.as_mut_ptr()),
             rad: Shared(self.rad.as_mut_ptr()),
             mobile: Shared(self.mobile.as_mut_ptr()),
             cell: (!self.cell.is_empty()).then_some(Shared(self.cell.as_mut_ptr())),
+            columns: Shared(self.columns.as_mut_ptr()),
+            stride: self.stride(),
+            slot: Shared(self.member_slot.as_mut_ptr()),
         }
+    }
+
+    /// The distance between two coordinate tables in `columns`: the participants and
+    /// [`LANES`] of padding.
+    fn stride(&self) -> usize {
+        self.sorted.len() + LANES
+    }
+
+    /// The position of sorted participant `k`, from the coordinate tables.
+    ///
+    /// # Safety
+    /// `k` is below the number of participants.
+    #[inline(always)]
+    unsafe fn position<V: Vector>(&self, k: usize) -> V {
+        let (columns, stride) = (self.columns.as_ptr(), self.stride());
+        // SAFETY: coordinate `c < DIM` of participant `k` (the caller's contract).
+        let at = |c: usize| unsafe { *columns.add(c * stride + k) };
+        V::from_vec3(glam::Vec3::new(
+            at(0),
+            if V::DIM > 1 { at(1) } else { 0.0 },
+            if V::DIM > 2 { at(2) } else { 0.0 },
+        ))
+    }
+
+    /// The mobility of the four participants from `m`, as lane bits.
+    #[inline(always)]
+    fn mobile_lanes(&self, m: usize) -> u32 {
+        // SAFETY: `mobile` has `LANES` entries of padding after the last participant.
+        let four = unsafe { self.mobile.as_ptr().add(m).cast::<[u8; LANES]>().read() };
+        // Byte j's low bit to bit 24 + j (the products do not overlap: no carry).
+        ((u32::from_le_bytes(four) & 0x0101_0101).wrapping_mul(0x0102_0408) >> 24) & 0xF
     }
 
     /// The force on sorted participant `k` from `m`, if they touch and are not excluded.
@@ -603,10 +758,10 @@ impl ContactGrid {
         // SAFETY: `k` and `m` index the sorted tables (the caller's contract).
         let f = unsafe {
             law.force(
-                load::<V>(self.pos.as_ptr(), k),
+                self.position::<V>(k),
                 load::<V>(self.vel.as_ptr(), k),
                 *self.rad.get_unchecked(k),
-                load::<V>(self.pos.as_ptr(), m),
+                self.position::<V>(m),
                 load::<V>(self.vel.as_ptr(), m),
                 *self.rad.get_unchecked(m),
             )
@@ -621,7 +776,8 @@ impl ContactGrid {
     /// once. Pairs within `mine` add `+F` to the lower and `−F` to the upper participant; pairs
     /// with a participant below `mine` are computed first, by the upper one, and pairs with one
     /// above it add to the lower one only. Every participant thus sums its neighbours in
-    /// increasing sorted order, as [`ContactGrid::gather`] would. Returns the pairs tested.
+    /// increasing sorted order, as [`ContactGrid::gather`] would. Clears the entries `mine`
+    /// first. Returns the pairs tested.
     ///
     /// # Safety
     /// `acc` points to `self.acc`, `V::DIM` floats for each participant; no other thread
@@ -645,7 +801,14 @@ impl ContactGrid {
         // The three cells `x - 1 ..= x + 1` of the row at `offset` from key `key`: one range.
         let row = |key: u32, offset: i64| {
             let k = (i64::from(key) + offset) as usize;
-            start[k - 1] as usize..start[k + 2] as usize
+            debug_assert!(
+                k >= 1 && k + 2 < start.len(),
+                "a neighbouring row in the padding"
+            );
+            // SAFETY: a participant's cell lies inside the bounding box, which has a cell of
+            // padding on every side: the neighbouring cells `k - 1 ..= k + 1` are buckets, and
+            // `start` has one entry more than the buckets.
+            unsafe { *start.get_unchecked(k - 1) as usize..*start.get_unchecked(k + 2) as usize }
         };
         // At most four rows each side (3D).
         let (mut lower, mut upper) = ([0i64; 4], [0i64; 4]);
@@ -658,9 +821,16 @@ impl ContactGrid {
         let (lower, upper) = (&lower[..below.len()], &upper[..above.len()]);
         // SAFETY: the table's first float.
         let acc = unsafe { acc.at(0) };
-        let pos = self.pos.as_ptr();
+        // SAFETY: `mine` is this member's (the caller's contract), within the table.
+        unsafe {
+            acc.add(mine.start * V::DIM)
+                .write_bytes(0, mine.len() * V::DIM)
+        };
+        let (columns, stride, radius) = (self.columns.as_ptr(), self.stride(), self.rad.as_ptr());
         let mut tested = 0u64;
-        let mut touching = Vec::with_capacity(BATCH);
+        // Room for a batch and one more group of lanes: four are written at once.
+        let mut touching: [Touching; BATCH + LANES] = [0; BATCH + LANES];
+        let mut found = 0;
         // Participants whose neighbours reach below `mine`: those pairs first, in order.
         if mine.start > 0 {
             for k in mine.clone() {
@@ -688,91 +858,168 @@ impl ContactGrid {
             }
         }
         for k in mine.clone() {
-            let key = self.key[k];
-            let k_moves = self.mobile[k];
             // SAFETY: `k` is a participant.
-            let (xk, rk) = unsafe { (load::<V>(pos, k), *self.rad.get_unchecked(k)) };
+            let (key, k_moves, xk, rk) = unsafe {
+                let at = |c: usize| {
+                    if c < V::DIM {
+                        *columns.add(c * stride + k)
+                    } else {
+                        0.0
+                    }
+                };
+                (
+                    *self.key.get_unchecked(k),
+                    *self.mobile.get_unchecked(k),
+                    [at(0), at(1), at(2)],
+                    *radius.add(k),
+                )
+            };
             let own = row(key, 0);
-            for range in core::iter::once(k + 1..own.end).chain(upper.iter().map(|&o| row(key, o)))
-            {
-                for m in range {
-                    let inside = m < mine.end;
-                    if !(k_moves || inside && self.mobile[m]) {
-                        continue;
+            // The rest of its own row, then the rows above (not a chained iterator: its state
+            // machine cost a tenth of the pass).
+            for r in 0..=upper.len() {
+                let range = if r == 0 {
+                    k + 1..own.end
+                } else {
+                    row(key, upper[r - 1])
+                };
+                if k_moves {
+                    tested += range.len() as u64;
+                }
+                // Four candidates at a time: the neighbouring cells of a row are side by side.
+                // Once at least, even on an empty range (its lanes masked off): a loop that may
+                // not run costs a mispredicted branch on every other particle.
+                let mut m = range.start;
+                loop {
+                    let mut partners = first_lanes(range.end.saturating_sub(m));
+                    if !k_moves {
+                        partners &= first_lanes(mine.end.saturating_sub(m)) & self.mobile_lanes(m);
+                        tested += u64::from(partners.count_ones());
                     }
-                    tested += 1;
-                    // SAFETY: `m` is a participant.
-                    let (xm, rm) = unsafe { (load::<V>(pos, m), *self.rad.get_unchecked(m)) };
-                    let reach = rk + rm;
-                    let d2 = (xm - xk).length_squared();
-                    if d2 >= reach * reach
-                        || exclude
-                            .is_some_and(|x| x.excludes(self.sorted[k] as usize, self.sorted[m]))
-                    {
-                        continue;
+                    // SAFETY: `m ≤ count`, and every table has `LANES` entries of padding.
+                    let touch = partners
+                        & unsafe {
+                            match V::DIM {
+                                1 => touching_lanes::<1>(columns, stride, radius, m, xk, rk),
+                                2 => touching_lanes::<2>(columns, stride, radius, m, xk, rk),
+                                _ => touching_lanes::<3>(columns, stride, radius, m, xk, rk),
+                            }
+                        };
+                    if let Some(x) = exclude {
+                        for j in 0..LANES {
+                            let mj = m + j;
+                            if touch >> j & 1 != 0
+                                && !x.excludes(self.sorted[k] as usize, self.sorted[mj])
+                            {
+                                touching[found] = self::touching(k, mj);
+                                found += 1;
+                            }
+                        }
+                    } else {
+                        // Written whether they touch or not, kept if they do: no branch.
+                        let pair = self::touching(k, m);
+                        for j in 0..LANES {
+                            // SAFETY: `found < BATCH` before the four (the batch is applied
+                            // below once it holds `BATCH`), and the list has `LANES` more.
+                            unsafe {
+                                *touching.get_unchecked_mut(found) = pair + ((j as u64) << 32)
+                            };
+                            found += (touch >> j & 1) as usize;
+                        }
                     }
-                    touching.push(Touching {
-                        k: k as u32,
-                        m: m as u32,
-                        d2,
-                        reach,
-                        inside,
-                    });
-                    if touching.len() == BATCH {
+                    if found >= BATCH {
                         // SAFETY: the pairs' participants are in the tables; `acc` as above.
-                        unsafe { self.apply_touching::<V>(law, &mut touching, acc) };
+                        unsafe { self.apply_touching::<V>(law, &touching[..found], mine.end, acc) };
+                        found = 0;
+                    }
+                    m += LANES;
+                    if m >= range.end {
+                        break;
                     }
                 }
             }
         }
         // SAFETY: as above.
-        unsafe { self.apply_touching::<V>(law, &mut touching, acc) };
+        unsafe { self.apply_touching::<V>(law, &touching[..found], mine.end, acc) };
         tested
     }
 
     /// Applies the touching pairs found, in the order found (`+F` on `k`, and `−F` on `m` when
-    /// it is in this thread's range), and empties the list. Their square roots and divisions
-    /// go four at a time ([`tension_over_length`], the same bits as one at a time): found one
-    /// by one, each would wait for the last.
+    /// it is below `end`, in this thread's range). Their square roots and divisions go four at
+    /// a time ([`tension_over_length`], the same bits as one at a time): found one by one, each
+    /// would wait for the last.
     ///
     /// # Safety
     /// Every `k` and `m` is a participant; `acc` as in [`ContactGrid::pairs_once`], and every
-    /// `k`, and every `m` marked inside, is this thread's.
+    /// `k`, and every `m` below `end`, is this thread's.
     #[inline(always)]
     unsafe fn apply_touching<V: Vector>(
         &self,
         law: ContactLaw,
-        touching: &mut Vec<Touching>,
+        touching: &[Touching],
+        end: usize,
         acc: *mut f32,
     ) {
-        let (pos, vel) = (self.pos.as_ptr(), self.vel.as_ptr());
+        let (columns, stride) = (self.columns.as_ptr(), self.stride());
+        let (vel, rad) = (self.vel.as_ptr(), self.rad.as_ptr());
+        let d = V::DIM;
+        // Coordinate by coordinate, four pairs a row (the operations of a pair's vectors, in
+        // the same order: the same bits as one pair at a time).
         for four in touching.chunks(LANES) {
-            let mut x = [1.0_f32; LANES];
+            // A short group repeats its first pair; those lanes are not applied.
+            let pair = |j: usize| {
+                let t = four[if j < four.len() { j } else { 0 }];
+                (t as u32 as usize, (t >> 32) as usize)
+            };
+            let (k, m): ([usize; LANES], [usize; LANES]) = (
+                core::array::from_fn(|j| pair(j).0),
+                core::array::from_fn(|j| pair(j).1),
+            );
+            let mut delta = [[0.0_f32; LANES]; 3];
+            let mut dv = [[0.0_f32; LANES]; 3];
             let mut reach = [0.0_f32; LANES];
-            for (j, t) in four.iter().enumerate() {
-                // Coincident masses have no direction: computed on 1, discarded below.
-                x[j] = if t.d2 > 0.0 { t.d2 } else { 1.0 };
-                reach[j] = t.reach;
-            }
-            let s = tension_over_length::<true>(x, &[law.stiffness; LANES], &reach);
-            for (t, &s) in four.iter().zip(&s) {
-                let (k, m) = (t.k as usize, t.m as usize);
+            for j in 0..LANES {
                 // SAFETY: participants (the caller's contract).
-                let f = unsafe {
-                    let delta = load::<V>(pos, m) - load::<V>(pos, k);
-                    let spring = if t.d2 > 0.0 { delta * s } else { V::ZERO };
-                    spring + (load::<V>(vel, m) - load::<V>(vel, k)) * law.damping
-                };
+                unsafe {
+                    for c in 0..d {
+                        delta[c][j] =
+                            *columns.add(c * stride + m[j]) - *columns.add(c * stride + k[j]);
+                        dv[c][j] = *vel.add(m[j] * d + c) - *vel.add(k[j] * d + c);
+                    }
+                    reach[j] = *rad.add(k[j]) + *rad.add(m[j]);
+                }
+            }
+            let mut d2 = [0.0_f32; LANES];
+            for j in 0..LANES {
+                d2[j] = (1..d).fold(delta[0][j] * delta[0][j], |s, c| {
+                    s + delta[c][j] * delta[c][j]
+                });
+            }
+            // Coincident masses have no direction: computed on 1, the spring discarded below.
+            let apart = d2.map(|d2| d2 > 0.0);
+            let x: [f32; LANES] = core::array::from_fn(|j| if apart[j] { d2[j] } else { 1.0 });
+            let s = tension_over_length::<true>(x, &[law.stiffness; LANES], &reach);
+            let mut f = [[0.0_f32; LANES]; 3];
+            for c in 0..d {
+                for j in 0..LANES {
+                    let spring = if apart[j] { delta[c][j] * s[j] } else { 0.0 };
+                    f[c][j] = spring + dv[c][j] * law.damping;
+                }
+            }
+            for j in 0..four.len() {
                 // SAFETY: this thread's entries (the caller's contract).
                 unsafe {
-                    store(acc, k, load::<V>(acc, k) + f);
-                    if t.inside {
-                        store(acc, m, load::<V>(acc, m) - f);
+                    for (c, f) in f.iter().enumerate().take(d) {
+                        *acc.add(k[j] * d + c) += f[j];
+                    }
+                    if m[j] < end {
+                        for (c, f) in f.iter().enumerate().take(d) {
+                            *acc.add(m[j] * d + c) -= f[j];
+                        }
                     }
                 }
             }
         }
-        touching.clear();
     }
 
     /// The contact force on sorted participant `k` from every neighbour, in the order of the
@@ -858,6 +1105,7 @@ pub fn brute_force_contacts<V: Vector>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lanes::cell_coordinate;
     use crate::model::Model;
     use glam::{Vec2, Vec3};
 
@@ -956,11 +1204,11 @@ mod tests {
         // The gather on the same sort, with hashed keys' cells (the dense keys need none).
         grid.cell = (0..n)
             .map(|k| {
-                let x = unsafe { load::<V>(grid.pos.as_ptr(), k) };
+                let x = unsafe { grid.position::<V>(k) };
                 let inv_cell = 1.0 / (2.0 * grid.rad.iter().copied().fold(0.0, f32::max));
                 core::array::from_fn(|d| {
                     if d < V::DIM {
-                        floor_to_i32(x.coord(d) * inv_cell)
+                        cell_coordinate(x.coord(d), inv_cell)
                     } else {
                         0
                     }
@@ -1005,24 +1253,6 @@ mod tests {
         pairs_once_is_the_gather::<Vec3>(2000, 0.5);
     }
 
-    #[test]
-    fn fast_floor_is_floor() {
-        for x in [
-            -2.5_f32,
-            -2.0,
-            -1e-7,
-            0.0,
-            0.3,
-            1.0,
-            7.9,
-            3e9,
-            -3e9,
-            f32::NAN,
-        ] {
-            assert_eq!(floor_to_i32(x), x.floor() as i32, "{x}");
-        }
-    }
-
     /// The counting sort on 2 or 3 threads places every participant where the one-thread sort
     /// does, with dense keys and with hashed ones (a far-away mass), in 2D and 3D.
     fn sorts_alike<V: Vector>(n: usize, side: f32, outlier: bool) {
@@ -1049,7 +1279,7 @@ mod tests {
                 hashed,
                 grid.sorted.clone(),
                 grid.key.clone(),
-                bits(&grid.pos),
+                bits(&grid.columns),
                 bits(&grid.vel),
                 bits(&grid.rad),
                 grid.mobile.clone(),
@@ -1072,6 +1302,64 @@ mod tests {
         sorts_alike::<Vec2>(30_000, 4.0, true);
         sorts_alike::<Vec3>(20_000, 1.5, false);
         sorts_alike::<Vec3>(20_000, 1.5, true);
+    }
+
+    /// A grid that keeps the last step's order gives a fresh grid's bits: after the velocities
+    /// change (every participant in its cell: the order is kept) and after one particle crosses
+    /// into another cell (sorted again), on one and two threads, with dense and hashed keys.
+    fn kept_order_is_a_fresh_sort<V: Vector>(n: usize, side: f32, outlier: bool) {
+        let law = ContactLaw {
+            stiffness: 1000.0,
+            damping: 0.5,
+        };
+        let mut m = random_model::<V>(n, side, 5);
+        if outlier {
+            let far = V::from_vec3(Vec3::splat(1e5));
+            let i = m.add_particle(1.0, far, V::ZERO).unwrap() as usize;
+            m.masses.radius[i] = 0.01;
+        }
+        let bits = |f: &[V]| -> Vec<[u32; 3]> {
+            f.iter()
+                .map(|v| v.to_vec3().to_array().map(f32::to_bits))
+                .collect()
+        };
+        for par in [
+            Parallelism::Sequential,
+            Parallelism::with_threads(2).unwrap(),
+        ] {
+            let mut kept = ContactGrid::new();
+            let pass = |grid: &mut ContactGrid, m: &mut Model<V>| {
+                m.masses.force.fill(V::ZERO);
+                grid.apply(&mut m.masses, law, u32::MAX, None, &par);
+                bits(&m.masses.force)
+            };
+            pass(&mut kept, &mut m);
+            assert!(!kept.kept_order, "the first call sorts");
+            for s in &mut m.masses.state {
+                s.velocity = s.velocity * -0.5 + V::from_vec3(Vec3::splat(0.25));
+            }
+            let again = pass(&mut kept, &mut m);
+            assert!(kept.kept_order, "nothing changed cell: the order is kept");
+            assert_eq!(again, pass(&mut ContactGrid::new(), &mut m));
+            // A touching particle moved three cells away along x.
+            let i = (0..n)
+                .find(|&i| m.masses.force[i] != V::ZERO)
+                .expect("a touching particle");
+            let r = m.masses.radius.iter().copied().fold(0.0, f32::max);
+            m.masses.state[i].position += V::from_vec3(Vec3::X * 6.0 * r);
+            let moved = pass(&mut kept, &mut m);
+            assert!(!kept.kept_order, "a particle changed cell: sorted again");
+            assert_eq!(moved, pass(&mut ContactGrid::new(), &mut m));
+            assert_ne!(moved, again, "the move changed the forces");
+        }
+    }
+
+    #[test]
+    fn a_kept_order_gives_a_fresh_sorts_bits() {
+        kept_order_is_a_fresh_sort::<Vec2>(30_000, 4.0, false);
+        kept_order_is_a_fresh_sort::<Vec2>(30_000, 4.0, true);
+        kept_order_is_a_fresh_sort::<Vec3>(20_000, 1.5, false);
+        kept_order_is_a_fresh_sort::<f32>(3_000, 30.0, false);
     }
 
     #[test]
