@@ -265,7 +265,9 @@ mod tests {
                 let l0 = m.masses.state[a as usize]
                     .position
                     .distance(m.masses.state[b as usize].position);
-                LinkLaw::spring_damper(50.0, 0.01, l0)
+                // Every link stretched from the first step: a force crosses each share's
+                // boundary (at rest, none would reach the middle rows in 50 steps).
+                LinkLaw::spring_damper(50.0, 0.01, 0.98 * l0)
             };
             let add = |m: &mut Model<Vec3A>, a: u32, b: u32| {
                 m.add_link(a, b, law(a, b, m)).unwrap();
@@ -288,8 +290,7 @@ mod tests {
             }
             m
         };
-        let run = |three_passes: bool, threads: usize| {
-            let par = Parallelism::with_threads(threads).unwrap();
+        let run_on = |three_passes: bool, par: &Parallelism| {
             let mut m = build();
             if three_passes {
                 m.keep_to_three_passes();
@@ -302,7 +303,7 @@ mod tests {
                     // Moved, not thrown: a column copied a step ago would be stale.
                     m.masses.state[1_000].position += Vec3A::new(0.0, 0.05, 0.0);
                 }
-                assert!(m.step(1e-3, Integrator::LeapFrog, &par, g));
+                assert!(m.step(1e-3, Integrator::LeapFrog, par, g));
             }
             let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
             let states: Vec<_> = m
@@ -313,6 +314,9 @@ mod tests {
                 .collect();
             (states, m)
         };
+        let run = |three_passes: bool, threads: usize| {
+            run_on(three_passes, &Parallelism::with_threads(threads).unwrap())
+        };
         let (swept, m) = run(false, 1);
         if m.links.plan.octets {
             let runs = m.links.plan.runs.iter().filter(|&&r| r).count();
@@ -321,9 +325,13 @@ mod tests {
             assert!(m.links.plan.reads_columns::<Vec3A>(m.masses.len()));
         }
         assert!(swept == run(true, 1).0, "the columns changed the bits");
-        let (region, m) = run(false, 2);
+        // The two members one after the other, the second first: a member that wrote the
+        // other's forces is caught whatever the timing.
+        let serial = Parallelism::Team(std::sync::Arc::new(crate::team::Team::serial_reversed(2)));
+        let (region, m) = run_on(false, &serial);
         assert!(m.links.plan.shares.is_some(), "the region ran");
-        assert!(swept == region, "two threads changed the bits");
+        assert!(swept == region, "a member wrote another's forces");
+        assert!(swept == run(false, 2).0, "two threads changed the bits");
     }
 
     /// Links in no particular order, masses no link touches (among them the last ones), plain

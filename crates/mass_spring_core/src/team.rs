@@ -53,6 +53,11 @@ pub struct Team {
     busy: AtomicBool,
     shared: Arc<Shared>,
     helpers: Vec<(Thread, JoinHandle<()>)>,
+    /// Members, the caller included (more than the helpers + 1 only for a team that runs
+    /// every share on the caller, [`Team::serial_reversed`]).
+    members: usize,
+    /// Shares run on the caller go from the last member to the first.
+    reversed: bool,
 }
 
 impl core::fmt::Debug for Team {
@@ -78,6 +83,8 @@ impl Team {
             busy: AtomicBool::new(false),
             shared,
             helpers: Vec::new(),
+            members: threads.max(1),
+            reversed: false,
         };
         for member in 1..threads.max(1) {
             let shared = Arc::clone(&team.shared);
@@ -89,9 +96,27 @@ impl Team {
         Ok(team)
     }
 
+    /// A team of `threads` members and no helper: every stage runs its members' shares one
+    /// after another on the caller, from the last to the first. A member that writes what is
+    /// another's is then caught whatever the timing (run together, the other's later writes
+    /// could hide it): the tests' check of the owned ranges.
+    #[cfg(test)]
+    pub(crate) fn serial_reversed(threads: usize) -> Team {
+        let mut team = Team::new(1).expect("no helper to spawn");
+        team.members = threads.max(1);
+        team.reversed = true;
+        team
+    }
+
     /// Number of members, the caller included.
     pub fn threads(&self) -> usize {
-        self.helpers.len() + 1
+        self.members
+    }
+
+    /// The members in the order the caller runs their shares when it runs them all.
+    fn in_turn(&self) -> impl Iterator<Item = usize> {
+        let (n, reversed) = (self.members, self.reversed);
+        (0..n).map(move |i| if reversed { n - 1 - i } else { i })
     }
 
     /// Runs `f(t)` for every member `t` at once (`t = 0` on the calling thread) and returns
@@ -99,7 +124,7 @@ impl Team {
     pub fn run(&self, f: &(dyn Fn(usize) + Sync)) {
         if self.helpers.is_empty() || self.busy.swap(true, Ordering::Acquire) {
             // Every share in turn on this thread: the same elements, the same results.
-            for t in 0..self.threads() {
+            for t in self.in_turn() {
                 f(t);
             }
             return;
@@ -118,7 +143,7 @@ impl Team {
         let threads = self.threads();
         if self.helpers.is_empty() || self.busy.swap(true, Ordering::Acquire) {
             for phase in phases {
-                for t in 0..threads {
+                for t in self.in_turn() {
                     phase(t);
                 }
             }

@@ -166,12 +166,19 @@ unsafe fn put(
     // SAFETY: the caller's contract.
     unsafe {
         let [a, b] = ends.get_unchecked(l).map(|e| e as usize);
-        let whole = owned
-            .as_ref()
-            .is_none_or(|mine| mine.start <= a && a + 9 <= mine.end);
-        if *chain.get_unchecked(l / 4) && whole {
+        // Masses `from .. from + len` are all this member's (all are, on one thread).
+        let mine = |from: usize, len: usize| {
+            owned
+                .as_ref()
+                .is_none_or(|mine| mine.start <= from && from + len <= mine.end)
+        };
+        if *chain.get_unchecked(l / 4) && mine(a, 9) {
             scatter_chain(force.add(a), f);
-        } else if owned.is_none() && *runs.get_unchecked(l / 4) && a.abs_diff(b) >= WIDTH {
+        } else if *runs.get_unchecked(l / 4)
+            && a.abs_diff(b) >= WIDTH
+            && mine(a, WIDTH)
+            && mine(b, WIDTH)
+        {
             scatter_run(force.add(a), force.add(b), f);
         } else {
             scatter(force, ends, l, f, owned);
