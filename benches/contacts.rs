@@ -5,12 +5,18 @@
 //! thus computed from both sides). The grid's cost per particle should stay flat from 10k to 1M.
 //! Brute force (`O(n²)`) is timed once at 10k, as the reference the grid is tested against.
 //!
+//! The grid keeps the last pass's order when no participant changed cell (a settled pile, as
+//! here); the same pile moved by half a cell every other pass shows the cost of sorting again
+//! (a pour).
+//!
 //! Variants are timed in nine interleaved rounds and each ratio is the median of the per-round
 //! ratios (as `benches/step.rs`); the two-thread run is checked to give the one-thread bits.
 //!
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench contacts [-- N ... [--csv
-//! PATH]]` (`--csv`: the rows as `benches/step.rs` writes them, scene `particles`, one particle
-//! counted as one "link" of the chart: `scripts/perf.sh`)
+//! PATH] [--only TEXT] [--rounds N]]` (`--csv`: the rows as `benches/step.rs` writes them, scene
+//! `particles`, one particle counted as one "link" of the chart: `scripts/perf.sh`; `--only`
+//! keeps the naive baseline and the variants whose name contains TEXT; `--rounds`, nine by
+//! default, for a profile)
 
 mod common;
 
@@ -111,19 +117,10 @@ impl NaiveCells {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
-    let csv_path = args
-        .iter()
-        .position(|a| a == "--csv")
-        .and_then(|i| args.get(i + 1))
-        .cloned();
+    let args = common::Args::from_env();
+    let (csv_path, only, rounds) = (args.flag("--csv"), args.flag("--only"), args.rounds());
     let mut csv = String::from("scene,size,masses,links,variant,ns_per_link_step,ratio_to_naive\n");
-    let sizes = if sizes.is_empty() {
-        vec![10_000, 100_000, 1_000_000]
-    } else {
-        sizes
-    };
+    let sizes = args.sizes(vec![10_000, 100_000, 1_000_000]);
     let one: &'static Parallelism = Box::leak(Box::new(Parallelism::Sequential));
     let two: &'static Parallelism =
         Box::leak(Box::new(Parallelism::with_threads(2).expect("two threads")));
@@ -148,16 +145,54 @@ fn main() {
                 black_box(&m.masses.force);
             }
         };
-        let mut passes: Vec<Pass> = vec![
-            Box::new(|| {
-                naive_force.fill(Vec2::ZERO);
-                naive.apply(&x, &v, &r, &mut naive_force);
-                black_box(&naive_force);
-            }),
-            Box::new(grid_pass(one)),
-            Box::new(grid_pass(two)),
+        // The same pile moved by half a cell every other pass: no participant is in the cell it
+        // was, so the grid sorts again each pass (a pour; a settled pile keeps its order).
+        let moving_pass = |par: &'static Parallelism| {
+            let mut moved = model.clone();
+            for s in &mut moved.masses.state {
+                s.position += Vec2::splat(0.5);
+            }
+            let (mut piles, mut grid) = ([model.clone(), moved], ContactGrid::new());
+            let mut turn = 0;
+            move || {
+                turn ^= 1;
+                let m = &mut piles[turn];
+                m.masses.force.fill(Vec2::ZERO);
+                grid.apply(&mut m.masses, LAW, u32::MAX, None, par);
+                assert!(!grid.kept_order, "the pile moved: sorted again");
+                black_box(&m.masses.force);
+            }
+        };
+        let variants: Vec<(&str, Pass)> = vec![
+            (
+                "naive cell list, 1 thread (each pair from both sides)",
+                Box::new(|| {
+                    naive_force.fill(Vec2::ZERO);
+                    naive.apply(&x, &v, &r, &mut naive_force);
+                    black_box(&naive_force);
+                }),
+            ),
+            ("grid, 1 thread", Box::new(grid_pass(one))),
+            ("grid, 2 threads", Box::new(grid_pass(two))),
+            (
+                "grid, 1 thread, moving pile (sorted again)",
+                Box::new(moving_pass(one)),
+            ),
+            (
+                "grid, 2 threads, moving pile (sorted again)",
+                Box::new(moving_pass(two)),
+            ),
         ];
-        let results = interleaved(&mut passes, reps, 9);
+        // `--only TEXT`: the naive baseline and the variants whose name contains TEXT.
+        let (labels, mut passes): (Vec<&str>, Vec<Pass>) = variants
+            .into_iter()
+            .enumerate()
+            .filter(|(i, (label, _))| {
+                *i == 0 || only.as_ref().is_none_or(|o| label.contains(o.as_str()))
+            })
+            .map(|(_, v)| v)
+            .unzip();
+        let results = interleaved(&mut passes, reps, rounds);
         drop(passes);
 
         // The two-thread pass gives the one-thread bits; the grid matches the naive sum.
@@ -177,20 +212,12 @@ fn main() {
             .zip(&naive_force)
             .map(|(a, b)| (*a - *b).length() / (1.0 + b.length()))
             .fold(0.0, f32::max);
-        for ((label, tested), (seconds, ratio)) in [
-            (
-                "naive cell list, 1 thread (each pair from both sides)",
-                "–".to_string(),
-            ),
-            (
-                "grid, 1 thread",
-                format!("{:.1}", candidates as f64 / n as f64),
-            ),
-            ("grid, 2 threads", "–".to_string()),
-        ]
-        .into_iter()
-        .zip(results)
-        {
+        for (label, (seconds, ratio)) in labels.into_iter().zip(results) {
+            let tested = if label == "grid, 1 thread" {
+                format!("{:.1}", candidates as f64 / n as f64)
+            } else {
+                "–".to_string()
+            };
             println!(
                 "| {n} | {label} | {:.1} | {ratio:.2} | {tested} |",
                 seconds * 1e9 / n as f64

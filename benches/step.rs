@@ -768,13 +768,8 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let flag = |name: &str| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .cloned()
-    };
+    let args = common::Args::from_env();
+    let flag = |name: &str| args.flag(name);
     let scene = flag("--scene").unwrap_or_else(|| "cloth".into());
     let (build, label, defaults): (Builder, fn(usize) -> String, Vec<usize>) = match scene.as_str()
     {
@@ -783,15 +778,7 @@ fn main() {
         "lattice" => (lattice, |n| format!("{n}³"), vec![10, 24, 48]),
         other => panic!("--scene {other}: expected cloth, rope or lattice"),
     };
-    // `--rounds N`: more rounds than nine, for a profile.
-    let rounds = flag("--rounds").and_then(|r| r.parse().ok()).unwrap_or(9);
-    let sizes: Vec<usize> = args
-        .iter()
-        .enumerate()
-        .filter(|&(i, _)| i == 0 || args[i - 1] != "--rounds")
-        .filter_map(|(_, a)| a.parse().ok())
-        .collect();
-    let sizes = if sizes.is_empty() { defaults } else { sizes };
+    let (rounds, sizes) = (args.rounds(), args.sizes(defaults));
     // `--csv PATH`: the rows also as CSV, for `mass-spring-lab --perf-csv` (`scripts/perf.sh`).
     let csv_path = flag("--csv");
     let mut csv = String::from("scene,size,masses,links,variant,ns_per_link_step,ratio_to_naive\n");

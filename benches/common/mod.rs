@@ -7,6 +7,40 @@ use std::time::Instant;
 /// One call of a variant: a batch of work (a pass, a frame, a number of steps).
 pub type Pass<'a> = Box<dyn FnMut() + 'a>;
 
+/// A benchmark's command line (after cargo's `--bench`): flags with a value, and sizes.
+#[allow(dead_code)] // not every benchmark reads one
+pub struct Args(Vec<String>);
+
+#[allow(dead_code)]
+impl Args {
+    /// This process's arguments.
+    pub fn from_env() -> Self {
+        Self(std::env::args().skip(1).collect())
+    }
+
+    /// The value after `name` (`--csv PATH`), if given.
+    pub fn flag(&self, name: &str) -> Option<String> {
+        let at = self.0.iter().position(|a| a == name)?;
+        self.0.get(at + 1).cloned()
+    }
+
+    /// `--rounds N`, nine by default (more, for a profile).
+    pub fn rounds(&self) -> usize {
+        self.flag("--rounds")
+            .and_then(|r| r.parse().ok())
+            .unwrap_or(9)
+    }
+
+    /// The numbers given, but for the value of `--rounds`; `defaults` when there are none.
+    pub fn sizes(&self, defaults: Vec<usize>) -> Vec<usize> {
+        let sizes: Vec<usize> = (0..self.0.len())
+            .filter(|&i| i == 0 || self.0[i - 1] != "--rounds")
+            .filter_map(|i| self.0[i].parse().ok())
+            .collect();
+        if sizes.is_empty() { defaults } else { sizes }
+    }
+}
+
 /// Times every variant in `rounds` interleaved rounds of `reps` calls each (after one warm-up
 /// call); returns, per variant, the median over rounds of its seconds per call and of its ratio
 /// to variant 0 within the same round.
