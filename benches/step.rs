@@ -437,6 +437,14 @@ fn core_runs_in_rows(c: &Net, threads: usize) -> Stepper<'static> {
     core_stepper(m, threads)
 }
 
+/// The `Vec3A` core on two threads with the region's shares kept equal instead of following
+/// the members' measured speeds (its baseline, the same bits).
+fn core_equal_shares(c: &Net) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.links.keep_shares_equal();
+    core_stepper(m, 2)
+}
+
 /// The `Vec3A` core on one thread with stretches of chain through the general eight-lane
 /// kernel (its baseline, the same bits).
 fn core_chains_general(c: &Net) -> Stepper<'static> {
@@ -502,6 +510,11 @@ fn assert_same_bits(c: &Net, steps: u32) -> usize {
             let mut passes = core_model::<Vec3A>(c);
             passes.keep_to_three_passes();
             run(passes, Parallelism::Sequential)
+        }),
+        ("2 threads, equal shares", {
+            let mut equal = core_model::<Vec3A>(c);
+            equal.links.keep_shares_equal();
+            run(equal, Parallelism::with_threads(2).unwrap())
         }),
         ("2 threads, stages apart", {
             let mut apart = core_model::<Vec3A>(c);
@@ -679,6 +692,10 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         ("core Vec3A, 1 thread", core::<Vec3A>(c, 1)),
         ("core Vec3A, 2 threads", core::<Vec3A>(c, 2)),
         (
+            "core Vec3A, 2 threads, equal shares (before they followed the members' speeds)",
+            core_equal_shares(c),
+        ),
+        (
             "core Vec3A, 1 thread, three passes (before the sweep)",
             core_three_passes(c),
         ),
@@ -830,7 +847,7 @@ fn main() {
         }
         let compared = assert_same_bits(c, steps);
         println!(
-            "| {label} | {compared} | {} | same bits after {steps} steps: 1 thread (one sweep and three passes), 2 threads (one region and stages apart), rayon, four lanes | – | – |",
+            "| {label} | {compared} | {} | same bits after {steps} steps: 1 thread (one sweep and three passes), 2 threads (one region whose shares follow the members' speeds, one with equal shares, stages apart), rayon, four lanes | – | – |",
             c.links.len()
         );
         // Memory, from the core's own tables after a step (the link plan built).

@@ -10,17 +10,20 @@
 //! then integrates its own masses — still in its cache.
 //!
 //! The operations are the separate stages', on the same elements, in the same order: the bits
-//! are those of one thread (tested in `stages.rs` with the stages apart and together).
+//! are those of one thread (tested in `stages.rs` with the stages apart and together), wherever
+//! the bounds between the members' shares fall — and they move, to follow the members' measured
+//! speeds ([`crate::shares`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 use crate::columns::copy_states;
-use crate::integrator::{Integrator, kick_drift};
+use crate::integrator::{Integrator, kick_drift_all};
 use crate::macro_links::MassField;
 use crate::model::Model;
 use crate::parallel::{Parallelism, Shared};
+use crate::shares::Shares;
 use crate::stages::OwnedLinks;
-use crate::team::share;
 use crate::vector::Vector;
 
 impl<V: Vector> Model<V> {
@@ -73,6 +76,13 @@ impl<V: Vector> Model<V> {
         let force = Shared(masses.force.as_mut_ptr());
         let active = Shared(links.active.as_mut_ptr());
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
+        let shares: &Shares = plan.shares.as_ref().expect("built above");
+        // Each member's work, its waits at the barriers left out: what the split follows.
+        let timed = |t: usize, work: &dyn Fn()| {
+            let start = Instant::now();
+            work();
+            shares.record(t, start.elapsed().as_nanos() as u64);
+        };
         let (mass, inv_mass, groups) = (&masses.mass, &masses.inv_mass, &masses.groups);
         let (fresh, radius) = (&masses.fresh, &masses.radius);
         // The state's columns for the link runs: each member copies its own masses' states,
@@ -82,53 +92,79 @@ impl<V: Vector> Model<V> {
             columns.resize(n);
         }
         let columns = columns.pointers();
-        let copy = |t: usize, threads: usize| {
-            let mine = share(n, threads, t, 1);
-            // SAFETY: no one writes a state in this phase; each member writes the columns of
-            // its own masses, which have room for all `n`.
-            unsafe {
-                let state = core::slice::from_raw_parts(state.ptr(), n);
-                copy_states(columns.write(), state, mine);
-            }
+        let copy = |t: usize, _| {
+            timed(t, &|| {
+                // SAFETY: no one writes a state in this phase; each member writes the columns
+                // of its own masses, which have room for all `n`.
+                unsafe {
+                    let state = core::slice::from_raw_parts(state.ptr(), n);
+                    copy_states(columns.write(), state, shares.masses(t));
+                }
+            })
         };
         let forces = |t: usize, threads: usize| {
-            for i in share(n, threads, t, 1) {
-                // SAFETY: no one writes a state before the barrier; the masses of this
-                // member's share are its own.
-                unsafe {
-                    let s = &*state.at(i);
-                    *force.at(i) = field.force(s, mass[i], inv_mass[i], groups[i], radius[i]);
+            timed(t, &|| {
+                let mine = shares.masses(t);
+                {
+                    // SAFETY: no one writes a state before the barrier; the forces of this
+                    // member's share are its own (the slice ends before its walk writes them).
+                    let (state, force) = unsafe {
+                        (
+                            core::slice::from_raw_parts(state.ptr(), n),
+                            force.slice(mine.clone()),
+                        )
+                    };
+                    let r = mine.clone();
+                    field.set_forces(
+                        &state[mine],
+                        force,
+                        &mass[r.clone()],
+                        &inv_mass[r.clone()],
+                        &groups[r.clone()],
+                        &radius[r],
+                    );
                 }
-            }
-            let walk = OwnedLinks {
-                // SAFETY: no one writes a state before the barrier.
-                state: unsafe { core::slice::from_raw_parts(state.ptr(), n) },
-                force: Shared(force.ptr()),
-                active: Shared(active.ptr()),
-                ends,
-                law,
-                activity,
-                plan,
-                // The columns were written before the barrier, and are only read now.
-                columns: reads_columns.then(|| columns.read()),
-            };
-            // SAFETY: this member writes its own masses' forces and flags only.
-            unsafe { walk.walk(t, threads) };
+                let walk = OwnedLinks {
+                    // SAFETY: no one writes a state before the barrier.
+                    state: unsafe { core::slice::from_raw_parts(state.ptr(), n) },
+                    force: Shared(force.ptr()),
+                    active: Shared(active.ptr()),
+                    ends,
+                    law,
+                    activity,
+                    plan,
+                    // The columns were written before the barrier, and are only read now.
+                    columns: reads_columns.then(|| columns.read()),
+                };
+                // SAFETY: this member writes its own masses' forces and flags only.
+                unsafe { walk.walk(t, threads) };
+            })
         };
         let finite = AtomicBool::new(true);
-        let integrate = |t: usize, threads: usize| {
-            let mine = share(n, threads, t, 1);
-            // SAFETY: the members' shares are disjoint; every force is final (the barrier) and
-            // no one reads another's state any more.
-            let part = unsafe { state.slice(mine.clone()) };
-            let ok = part.iter_mut().zip(mine).fold(true, |ok, (s, i)| {
-                // SAFETY: `i` is within the table; no one writes forces now.
-                let f = unsafe { *force.at(i) };
-                kick_drift(s, f, inv_mass[i], fresh[i], h, half_start) & ok
-            });
-            if !ok {
-                finite.store(false, Ordering::Relaxed);
-            }
+        let integrate = |t: usize, _| {
+            timed(t, &|| {
+                let mine = shares.masses(t);
+                // SAFETY: the members' shares are disjoint; every force is final (the barrier) and
+                // no one reads another's state any more.
+                // SAFETY: no one writes forces now.
+                let (part, forces) = unsafe {
+                    (
+                        state.slice(mine.clone()),
+                        core::slice::from_raw_parts(force.ptr().add(mine.start), mine.len()),
+                    )
+                };
+                let ok = kick_drift_all(
+                    part,
+                    forces,
+                    &inv_mass[mine.clone()],
+                    &fresh[mine],
+                    h,
+                    half_start,
+                );
+                if !ok {
+                    finite.store(false, Ordering::Relaxed);
+                }
+            })
         };
         if reads_columns {
             par.members_in_phases([&copy, &forces, &integrate]);
@@ -136,6 +172,8 @@ impl<V: Vector> Model<V> {
             par.members_in_phases([&forces, &integrate]);
         }
         masses.fresh.fill(false);
+        let shares = links.plan.shares.as_mut().expect("built above");
+        shares.balance(links.ends.len(), incidence);
         Some(finite.into_inner())
     }
 }

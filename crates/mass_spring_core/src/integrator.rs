@@ -251,6 +251,26 @@ pub(crate) fn kick_drift<V: Vector>(
     finite_state(s)
 }
 
+/// [`kick_drift`] for each mass of the rows `state`, `force`, `inv_mass` and `fresh` (the same
+/// masses'). Returns whether every state is finite.
+#[inline(always)]
+pub(crate) fn kick_drift_all<V: Vector>(
+    state: &mut [State<V>],
+    force: &[V],
+    inv_mass: &[f32],
+    fresh: &[bool],
+    h: f32,
+    half_start: bool,
+) -> bool {
+    let rows = force.iter().zip(inv_mass).zip(fresh);
+    state
+        .iter_mut()
+        .zip(rows)
+        .fold(true, |ok, (s, ((&f, &w), &fresh))| {
+            kick_drift(s, f, w, fresh, h, half_start) & ok
+        })
+}
+
 #[inline]
 fn finite_state<V: Vector>(s: &mut State<V>) -> bool {
     s.position.is_finite() & s.velocity.is_finite()

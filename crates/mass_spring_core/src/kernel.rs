@@ -19,8 +19,8 @@
 
 use crate::lanes::{LANES, tension_over_length};
 use crate::law::{Elastic, LinkLaw};
-use crate::model::{Activity, Incidence, LinkTable, State};
-use crate::team::share;
+use crate::model::{Activity, LinkTable, State};
+use crate::shares::Shares;
 use crate::vector::Vector;
 
 /// The links' classification into groups and the plain groups' parameters, derived from the
@@ -37,8 +37,13 @@ pub(crate) struct LinkPlan {
     damping: Vec<f32>,
     /// One past the largest mass index any link names.
     mass_bound: usize,
-    /// The link ranges each of several threads walks (see [`LinkPlan::shares`]).
+    /// The masses and links each of several threads owns (see [`crate::shares`]).
     pub(crate) shares: Option<Shares>,
+    /// The last plan's bounds, for this one's split to start from.
+    pub(crate) kept_bounds: Option<Vec<usize>>,
+    /// True: the split stays equal instead of following the members' speeds (the baseline of
+    /// `benches/step.rs`).
+    pub(crate) equal_shares: bool,
     /// The one-thread sweep's frontiers ([`crate::sweep`]), built at its first step.
     pub(crate) frontiers: Option<crate::sweep::Frontiers>,
     /// False when the table changed since the plan was built.
@@ -98,63 +103,6 @@ impl LinkPlan {
     }
 }
 
-/// How the link stage splits over `threads` threads: thread `t` owns the masses
-/// `share(masses, threads, t, 1)` and walks the links `links[t]`, every link that touches one
-/// of its masses (and perhaps others, whose forces it then drops).
-#[derive(Clone, Debug)]
-pub(crate) struct Shares {
-    threads: usize,
-    masses: usize,
-    /// Per thread, the first and one past the last link touching its masses.
-    pub(crate) links: Vec<core::ops::Range<usize>>,
-    /// True when the threads walk few links twice: together at most 1.25× the table. A table
-    /// in no particular order (every thread's masses touched from end to end) takes the
-    /// per-mass gather instead.
-    pub(crate) worth: bool,
-}
-
-impl LinkPlan {
-    /// The split for `threads` threads over `masses` masses (cached until the table changes).
-    pub(crate) fn shares(
-        &mut self,
-        threads: usize,
-        masses: usize,
-        links: usize,
-        incidence: &Incidence,
-    ) -> &Shares {
-        let fresh = self
-            .shares
-            .as_ref()
-            .is_some_and(|s| s.threads == threads && s.masses == masses);
-        if !fresh {
-            let ranges: Vec<_> = (0..threads)
-                .map(|t| {
-                    let mine = share(masses, threads, t, 1);
-                    let (mut first, mut last) = (usize::MAX, 0);
-                    for i in mine {
-                        // Rows are in link order: the first and last entries bound the row.
-                        if let (Some(&lo), Some(&hi)) =
-                            (incidence.of(i).first(), incidence.of(i).last())
-                        {
-                            first = first.min((lo >> 1) as usize);
-                            last = last.max((hi >> 1) as usize + 1);
-                        }
-                    }
-                    if first > last { 0..0 } else { first..last }
-                })
-                .collect();
-            let walked: usize = ranges.iter().map(|r| r.len()).sum();
-            self.shares = Some(Shares {
-                threads,
-                masses,
-                worth: walked * 4 <= links * 5,
-                links: ranges,
-            });
-        }
-        self.shares.as_ref().expect("just built")
-    }
-}
-
 /// Whether a link takes the plain kernel: a Hooke spring (any viscosity), always active.
 fn is_plain(law: &LinkLaw, activity: Activity) -> bool {
     matches!(law.elastic, Elastic::Hooke { .. }) && activity == Activity::Always
@@ -189,6 +137,15 @@ impl<V: Vector> LinkTable<V> {
     pub fn keep_runs_in_rows(&mut self) {
         self.refresh_plan();
         self.plan.run_octets = 0;
+    }
+
+    /// Keeps the link region's shares equal instead of following the members' measured
+    /// speeds ([`crate::shares`]): the baseline of `benches/step.rs`. The same bits either
+    /// way; the next change to the table restores the default.
+    pub fn keep_shares_equal(&mut self) {
+        self.refresh_plan();
+        self.plan.equal_shares = true;
+        self.plan.shares = None;
     }
 
     /// Rebuilds the plan if the table changed since it was built.
@@ -245,6 +202,8 @@ impl<V: Vector> LinkTable<V> {
                 .max()
                 .unwrap_or(0),
             shares: None,
+            kept_bounds: self.plan.bounds_to_keep(),
+            equal_shares: false,
             frontiers: None,
             built: true,
             octets: octets_available::<V>(),

@@ -22,6 +22,7 @@ pub mod law;
 pub mod macro_links;
 pub mod model;
 pub mod parallel;
+mod shares;
 pub mod spectrum;
 pub mod stability;
 pub mod stages;

@@ -15,7 +15,6 @@ use crate::law::LinkLaw;
 use crate::macro_links::{MassField, apply_gravity, clear_forces_to_gravity};
 use crate::model::{ALL_GROUPS, Activity, LinkTable, Model, State};
 use crate::parallel::{Parallelism, Shared};
-use crate::team::share;
 use crate::vector::Vector;
 
 impl<V: Vector> Model<V> {
@@ -306,8 +305,8 @@ impl<V: Vector> OwnedLinks<'_, V> {
         force_of(self.state, self.ends, self.law, self.activity, l, active)
     }
 
-    /// Member `t` of `threads`: walks, in link order, the links touching the masses
-    /// `share(masses, threads, t, 1)` and adds each force to the ends in that range only (and
+    /// Member `t` of `threads`: walks, in link order, the links touching the masses it owns
+    /// (`shares.masses(t)`, [`crate::shares`]) and adds each force to the ends in that range only (and
     /// sets a link's activity flag when it owns the link's end `a`).
     ///
     /// # Safety
@@ -319,7 +318,8 @@ impl<V: Vector> OwnedLinks<'_, V> {
             (self.state, &self.force, &self.active, self.ends, self.plan);
         let shares = plan.shares.as_ref().expect("shares built for the walk");
         let n_links = ends.len();
-        let mine = share(state.len(), threads, t, 1);
+        debug_assert_eq!(shares.links.len(), threads);
+        let mine = shares.masses(t);
         let owns = |i: u32| mine.contains(&(i as usize));
         // SAFETY: a thread writes only the masses of its own share, and a link's flag only
         // when it owns the link's end `a`: no element has two writers.

@@ -18,10 +18,10 @@
 //! in `stages.rs` with the stages apart and together, and in `macro_links/field.rs`).
 
 use crate::columns::copy_states;
-use crate::integrator::{Integrator, kick_drift};
+use crate::integrator::{Integrator, kick_drift_all};
 use crate::kernel::LinkPlan;
 use crate::lanes::LANES;
-use crate::macro_links::{MassField, feels, weight};
+use crate::macro_links::MassField;
 use crate::model::{Model, State};
 use crate::parallel::Parallelism;
 use crate::stages::scatter_links;
@@ -139,38 +139,26 @@ impl<V: Vector> Model<V> {
         let (state, force) = (&mut masses.state[..], &mut masses.force[..]);
         // Zipped slices, no index: the loops carry no bounds check.
         let weigh = |state: &[State<V>], force: &mut [V], range: core::ops::Range<usize>| {
-            let tables = mass[range.clone()].iter().zip(&inv_mass[range.clone()]);
-            let rows = force[range.clone()]
-                .iter_mut()
-                .zip(tables.zip(&groups[range.clone()]));
-            if let (Some((g, mask)), true) = (field.gravity, field.gravity_alone()) {
-                for (f, ((&m, &w), &groups)) in rows {
-                    *f = weight(g, m, w, groups, mask);
-                }
-            } else if let Some((g, mask, u, c, wind_mask)) = field.gravity_and_uniform_wind() {
-                // A flag: the field's terms for gravity and a uniform wind, with its bits.
-                for ((f, ((&m, &w), &groups)), s) in rows.zip(&state[range]) {
-                    let mut weight = weight(g, m, w, groups, mask);
-                    if feels(w, groups, wind_mask) {
-                        weight += (u - s.velocity) * c;
-                    }
-                    *f = weight;
-                }
-            } else {
-                let more = state[range.clone()].iter().zip(&radius[range]);
-                for ((f, ((&m, &w), &groups)), (s, &r)) in rows.zip(more) {
-                    *f = field.force(s, m, w, groups, r);
-                }
-            }
+            let r = range.clone();
+            field.set_forces(
+                &state[range],
+                &mut force[r.clone()],
+                &mass[r.clone()],
+                &inv_mass[r.clone()],
+                &groups[r.clone()],
+                &radius[r],
+            );
         };
         let settle = |state: &mut [State<V>], force: &[V], range: core::ops::Range<usize>| {
-            let tables = force[range.clone()].iter().zip(&inv_mass[range.clone()]);
-            state[range.clone()]
-                .iter_mut()
-                .zip(tables.zip(&fresh[range]))
-                .fold(true, |ok, (s, ((&f, &w), &fresh))| {
-                    kick_drift(s, f, w, fresh, h, half_start) & ok
-                })
+            let r = range.clone();
+            kick_drift_all(
+                &mut state[range],
+                &force[r.clone()],
+                &inv_mass[r.clone()],
+                &fresh[r],
+                h,
+                half_start,
+            )
         };
         let (mut weighed_to, mut settled_to, mut finite) = (0, 0, true);
         for (c, (&w, &s)) in weighed.iter().zip(settled).enumerate() {
@@ -243,7 +231,8 @@ mod tests {
     /// A cloth whose links run row by row, a kind at a time (along the row, down, both
     /// diagonals): most octets are runs, read from the state's columns, the row's own a chain.
     /// The sweep, and the region on two threads (each copying its own masses' columns), give
-    /// the three passes' bits, a mass thrown and another moved mid-run.
+    /// the three passes' bits, a mass thrown and another moved mid-run, wherever the bound
+    /// between the two shares falls.
     #[test]
     fn a_cloth_in_runs_gives_the_passes_bits() {
         // Past the parallel cut-off: 43,680 links.
@@ -290,13 +279,19 @@ mod tests {
             }
             m
         };
-        let run_on = |three_passes: bool, par: &Parallelism| {
+        // `bounds`: the split the region keeps from its second step on.
+        let run_on = |three_passes: bool, par: &Parallelism, bounds: Option<&[usize]>| {
             let mut m = build();
             if three_passes {
                 m.keep_to_three_passes();
             }
             let g = Some(Vec3A::NEG_Y * 9.81);
             for step in 0..50 {
+                if let (1, Some(bounds)) = (step, bounds) {
+                    let (_, links, incidence) = m.parts_mut();
+                    let n = links.len();
+                    links.plan.fix_shares_at(bounds.to_vec(), n, incidence);
+                }
                 if step == 20 {
                     m.masses.state[700].velocity = Vec3A::new(0.0, 3.0, 1.0);
                     m.masses.fresh[700] = true;
@@ -315,7 +310,11 @@ mod tests {
             (states, m)
         };
         let run = |three_passes: bool, threads: usize| {
-            run_on(three_passes, &Parallelism::with_threads(threads).unwrap())
+            run_on(
+                three_passes,
+                &Parallelism::with_threads(threads).unwrap(),
+                None,
+            )
         };
         let (swept, m) = run(false, 1);
         if m.links.plan.octets {
@@ -328,10 +327,20 @@ mod tests {
         // The two members one after the other, the second first: a member that wrote the
         // other's forces is caught whatever the timing.
         let serial = Parallelism::Team(std::sync::Arc::new(crate::team::Team::serial_reversed(2)));
-        let (region, m) = run_on(false, &serial);
+        let (region, m) = run_on(false, &serial, None);
         assert!(m.links.plan.shares.is_some(), "the region ran");
         assert!(swept == region, "a member wrote another's forces");
         assert!(swept == run(false, 2).0, "two threads changed the bits");
+        // Uneven splits, as the shares take when they follow the members' speeds: on a
+        // multiple of eight, mid-row and not, a small share and a large one.
+        let masses = side * side;
+        for split in [1_000, 5_517, 8_000] {
+            let bounds = [0, split, masses];
+            let (uneven, m) = run_on(false, &serial, Some(&bounds));
+            let shares = m.links.plan.shares.as_ref().expect("the region ran");
+            assert_eq!(shares.masses(0), 0..split);
+            assert!(swept == uneven, "a split at {split} changed the bits");
+        }
     }
 
     /// Links in no particular order, masses no link touches (among them the last ones), plain

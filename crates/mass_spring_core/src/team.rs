@@ -8,8 +8,11 @@
 //! stage reaches a spinning helper in well under a microsecond. A helper that sees no stage
 //! for [`SPIN`] parks, so a paused game burns no core; the next stage unparks it.
 //!
-//! Each stage is split statically (member `t` of `T` takes the `t`-th of `T` equal ranges), so
-//! which thread computes an element never depends on timing.
+//! A stage is split by its caller: most statically (member `t` of `T` takes the `t`-th of `T`
+//! equal ranges); the one-region step's shares follow the members' measured speeds
+//! ([`crate::shares`]), and the contacts' pair pass hands out pieces as members finish
+//! ([`crate::parallel::Parallelism::claimed`]). Which thread computes an element may then
+//! depend on timing; what it computes never does.
 
 use std::cell::UnsafeCell;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};

@@ -149,6 +149,42 @@ impl<'a, V: Vector> MassField<'a, V> {
     }
 }
 
+impl<V: Vector> MassField<'_, V> {
+    /// Sets each `force` to what the field puts on its mass: `state`, `mass`, `inv_mass`,
+    /// `groups` and `radius` are the same masses' rows. Gravity alone, and gravity with a
+    /// uniform wind (a flag's), run loops of their own; any other field [`MassField::force`]
+    /// a mass. The bits are [`MassField::force`]'s either way.
+    #[inline(always)]
+    pub(crate) fn set_forces(
+        &self,
+        state: &[State<V>],
+        force: &mut [V],
+        mass: &[f32],
+        inv_mass: &[f32],
+        groups: &[u32],
+        radius: &[f32],
+    ) {
+        let rows = force.iter_mut().zip(mass.iter().zip(inv_mass).zip(groups));
+        if let (Some((g, mask)), true) = (self.gravity, self.gravity_alone()) {
+            for (f, ((&m, &w), &groups)) in rows {
+                *f = weight(g, m, w, groups, mask);
+            }
+        } else if let Some((g, mask, u, c, wind_mask)) = self.gravity_and_uniform_wind() {
+            for ((f, ((&m, &w), &groups)), s) in rows.zip(state) {
+                let mut weight = weight(g, m, w, groups, mask);
+                if feels(w, groups, wind_mask) {
+                    weight += (u - s.velocity) * c;
+                }
+                *f = weight;
+            }
+        } else {
+            for ((f, ((&m, &w), &groups)), (s, &r)) in rows.zip(state.iter().zip(radius)) {
+                *f = self.force(s, m, w, groups, r);
+            }
+        }
+    }
+}
+
 /// Sets every force to what `field` puts there: the clear of a force pass and the field's
 /// macro-links in one pass over the masses.
 pub fn set_forces_to_field<V: Vector>(
