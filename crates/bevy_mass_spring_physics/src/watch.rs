@@ -22,7 +22,10 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
     finite: bool,
 ) -> Option<SimulationDiverged> {
     let runaway = finite && {
-        let energy = solver.model.masses.motion_energy(solver.gravity);
+        let energy = solver
+            .model
+            .masses
+            .motion_energy_on(solver.gravity, &solver.par);
         solver.watch.supply(solver.gravity_kick);
         let found = solver.watch.observe(energy, &solver.model.masses.state);
         if let Some(kind) = found {

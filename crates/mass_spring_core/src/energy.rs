@@ -15,6 +15,8 @@ use crate::macro_links::feels;
 use core::ops::Range;
 
 use crate::model::{Activity, MassTable, Model};
+use crate::parallel::{MIN_PARALLEL_LEN, Parallelism, Shared};
+use crate::team::share;
 use crate::vector::Vector;
 
 /// Interleaved partial sums of the per-step passes.
@@ -43,13 +45,44 @@ pub struct MotionEnergy {
 impl<V: Vector> MassTable<V> {
     /// Kinetic energy and gravity's potential, in one pass.
     pub fn motion_energy(&self, gravity: Option<GravityField<V>>) -> MotionEnergy {
-        // Each block of masses summed in f32, the blocks added in f64, in mass order. (On two
-        // threads the pass took as long: `docs/perf/`.)
+        // Each block of masses summed in f32, the blocks added in f64, in mass order.
         let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
         let n = self.len();
         let mut e = MotionEnergy::default();
         for start in (0..n).step_by(BLOCK) {
             let (t, u) = self.block_energy(start..(start + BLOCK).min(n), g, mask);
+            e.kinetic += f64::from(t);
+            e.gravity_potential += f64::from(u);
+        }
+        e
+    }
+
+    /// [`MassTable::motion_energy`] on `par`'s threads, with its bits: each member sums its
+    /// share of the blocks, and the blocks' sums are added in mass order as on one thread.
+    /// On one thread, or below [`MIN_PARALLEL_LEN`](crate::parallel::MIN_PARALLEL_LEN)
+    /// masses, the one-thread pass.
+    pub fn motion_energy_on(
+        &self,
+        gravity: Option<GravityField<V>>,
+        par: &Parallelism,
+    ) -> MotionEnergy {
+        let n = self.len();
+        if par.threads() < 2 || n < MIN_PARALLEL_LEN {
+            return self.motion_energy(gravity);
+        }
+        let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
+        let blocks = n.div_ceil(BLOCK);
+        let mut sums = vec![(0.0_f32, 0.0_f32); blocks];
+        let out = Shared(sums.as_mut_ptr());
+        par.members(|t, threads| {
+            for b in share(blocks, threads, t, 1) {
+                let range = b * BLOCK..((b + 1) * BLOCK).min(n);
+                // SAFETY: `b < blocks`; each member writes its own blocks' entries.
+                unsafe { *out.at(b) = self.block_energy(range, g, mask) };
+            }
+        });
+        let mut e = MotionEnergy::default();
+        for (t, u) in sums {
             e.kinetic += f64::from(t);
             e.gravity_potential += f64::from(u);
         }
@@ -203,6 +236,52 @@ mod tests {
         // The bob's own part is all of it (the anchor holds none).
         assert!((m.local_energy(&[bob as usize], g) - expected).abs() < 1e-5);
         assert!((m.local_energy(&[anchor as usize], g) - 0.5 * 10.0 * 0.2 * 0.2).abs() < 1e-6);
+    }
+
+    /// The energy pass on two threads (and on a team that runs its members one after the
+    /// other, the second first) gives the one-thread pass's bits: 20,001 masses, some fixed,
+    /// some outside gravity's groups, the last block short.
+    #[test]
+    fn the_energy_pass_has_one_bits_on_any_threads() {
+        use crate::parallel::Parallelism;
+        use glam::Vec3A;
+        let mut m = Model::<Vec3A>::new();
+        for i in 0..20_001_u32 {
+            let f = i as f32;
+            let x = Vec3A::new(f.sin(), 0.001 * f, f.cos());
+            let v = Vec3A::new((0.37 * f).sin(), (0.11 * f).cos(), 0.3);
+            if i % 97 == 0 {
+                m.add_fixed(x).unwrap();
+            } else {
+                m.add_particle(0.5 + (i % 7) as f32, x, v).unwrap();
+            }
+            if i % 5 == 0 {
+                m.masses.groups[i as usize] = 2;
+            }
+        }
+        let g = Some(GravityField {
+            acceleration: Vec3A::NEG_Y * 9.81,
+            groups: 1,
+        });
+        let one = m.masses.motion_energy(g);
+        let bits = |e: super::MotionEnergy| (e.kinetic.to_bits(), e.gravity_potential.to_bits());
+        let serial = Parallelism::Team(std::sync::Arc::new(crate::team::Team::serial_reversed(2)));
+        for par in [Parallelism::with_threads(2).unwrap(), serial] {
+            assert_eq!(bits(m.masses.motion_energy_on(g, &par)), bits(one));
+        }
+        // A number the pass must find: Σ m v² / 2 over the mobile masses, in f64.
+        let kinetic: f64 = (0..m.masses.len())
+            .filter(|&i| !m.masses.is_fixed(i))
+            .map(|i| {
+                0.5 * f64::from(m.masses.mass[i])
+                    * f64::from(m.masses.state[i].velocity.length_squared())
+            })
+            .sum();
+        assert!(
+            (one.kinetic - kinetic).abs() < 1e-5 * kinetic,
+            "{} vs {kinetic}",
+            one.kinetic
+        );
     }
 
     /// Gravity's own force is left out of the work (its potential counts it); what is left
