@@ -282,6 +282,36 @@ mod tests {
         assert!(s.worth);
     }
 
+    /// A plan rebuilt (a link added, a rupture link broken) starts its split from the last
+    /// plan's bounds, not from equal shares: what the members' speeds taught is kept.
+    #[test]
+    fn a_rebuilt_plan_keeps_the_split() {
+        use crate::{Integrator, LinkLaw, Model, Parallelism};
+        use glam::Vec3A;
+        let mut m = Model::<Vec3A>::new();
+        for i in 0..50_000 {
+            m.add_particle(1.0, Vec3A::X * i as f32, Vec3A::ZERO)
+                .unwrap();
+        }
+        for i in 0..49_999 {
+            m.add_link(i, i + 1, LinkLaw::spring_damper(10.0, 0.0, 1.0))
+                .unwrap();
+        }
+        let par = Parallelism::with_threads(2).unwrap();
+        assert!(m.step(1e-3, Integrator::LeapFrog, &par, None));
+        let bounds = vec![0, 20_000, 50_000];
+        let (_, links, incidence) = m.parts_mut();
+        let n = links.len();
+        links.plan.fix_shares_at(bounds, n, incidence);
+        // Appended, between two of the second member's masses: the walk stays worth it.
+        m.add_link(49_998, 49_999, LinkLaw::spring(1.0, 1.0))
+            .unwrap();
+        assert!(m.step(1e-3, Integrator::LeapFrog, &par, None));
+        let shares = m.links.plan.shares.as_ref().expect("the region ran");
+        assert_eq!(shares.masses(0), 0..20_000);
+        assert_eq!(shares.masses(1), 20_000..50_000);
+    }
+
     /// A member that measured nothing moves no bound; a member whose core was away keeps an
     /// eighth of an equal share; three members keep their bounds in order.
     #[test]
