@@ -48,13 +48,11 @@ impl<V: Vector> MassTable<V> {
         // Each block of masses summed in f32, the blocks added in f64, in mass order.
         let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
         let n = self.len();
-        let mut e = MotionEnergy::default();
-        for start in (0..n).step_by(BLOCK) {
-            let (t, u) = self.block_energy(start..(start + BLOCK).min(n), g, mask);
-            e.kinetic += f64::from(t);
-            e.gravity_potential += f64::from(u);
-        }
-        e
+        sum_blocks(
+            (0..n)
+                .step_by(BLOCK)
+                .map(|start| self.block_energy(start..(start + BLOCK).min(n), g, mask)),
+        )
     }
 
     /// [`MassTable::motion_energy`] on `par`'s threads, with its bits: each member sums its
@@ -81,12 +79,7 @@ impl<V: Vector> MassTable<V> {
                 unsafe { *out.at(b) = self.block_energy(range, g, mask) };
             }
         });
-        let mut e = MotionEnergy::default();
-        for (t, u) in sums {
-            e.kinetic += f64::from(t);
-            e.gravity_potential += f64::from(u);
-        }
-        e
+        sum_blocks(sums.into_iter())
     }
 
     /// The kinetic energy and gravity's potential of the masses `range`, in f32 (the pass runs
@@ -161,6 +154,16 @@ impl<V: Vector> MassTable<V> {
         }
         sums.iter().sum::<f64>() * f64::from(h)
     }
+}
+
+/// The blocks' f32 sums of the energy pass, added in f64 in their order.
+fn sum_blocks(blocks: impl Iterator<Item = (f32, f32)>) -> MotionEnergy {
+    let mut e = MotionEnergy::default();
+    for (t, u) in blocks {
+        e.kinetic += f64::from(t);
+        e.gravity_potential += f64::from(u);
+    }
+    e
 }
 
 impl<V: Vector> Model<V> {

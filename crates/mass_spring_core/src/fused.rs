@@ -144,9 +144,8 @@ impl<V: Vector> Model<V> {
         let integrate = |t: usize, _| {
             timed(t, &|| {
                 let mine = shares.masses(t);
-                // SAFETY: the members' shares are disjoint; every force is final (the barrier) and
-                // no one reads another's state any more.
-                // SAFETY: no one writes forces now.
+                // SAFETY: the members' shares are disjoint; every force is final (the barrier):
+                // no one writes forces now, nor reads another's state.
                 let (part, forces) = unsafe {
                     (
                         state.slice(mine.clone()),

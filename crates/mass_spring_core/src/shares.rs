@@ -34,8 +34,6 @@ const FLOOR: f64 = 0.125;
 /// The split of the masses and links over `threads` members (see the module's documentation).
 #[derive(Debug)]
 pub(crate) struct Shares {
-    threads: usize,
-    masses: usize,
     /// `threads + 1` mass indices: member `t` owns `bounds[t] .. bounds[t + 1]`.
     bounds: Vec<usize>,
     /// Per member, the first and one past the last link touching its masses.
@@ -55,12 +53,10 @@ pub(crate) struct Shares {
 impl Clone for Shares {
     fn clone(&self) -> Shares {
         Shares {
-            threads: self.threads,
-            masses: self.masses,
             bounds: self.bounds.clone(),
             links: self.links.clone(),
             worth: self.worth,
-            busy: (0..self.threads).map(|_| AtomicU64::new(0)).collect(),
+            busy: (0..self.threads()).map(|_| AtomicU64::new(0)).collect(),
             steps: 0,
             follow: self.follow,
         }
@@ -72,8 +68,6 @@ impl Shares {
     fn with_bounds(bounds: Vec<usize>, links: usize, incidence: &Incidence) -> Shares {
         let threads = bounds.len() - 1;
         let mut shares = Shares {
-            threads,
-            masses: bounds[threads],
             bounds: Vec::new(),
             links: Vec::new(),
             worth: false,
@@ -113,6 +107,16 @@ impl Shares {
         self.bounds = bounds;
     }
 
+    /// Number of members.
+    fn threads(&self) -> usize {
+        self.busy.len()
+    }
+
+    /// Number of masses split.
+    fn mass_count(&self) -> usize {
+        self.bounds.last().copied().unwrap_or(0)
+    }
+
     /// The masses member `t` owns.
     #[inline]
     pub(crate) fn masses(&self, t: usize) -> Range<usize> {
@@ -146,7 +150,7 @@ impl Shares {
                 .map(|(a, b)| a.abs_diff(*b))
                 .max()
                 .unwrap_or(0);
-            if moved > (self.masses / 512).max(ALIGN - 1) {
+            if moved > (self.mass_count() / 512).max(ALIGN - 1) {
                 let before = self.bounds.clone();
                 self.place(bounds, links, incidence);
                 if !self.worth {
@@ -206,7 +210,7 @@ impl LinkPlan {
         let fresh = self
             .shares
             .as_ref()
-            .is_some_and(|s| s.threads == threads && s.masses == masses);
+            .is_some_and(|s| s.threads() == threads && s.mass_count() == masses);
         if !fresh {
             let kept = self
                 .kept_bounds
@@ -238,7 +242,7 @@ impl LinkPlan {
         incidence: &Incidence,
     ) {
         let shares = self.shares.as_mut().expect("shares built by a step");
-        assert_eq!(bounds.len(), shares.threads + 1);
+        assert_eq!(bounds.len(), shares.threads() + 1);
         shares.place(bounds, links, incidence);
         shares.follow = false;
     }

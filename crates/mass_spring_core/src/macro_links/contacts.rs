@@ -1129,6 +1129,14 @@ mod tests {
         m
     }
 
+    /// Adds a far-away mass: the bounding box becomes too sparse for dense keys (the hash
+    /// path).
+    fn add_outlier<V: Vector>(m: &mut Model<V>) {
+        let far = V::from_vec3(Vec3::splat(1e5));
+        let i = m.add_particle(1.0, far, V::ZERO).unwrap() as usize;
+        m.masses.radius[i] = 0.01;
+    }
+
     fn compare<V: Vector>(n: usize, side: f32, outlier: bool) -> (f32, u64) {
         let law = ContactLaw {
             stiffness: 1000.0,
@@ -1136,10 +1144,7 @@ mod tests {
         };
         let mut grid_model = random_model::<V>(n, side, 7);
         if outlier {
-            // A far-away mass makes the bounding box too sparse for dense keys: the hash path.
-            let far = V::from_vec3(Vec3::splat(1e5));
-            let i = grid_model.add_particle(1.0, far, V::ZERO).unwrap() as usize;
-            grid_model.masses.radius[i] = 0.01;
+            add_outlier(&mut grid_model);
         }
         let mut brute_model = grid_model.clone();
         let mut grid = ContactGrid::new();
@@ -1258,9 +1263,7 @@ mod tests {
     fn sorts_alike<V: Vector>(n: usize, side: f32, outlier: bool) {
         let mut m = random_model::<V>(n, side, 11);
         if outlier {
-            let far = V::from_vec3(Vec3::splat(1e5));
-            let i = m.add_particle(1.0, far, V::ZERO).unwrap() as usize;
-            m.masses.radius[i] = 0.01;
+            add_outlier(&mut m);
         }
         // A few fixed and a few left out (no radius): the sort keeps them apart.
         for i in (0..n).step_by(97) {
@@ -1314,9 +1317,7 @@ mod tests {
         };
         let mut m = random_model::<V>(n, side, 5);
         if outlier {
-            let far = V::from_vec3(Vec3::splat(1e5));
-            let i = m.add_particle(1.0, far, V::ZERO).unwrap() as usize;
-            m.masses.radius[i] = 0.01;
+            add_outlier(&mut m);
         }
         let bits = |f: &[V]| -> Vec<[u32; 3]> {
             f.iter()
