@@ -437,6 +437,14 @@ fn core_runs_in_rows(c: &Net, threads: usize) -> Stepper<'static> {
     core_stepper(m, threads)
 }
 
+/// The `Vec3A` core on one thread with the sweep's state columns for every mass instead of a
+/// ring (its baseline, the same bits).
+fn core_whole_columns(c: &Net) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.keep_columns_whole();
+    core_stepper(m, 1)
+}
+
 /// The `Vec3A` core on two threads with the region's shares kept equal instead of following
 /// the members' measured speeds (its baseline, the same bits).
 fn core_equal_shares(c: &Net) -> Stepper<'static> {
@@ -510,6 +518,11 @@ fn assert_same_bits(c: &Net, steps: u32) -> usize {
             let mut passes = core_model::<Vec3A>(c);
             passes.keep_to_three_passes();
             run(passes, Parallelism::Sequential)
+        }),
+        ("1 thread, columns for every mass", {
+            let mut whole = core_model::<Vec3A>(c);
+            whole.keep_columns_whole();
+            run(whole, Parallelism::Sequential)
         }),
         ("2 threads, equal shares", {
             let mut equal = core_model::<Vec3A>(c);
@@ -712,6 +725,10 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
             core_runs_in_rows(c, 2),
         ),
         (
+            "core Vec3A, 1 thread, columns for every mass (before the ring)",
+            core_whole_columns(c),
+        ),
+        (
             "core Vec3A, 1 thread, stages apart (before the fused passes)",
             core_apart(c, 1),
         ),
@@ -847,7 +864,7 @@ fn main() {
         }
         let compared = assert_same_bits(c, steps);
         println!(
-            "| {label} | {compared} | {} | same bits after {steps} steps: 1 thread (one sweep and three passes), 2 threads (one region whose shares follow the members' speeds, one with equal shares, stages apart), rayon, four lanes | – | – |",
+            "| {label} | {compared} | {} | same bits after {steps} steps: 1 thread (one sweep and three passes, the columns a ring and for every mass), 2 threads (one region whose shares follow the members' speeds, one with equal shares, stages apart), rayon, four lanes | – | – |",
             c.links.len()
         );
         // Memory, from the core's own tables after a step (the link plan built).

@@ -7,34 +7,74 @@
 //! take sixteen loads and a transpose. The sweep copies each mass's state into the columns when
 //! it starts its force, just before the links that read it, so the copy is always the state
 //! of this step; the values, and so the bits, are the state's.
+//!
+//! The sweep needs a mass's columns only between its copy and its last link: a cloth built row
+//! by row, a few rows of masses at a time. So its columns are a *ring* of `C` masses (a power of
+//! two at least that span, `Frontiers::span`): mass `i` at slot `i mod C`, the first eight slots
+//! repeated after the last so that eight masses from any slot are contiguous. A ring stays in
+//! the cache, where columns of every mass, written once a step, go out to memory and come back
+//! (24 bytes a mass each way, and as much again read for ownership before they are written).
+//! The two-thread region, whose members read each other's masses after a barrier, keeps
+//! columns of every mass.
 
 use core::ops::Range;
+
+use glam::Vec3;
 
 use crate::model::State;
 use crate::vector::Vector;
 
 /// Six columns of `f32`, one per coordinate of position and velocity (3D).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub(crate) struct Columns {
     data: [Vec<f32>; 6],
+    /// Mass `i` is at slot `i & mask`: `usize::MAX` for columns of every mass, `C − 1` for a
+    /// ring of `C`.
+    mask: usize,
 }
 
+impl Default for Columns {
+    fn default() -> Self {
+        Columns {
+            data: Default::default(),
+            mask: usize::MAX,
+        }
+    }
+}
+
+/// The smallest ring: below it, the ring's eight repeated slots would cost more than it saves.
+const SMALLEST_RING: usize = 64;
+
 impl Columns {
-    /// Room for `n` masses.
+    /// Room for every one of `n` masses.
     pub(crate) fn resize(&mut self, n: usize) {
         for c in &mut self.data {
             c.resize(n, 0.0);
         }
+        self.mask = usize::MAX;
+    }
+
+    /// A ring for `span` masses at a time (the smallest power of two at least `span`), or
+    /// room for every one of `n` masses where that is no larger.
+    pub(crate) fn ring(&mut self, n: usize, span: usize) {
+        let capacity = span.max(SMALLEST_RING).next_power_of_two();
+        if capacity >= n {
+            return self.resize(n);
+        }
+        for c in &mut self.data {
+            c.resize(capacity + RUN, 0.0);
+        }
+        self.mask = capacity - 1;
     }
 
     /// The six tables' pointers, for the copy and the kernel: taken once a step, after
-    /// [`Columns::resize`].
+    /// [`Columns::resize`] or [`Columns::ring`].
     pub(crate) fn pointers(&mut self) -> ColumnPointers {
         let mut p = [core::ptr::null_mut(); 6];
         for (p, c) in p.iter_mut().zip(&mut self.data) {
             *p = c.as_mut_ptr();
         }
-        ColumnPointers(p)
+        ColumnPointers { p, mask: self.mask }
     }
 
     /// Bytes held.
@@ -43,36 +83,52 @@ impl Columns {
     }
 }
 
+/// Masses a run reads from one slot on: the slots repeated after a ring's last.
+const RUN: usize = 8;
+
 /// The columns' pointers, sent to a step's threads: each writes the columns of its own masses
 /// in one phase, and all read them in the next.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct ColumnPointers(pub(crate) [*mut f32; 6]);
+pub(crate) struct ColumnPointers {
+    p: [*mut f32; 6],
+    mask: usize,
+}
 // SAFETY: the threads write disjoint elements, and read only after a barrier.
 unsafe impl Send for ColumnPointers {}
 unsafe impl Sync for ColumnPointers {}
 
 impl ColumnPointers {
-    /// The pointers for writing (a method, so that closures capture the `ColumnPointers`,
-    /// not the raw pointers inside).
-    pub(crate) fn write(&self) -> &[*mut f32; 6] {
-        &self.0
+    /// The columns for reading.
+    pub(crate) fn read(&self) -> ColumnsRead {
+        ColumnsRead {
+            p: self.p.map(|p| p.cast_const()),
+            mask: self.mask,
+        }
     }
 
-    /// The pointers for reading.
-    pub(crate) fn read(&self) -> [*const f32; 6] {
-        self.0.map(|p| p.cast_const())
+    /// Whether the columns are a ring, not a slot for every mass.
+    fn wraps(&self) -> bool {
+        self.mask != usize::MAX
     }
+}
+
+/// The columns as the link kernel reads them: coordinate `c` of the eight masses from `i` at
+/// `p[c] + (i & mask)` (contiguous, a ring's first slots repeated after its last).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ColumnsRead {
+    pub(crate) p: [*const f32; 6],
+    pub(crate) mask: usize,
 }
 
 /// Copies the states `range` into the columns behind `p`: eight at a time through the link
 /// kernel's transpose where it runs (`Vec3A` with AVX: the only model that reads columns).
 ///
 /// # Safety
-/// `p` are the pointers of columns with room for `range.end` masses, which nothing else reads
-/// or writes during the copy.
+/// `p` are the pointers of columns with room for `range.end` masses (or a ring), which nothing
+/// else reads or writes during the copy.
 #[inline]
 pub(crate) unsafe fn copy_states<V: Vector>(
-    p: &[*mut f32; 6],
+    p: &ColumnPointers,
     state: &[State<V>],
     range: Range<usize>,
 ) {
@@ -91,27 +147,46 @@ pub(crate) unsafe fn copy_states<V: Vector>(
     unsafe { copy_each(p, state, range) }
 }
 
+impl ColumnPointers {
+    /// The pointers, and the slot of mass `i`, for eight masses from `i` stored contiguously
+    /// at once: `None` where a ring's copy must go one by one (a slot repeated at the end, or
+    /// eight that would pass it).
+    #[inline]
+    pub(crate) fn eight_at(&self, i: usize) -> Option<(&[*mut f32; 6], usize)> {
+        let q = i & self.mask;
+        let whole = !self.wraps() || (q >= RUN && q + RUN <= self.mask + 1);
+        whole.then_some((&self.p, q))
+    }
+}
+
 /// [`copy_states`] one mass at a time.
 ///
 /// # Safety
 /// As [`copy_states`].
 #[inline]
 pub(crate) unsafe fn copy_each<V: Vector>(
-    p: &[*mut f32; 6],
+    p: &ColumnPointers,
     state: &[State<V>],
     range: Range<usize>,
 ) {
-    for (i, s) in state[range.clone()].iter().enumerate() {
-        let i = range.start + i;
-        let (x, v) = (s.position.to_vec3(), s.velocity.to_vec3());
-        // SAFETY: `i < range.end`, within each column (the caller's contract).
+    let put = |q: usize, x: Vec3, v: Vec3| {
+        // SAFETY: `q` is a slot of each column (the caller's contract).
         unsafe {
-            *p[0].add(i) = x.x;
-            *p[1].add(i) = x.y;
-            *p[2].add(i) = x.z;
-            *p[3].add(i) = v.x;
-            *p[4].add(i) = v.y;
-            *p[5].add(i) = v.z;
+            *p.p[0].add(q) = x.x;
+            *p.p[1].add(q) = x.y;
+            *p.p[2].add(q) = x.z;
+            *p.p[3].add(q) = v.x;
+            *p.p[4].add(q) = v.y;
+            *p.p[5].add(q) = v.z;
+        }
+    };
+    for (i, s) in state[range.clone()].iter().enumerate() {
+        let q = (range.start + i) & p.mask;
+        let (x, v) = (s.position.to_vec3(), s.velocity.to_vec3());
+        put(q, x, v);
+        if p.wraps() && q < RUN {
+            // The first slots again after the ring's last, for runs that pass its end.
+            put(q + p.mask + 1, x, v);
         }
     }
 }

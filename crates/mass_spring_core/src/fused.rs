@@ -98,7 +98,7 @@ impl<V: Vector> Model<V> {
                 // of its own masses, which have room for all `n`.
                 unsafe {
                     let state = core::slice::from_raw_parts(state.ptr(), n);
-                    copy_states(columns.write(), state, shares.masses(t));
+                    copy_states(&columns, state, shares.masses(t));
                 }
             })
         };

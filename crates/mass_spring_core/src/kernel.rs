@@ -94,7 +94,8 @@ impl LinkPlan {
 
     /// Bytes of the plan's own tables.
     pub(crate) fn bytes(&self) -> usize {
-        self.plain.len() + 4 * (self.stiffness.len() + self.rest_length.len() + self.damping.len())
+        let groups = self.plain.len() + self.chain.len() + self.runs.len();
+        groups + 4 * (self.stiffness.len() + self.rest_length.len() + self.damping.len())
     }
 
     /// Number of plain links (for reports and benchmarks).
@@ -306,7 +307,7 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
     plan: &LinkPlan,
     links: core::ops::Range<usize>,
     owned: Option<core::ops::Range<usize>>,
-    columns: Option<&[*const f32; 6]>,
+    columns: Option<&crate::columns::ColumnsRead>,
 ) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -320,11 +321,15 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
             if TypeId::of::<V>() == TypeId::of::<glam::Vec3A>() {
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
                 let force = force.cast::<glam::Vec3A>();
-                let chain = &plan.chain;
-                let runs = &plan.runs;
-                crate::wide::scatter_octets_3d(
-                    state, force, ends, chain, runs, columns, k, l0, z, links, owned,
-                );
+                let tables = crate::wide::OctetTables {
+                    ends,
+                    chain: &plan.chain,
+                    runs: &plan.runs,
+                    k,
+                    l0,
+                    z,
+                };
+                crate::wide::scatter_octets_3d(state, force, tables, columns, links, owned);
             } else if TypeId::of::<V>() == TypeId::of::<glam::Vec2>() {
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
                 let force = force.cast::<glam::Vec2>();

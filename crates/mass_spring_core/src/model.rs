@@ -310,6 +310,8 @@ pub struct Model<V> {
     pub(crate) three_passes: bool,
     /// The state's columns, for the sweep's link runs ([`crate::columns`]).
     pub(crate) columns: crate::columns::Columns,
+    /// Set by [`Model::keep_columns_whole`]: the sweep's columns hold every mass, not a ring.
+    pub(crate) whole_columns: bool,
 }
 
 impl<V: Vector> Model<V> {

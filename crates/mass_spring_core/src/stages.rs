@@ -176,7 +176,7 @@ pub(crate) unsafe fn scatter_links<V: Vector>(
     activity: &[Activity],
     plan: &LinkPlan,
     links: core::ops::Range<usize>,
-    columns: Option<&[*const f32; 6]>,
+    columns: Option<&crate::columns::ColumnsRead>,
 ) {
     debug_assert!(links.start.is_multiple_of(LANES) && links.end <= ends.len());
     // Slices, not the `Vec`s: the scatter's stores cannot move a slice's pointer, so it stays
@@ -292,7 +292,7 @@ pub(crate) struct OwnedLinks<'a, V> {
     pub(crate) activity: &'a [Activity],
     pub(crate) plan: &'a LinkPlan,
     /// The state's columns, when they hold every end of the runs ([`crate::columns`]).
-    pub(crate) columns: Option<[*const f32; 6]>,
+    pub(crate) columns: Option<crate::columns::ColumnsRead>,
 }
 
 // SAFETY: the columns are only read during a walk, while no one writes them.

@@ -40,6 +40,10 @@ pub(crate) struct Frontiers {
     /// Per chunk `c`: the smallest end of the links after chunk `c` (every mass below it is
     /// final once chunk `c` has run; the mass count after the last chunk).
     settled: Vec<u32>,
+    /// The most masses whose columns are needed at once ([`crate::columns`]): before chunk
+    /// `c`, those from the smallest end of the links from chunk `c` on to one past the largest
+    /// end up to its end (`weighed[c] − settled[c − 1]`).
+    pub(crate) span: usize,
 }
 
 impl Frontiers {
@@ -59,7 +63,15 @@ impl Frontiers {
             let chunk = &ends[c * CHUNK..((c + 1) * CHUNK).min(ends.len())];
             least = chunk.iter().fold(least, |m, &[a, b]| m.min(a.min(b)));
         }
-        Frontiers { weighed, settled }
+        let span = (0..chunks)
+            .map(|c| weighed[c] - if c == 0 { 0 } else { settled[c - 1] })
+            .max()
+            .unwrap_or(0) as usize;
+        Frontiers {
+            weighed,
+            settled,
+            span,
+        }
     }
 }
 
@@ -85,6 +97,13 @@ impl<V: Vector> Model<V> {
         self.three_passes = true;
     }
 
+    /// Keeps the one-thread sweep's state columns for every mass instead of a ring of the
+    /// masses needed at once ([`crate::columns`]): the baseline of `benches/step.rs` (the same
+    /// bits either way).
+    pub fn keep_columns_whole(&mut self) {
+        self.whole_columns = true;
+    }
+
     /// The step in one sweep, when it applies: a one-pass scheme and a link stage on one
     /// thread. Returns whether the state stayed finite, or `None` when the separate stages
     /// must run instead.
@@ -103,6 +122,7 @@ impl<V: Vector> Model<V> {
             masses,
             links,
             columns,
+            whole_columns,
             ..
         } = self;
         links.refresh_plan();
@@ -120,10 +140,14 @@ impl<V: Vector> Model<V> {
         let frontiers = links.plan.frontiers.as_ref().expect("built above");
         let (weighed, settled) = (&frontiers.weighed, &frontiers.settled);
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
-        // The state's columns, for the link runs: copied with each mass's starting force.
+        // The state's columns, for the link runs: copied with each mass's starting force, into
+        // a ring of the masses needed at once.
         let reads_columns = plan.reads_columns::<V>(n);
         if reads_columns {
-            columns.resize(n);
+            match whole_columns {
+                true => columns.resize(n),
+                false => columns.ring(n, frontiers.span),
+            }
         }
         let columns = columns.pointers();
         let read = columns.read();
@@ -166,9 +190,10 @@ impl<V: Vector> Model<V> {
             if w > weighed_to {
                 weigh(state, force, weighed_to..w);
                 if reads_columns {
-                    // SAFETY: the columns have room for the `n` masses, and only the links
-                    // of chunks after this copy read them.
-                    unsafe { copy_states(columns.write(), state, weighed_to..w) };
+                    // SAFETY: the columns have room for the `n` masses, or are a ring of
+                    // `frontiers.span` or more, which this copy's masses and those the links
+                    // from this chunk on read fit in; only those links read them.
+                    unsafe { copy_states(&columns, state, weighed_to..w) };
                 }
                 weighed_to = w;
             }
@@ -324,6 +349,27 @@ mod tests {
             assert!(m.links.plan.reads_columns::<Vec3A>(m.masses.len()));
         }
         assert!(swept == run(true, 1).0, "the columns changed the bits");
+        // The sweep's columns are a ring of a few rows' masses, which runs pass the end of
+        // (eleven thousand masses through 512 or 1024 slots): the bits of columns for every
+        // mass.
+        let span = m.links.plan.frontiers.as_ref().unwrap().span;
+        assert!((2 * side..10 * side).contains(&span), "span {span}");
+        let ring = span.next_power_of_two();
+        assert_eq!(m.columns.bytes(), 6 * 4 * (ring + 8));
+        let mut whole = build();
+        whole.keep_columns_whole();
+        for _ in 0..50 {
+            whole.step(1e-3, Integrator::LeapFrog, &Parallelism::Sequential, None);
+        }
+        let mut ringed = build();
+        for _ in 0..50 {
+            ringed.step(1e-3, Integrator::LeapFrog, &Parallelism::Sequential, None);
+        }
+        assert_eq!(whole.columns.bytes(), 6 * 4 * side * side);
+        assert!(
+            whole.masses.state == ringed.masses.state,
+            "the ring changed the state"
+        );
         // The two members one after the other, the second first: a member that wrote the
         // other's forces is caught whatever the timing.
         let serial = Parallelism::Team(std::sync::Arc::new(crate::team::Team::serial_reversed(2)));

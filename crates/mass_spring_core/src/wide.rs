@@ -22,6 +22,7 @@ use core::ops::{AddAssign, Range, SubAssign};
 
 use glam::{Vec2, Vec3A};
 
+use crate::columns::{ColumnPointers, ColumnsRead, copy_each};
 use crate::model::State;
 
 // The kernel reads a state as eight floats: x y z _ (position), x y z _ (velocity).
@@ -75,6 +76,40 @@ unsafe fn scatter<T: Copy + AddAssign + SubAssign>(
     }
 }
 
+/// The link plan's tables that the eight-lane kernel reads ([`crate::kernel::LinkPlan`]).
+#[derive(Clone, Copy)]
+pub(crate) struct OctetTables<'a> {
+    /// Every link's ends.
+    pub(crate) ends: &'a [[u32; 2]],
+    /// Per group `g`: links `4g .. 4g + 8` are a stretch of chain.
+    pub(crate) chain: &'a [bool],
+    /// Per group `g`: links `4g .. 4g + 8` are a run.
+    pub(crate) runs: &'a [bool],
+    /// Every link's stiffness, rest length and viscosity.
+    pub(crate) k: &'a [f32],
+    pub(crate) l0: &'a [f32],
+    pub(crate) z: &'a [f32],
+}
+
+impl OctetTables<'_> {
+    /// `k`, `l0` and `z` of the eight links from `l`, a register each.
+    ///
+    /// # Safety
+    /// AVX is available; `l + 8 <= k.len()`, `l0.len()`, `z.len()`.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    unsafe fn parameters(&self, l: usize) -> [__m256; 3] {
+        // SAFETY: the caller's contract.
+        unsafe {
+            [
+                _mm256_loadu_ps(self.k.as_ptr().add(l)),
+                _mm256_loadu_ps(self.l0.as_ptr().add(l)),
+                _mm256_loadu_ps(self.z.as_ptr().add(l)),
+            ]
+        }
+    }
+}
+
 /// Adds the forces of the plain links `links` (a multiple of eight long) of a `Vec3A` model to
 /// their ends, link by link in order (`+F` at end `a`, `−F` at end `b`), or, with `owned`, to
 /// the ends in that range of masses only (one thread's share). One call runs a whole stretch of
@@ -82,68 +117,67 @@ unsafe fn scatter<T: Copy + AddAssign + SubAssign>(
 ///
 /// # Safety
 /// AVX is available ([`available`]); `links.end <= ends.len()`, `k.len()`, `l0.len()`,
-/// `z.len()`; every end of these links is below `state.len()` and the length of the table
-/// behind `force`; with `owned`, no other thread writes those masses' forces, and without it,
-/// none writes any.
-#[allow(clippy::too_many_arguments)]
+/// `z.len()`; every end of these
+/// links is below `state.len()` and the length of the table behind `force`; with `owned`, no
+/// other thread writes those masses' forces, and without it, none writes any.
 #[target_feature(enable = "avx")]
 pub(crate) unsafe fn scatter_octets_3d(
     state: &[State<Vec3A>],
     force: *mut Vec3A,
-    ends: &[[u32; 2]],
-    chain: &[bool],
-    runs: &[bool],
-    columns: Option<&[*const f32; 6]>,
-    k: &[f32],
-    l0: &[f32],
-    z: &[f32],
+    t: OctetTables<'_>,
+    columns: Option<&ColumnsRead>,
     links: Range<usize>,
     owned: Option<Range<usize>>,
 ) {
-    // A macro, not a closure: a closure would not inherit the target feature.
-    macro_rules! forces {
+    // The state differences of the eight links from `$l`, a coordinate a register
+    // (`[Δx Δy Δz Δvx Δvy Δvz]`): a run's read from the state's columns, a chain's from its
+    // nine states, any other octet's from its sixteen. Macros, not functions, so that they are
+    // inlined: a function returning its registers went through the stack (×1.15).
+    macro_rules! lanes {
         ($l:expr) => {
-            // SAFETY: the caller's contract, for the eight links from `$l`.
-            unsafe { forces_at(state, ends, chain, runs, columns, k, l0, z, $l) }
+            // SAFETY: the caller's contract, for the eight links from `$l`; a chain's nine
+            // masses are its links' ends, a run's sixteen too.
+            unsafe {
+                let g = $l / 4;
+                let [a, b] = t.ends.get_unchecked($l).map(|e| e as usize);
+                match columns {
+                    Some(columns) if *t.runs.get_unchecked(g) => run_lanes(columns, a, b),
+                    _ if *t.chain.get_unchecked(g) => transposed(chain_rows(state, a)),
+                    _ => transposed(octet_rows(state, t.ends, $l)),
+                }
+            }
         };
     }
-    for l in links.step_by(WIDTH) {
-        let f = forces!(l);
-        // SAFETY: the caller's contract, for the eight links from `l`.
-        unsafe { put(force, ends, chain, runs, l, f, &owned) };
+    macro_rules! tension {
+        ($lanes:expr, $l:expr) => {
+            // SAFETY: the caller's contract, for the eight links from `$l`.
+            unsafe { tension(&$lanes, t.parameters($l)) }
+        };
     }
-}
-
-/// The forces of the eight plain links from `l`: a run's read from the state's columns, a
-/// chain's from its nine states, any other octet's from its sixteen.
-///
-/// # Safety
-/// As [`scatter_octets_3d`], for the eight links from `l`.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-#[target_feature(enable = "avx")]
-unsafe fn forces_at(
-    state: &[State<Vec3A>],
-    ends: &[[u32; 2]],
-    chain: &[bool],
-    runs: &[bool],
-    columns: Option<&[*const f32; 6]>,
-    k: &[f32],
-    l0: &[f32],
-    z: &[f32],
-    l: usize,
-) -> [Vec3A; WIDTH] {
-    // SAFETY: the caller's contract; a chain's nine masses are its links' ends, a run's
-    // sixteen too.
-    unsafe {
-        let [a, b] = ends.get_unchecked(l).map(|e| e as usize);
-        match columns {
-            Some(columns) if *runs.get_unchecked(l / 4) => {
-                lane_forces(run_lanes(columns, a, b), k, l0, z, l)
+    macro_rules! put {
+        ($lanes:expr, $tension:expr, $l:expr) => {
+            // SAFETY: the caller's contract, for the eight links from `$l`.
+            unsafe {
+                let f = lane_forces(&$lanes, $tension);
+                put(force, &t, $l, f, &owned)
             }
-            _ if *chain.get_unchecked(l / 4) => octet_forces(chain_rows(state, a), k, l0, z, l),
-            _ => octet_forces(octet_rows(state, ends, l), k, l0, z, l),
-        }
+        };
+    }
+    // Two octets at a time, their square roots and divisions side by side: one octet's
+    // `√` then `÷` is a chain of ≈ 30 cycles that the rest of its work cannot hide, while the
+    // divider could start the next octet's.
+    let mut l = links.start;
+    while l + 2 * WIDTH <= links.end {
+        let (first, second) = (lanes!(l), lanes!(l + WIDTH));
+        let (t_first, t_second) = (tension!(first, l), tension!(second, l + WIDTH));
+        put!(first, t_first, l);
+        put!(second, t_second, l + WIDTH);
+        l += 2 * WIDTH;
+    }
+    if l < links.end {
+        let lanes = lanes!(l);
+        let t = tension!(lanes, l);
+        put!(lanes, t, l);
     }
 }
 
@@ -156,32 +190,31 @@ unsafe fn forces_at(
 #[inline(always)]
 unsafe fn put(
     force: *mut Vec3A,
-    ends: &[[u32; 2]],
-    chain: &[bool],
-    runs: &[bool],
+    t: &OctetTables<'_>,
     l: usize,
     f: [Vec3A; WIDTH],
     owned: &Option<Range<usize>>,
 ) {
     // SAFETY: the caller's contract.
     unsafe {
-        let [a, b] = ends.get_unchecked(l).map(|e| e as usize);
+        let g = l / 4;
+        let [a, b] = t.ends.get_unchecked(l).map(|e| e as usize);
         // Masses `from .. from + len` are all this member's (all are, on one thread).
         let mine = |from: usize, len: usize| {
             owned
                 .as_ref()
                 .is_none_or(|mine| mine.start <= from && from + len <= mine.end)
         };
-        if *chain.get_unchecked(l / 4) && mine(a, 9) {
+        if *t.chain.get_unchecked(g) && mine(a, 9) {
             scatter_chain(force.add(a), f);
-        } else if *runs.get_unchecked(l / 4)
+        } else if *t.runs.get_unchecked(g)
             && a.abs_diff(b) >= WIDTH
             && mine(a, WIDTH)
             && mine(b, WIDTH)
         {
             scatter_run(force.add(a), force.add(b), f);
         } else {
-            scatter(force, ends, l, f, owned);
+            scatter(force, t.ends, l, f, owned);
         }
     }
 }
@@ -254,7 +287,7 @@ pub(crate) unsafe fn scatter_octets_2d(
 /// with link `j + 4`'s, so one in-lane 4 × 4 transpose gives the eight links' coordinates.
 ///
 /// # Safety
-/// As [`octet_rows`] and [`octet_forces`].
+/// As [`octet_rows`] and [`tension`].
 #[inline]
 #[target_feature(enable = "avx")]
 unsafe fn plain_octet_2d(
@@ -381,25 +414,6 @@ unsafe fn chain_rows(state: &[State<Vec3A>], a: usize) -> [__m256; WIDTH] {
     r
 }
 
-/// The forces on end `a` of the plain links `l .. l + 8` (end `b` receives the opposite) from
-/// their rows `r` ([`octet_rows`]); `k`, `l0` and `z` are the links' stiffnesses, rest lengths
-/// and viscosities.
-///
-/// # Safety
-/// AVX is available ([`available`]); `l + 8 <= k.len()`, `l0.len()`, `z.len()`.
-#[inline]
-#[target_feature(enable = "avx")]
-unsafe fn octet_forces(
-    r: [__m256; WIDTH],
-    k: &[f32],
-    l0: &[f32],
-    z: &[f32],
-    l: usize,
-) -> [Vec3A; WIDTH] {
-    // SAFETY: the caller's contract.
-    unsafe { lane_forces(transposed(r), k, l0, z, l) }
-}
-
 /// The differences of the links `l .. l + 8` of a run — link `j` from mass `a + j` to mass
 /// `b + j` — read from the state's columns: `[Δx Δy Δz Δvx Δvy Δvz]`, a coordinate of the eight
 /// links a register, with the subtractions of [`octet_rows`] (no transpose).
@@ -408,12 +422,13 @@ unsafe fn octet_forces(
 /// AVX is available; the columns hold masses `a .. a + 8` and `b .. b + 8`.
 #[inline]
 #[target_feature(enable = "avx")]
-unsafe fn run_lanes(columns: &[*const f32; 6], a: usize, b: usize) -> [__m256; 6] {
+unsafe fn run_lanes(columns: &ColumnsRead, a: usize, b: usize) -> [__m256; 6] {
+    let (a, b) = (a & columns.mask, b & columns.mask);
     // SAFETY: the caller's contract: eight floats from `a` and from `b` in each column.
     core::array::from_fn(|c| unsafe {
         _mm256_sub_ps(
-            _mm256_loadu_ps(columns[c].add(b)),
-            _mm256_loadu_ps(columns[c].add(a)),
+            _mm256_loadu_ps(columns.p[c].add(b)),
+            _mm256_loadu_ps(columns.p[c].add(a)),
         )
     })
 }
@@ -426,7 +441,7 @@ unsafe fn run_lanes(columns: &[*const f32; 6], a: usize, b: usize) -> [__m256; 6
 /// and nothing else reads or writes them during the copy.
 #[target_feature(enable = "avx")]
 pub(crate) unsafe fn copy_states_3d(
-    p: &[*mut f32; 6],
+    p: &ColumnPointers,
     state: &[State<Vec3A>],
     range: Range<usize>,
 ) {
@@ -436,15 +451,21 @@ pub(crate) unsafe fn copy_states_3d(
         // SAFETY: the eight states from `i`, and room for them in each column (the caller's
         // contract).
         unsafe {
-            let r: [__m256; WIDTH] = core::array::from_fn(|j| _mm256_loadu_ps(s.add(8 * (i + j))));
-            for (c, lane) in transposed(r).into_iter().enumerate() {
-                _mm256_storeu_ps(p[c].add(i), lane);
+            match p.eight_at(i) {
+                Some((p, q)) => {
+                    let r: [__m256; WIDTH] =
+                        core::array::from_fn(|j| _mm256_loadu_ps(s.add(8 * (i + j))));
+                    for (c, lane) in transposed(r).into_iter().enumerate() {
+                        _mm256_storeu_ps(p[c].add(q), lane);
+                    }
+                }
+                None => copy_each(p, state, i..i + WIDTH),
             }
         }
         i += WIDTH;
     }
     // SAFETY: as above.
-    unsafe { crate::columns::copy_each(p, state, i..range.end) };
+    unsafe { copy_each(p, state, i..range.end) };
 }
 
 /// Rows `[Δx Δy Δz _ Δvx Δvy Δvz _]` of eight links to their coordinates, a register each:
@@ -477,36 +498,32 @@ fn transposed(r: [__m256; WIDTH]) -> [__m256; 6] {
     [dx, dy, dz, dvx, dvy, dvz]
 }
 
-/// The forces of [`octet_forces`] from the eight links' coordinates `[Δx Δy Δz Δvx Δvy Δvz]`.
-///
-/// # Safety
-/// As [`octet_forces`].
+/// What the eight links' forces need of their square roots and divisions, from their
+/// coordinates `[Δx Δy Δz Δvx Δvy Δvz]` and their `[k, l0, z]`: `s = k (d − l0) / d`, the lanes whose ends are apart
+/// (`d² > 0`; coincident ends have no direction: their lanes compute on 1 and keep the viscous
+/// force alone) and `z`.
 #[inline]
 #[target_feature(enable = "avx")]
-unsafe fn lane_forces(
-    [dx, dy, dz, dvx, dvy, dvz]: [__m256; 6],
-    k: &[f32],
-    l0: &[f32],
-    z: &[f32],
-    l: usize,
-) -> [Vec3A; WIDTH] {
-    // SAFETY: `l + 8` floats of each parameter table (the caller's contract).
-    let (k, l0, z) = unsafe {
-        (
-            _mm256_loadu_ps(k.as_ptr().add(l)),
-            _mm256_loadu_ps(l0.as_ptr().add(l)),
-            _mm256_loadu_ps(z.as_ptr().add(l)),
-        )
-    };
+fn tension(lanes: &[__m256; 6], [k, l0, z]: [__m256; 3]) -> [__m256; 3] {
+    let [dx, dy, dz, ..] = *lanes;
     let d2 = _mm256_add_ps(
         _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
         _mm256_mul_ps(dz, dz),
     );
-    // Coincident ends have no direction: their lanes compute on 1 and keep the viscous force.
     let apart = _mm256_cmp_ps::<_CMP_GT_OQ>(d2, _mm256_setzero_ps());
     let d = _mm256_sqrt_ps(_mm256_blendv_ps(_mm256_set1_ps(1.0), d2, apart));
     let t = _mm256_div_ps(_mm256_mul_ps(k, _mm256_sub_ps(d, l0)), d);
-    // Macros, not closures: a closure would not inherit this function's target feature.
+    [t, apart, z]
+}
+
+/// The forces on end `a` of eight plain links (end `b` receives the opposite), from their
+/// coordinates and their [`tension`]: `Δ s + Δv z`, the viscous force alone where the ends
+/// coincide.
+#[inline]
+#[target_feature(enable = "avx")]
+fn lane_forces(lanes: &[__m256; 6], [t, apart, z]: [__m256; 3]) -> [Vec3A; WIDTH] {
+    let [dx, dy, dz, dvx, dvy, dvz] = *lanes;
+    // A macro, not a closure: a closure would not inherit this function's target feature.
     macro_rules! force {
         ($delta:expr, $delta_v:expr) => {{
             let viscous = _mm256_mul_ps($delta_v, z);
