@@ -29,6 +29,9 @@ use crate::vector::Vector;
 pub(crate) struct LinkPlan {
     /// Whether group `g` (links `LANES g .. LANES g + LANES`) is four plain spring-dampers.
     plain: Vec<bool>,
+    /// Per group `g`: how many plain groups follow each other from `g` on (`g` itself
+    /// included), so that a stretch of octets is found without walking its flags.
+    plain_from: Vec<u32>,
     /// `k` of each link (read for plain groups only).
     stiffness: Vec<f32>,
     /// `l0` of each link.
@@ -95,13 +98,25 @@ impl LinkPlan {
     /// Bytes of the plan's own tables.
     pub(crate) fn bytes(&self) -> usize {
         let groups = self.plain.len() + self.chain.len() + self.runs.len();
-        groups + 4 * (self.stiffness.len() + self.rest_length.len() + self.damping.len())
+        let parameters = self.stiffness.len() + self.rest_length.len() + self.damping.len();
+        groups + 4 * (parameters + self.plain_from.len())
     }
 
     /// Number of plain links (for reports and benchmarks).
     pub(crate) fn plain_links(&self) -> usize {
         self.plain.iter().filter(|&&p| p).count() * LANES
     }
+}
+
+/// Per group: how many plain groups follow each other from it on (itself included).
+fn plain_from(plain: &[bool]) -> Vec<u32> {
+    let mut from = vec![0_u32; plain.len()];
+    for g in (0..plain.len()).rev() {
+        if plain[g] {
+            from[g] = 1 + from.get(g + 1).copied().unwrap_or(0);
+        }
+    }
+    from
 }
 
 /// Whether a link takes the plain kernel: a Hooke spring (any viscosity), always active.
@@ -192,6 +207,7 @@ impl<V: Vector> LinkTable<V> {
         // An octet starts at every other group of a stretch: about half the runs' groups.
         let run_octets = runs.iter().filter(|&&r| r).count() / 2;
         self.plan = LinkPlan {
+            plain_from: plain_from(&plain),
             plain,
             stiffness,
             rest_length,
@@ -351,13 +367,12 @@ impl LinkPlan {
     /// below `groups`; `g` itself when the eight-lane kernel does not run there.
     #[inline]
     pub(crate) fn octet_run(&self, g: usize, groups: usize) -> usize {
-        let mut end = g;
-        if self.octets {
-            while end + 1 < groups && self.plain[end] && self.plain[end + 1] {
-                end += 2;
-            }
+        if !self.octets || g >= groups {
+            return g;
         }
-        end
+        // Whole pairs of the plain groups from `g`, below `groups`.
+        let plain = (self.plain_from[g] as usize).min(groups - g);
+        g + plain / 2 * 2
     }
 }
 
@@ -527,6 +542,40 @@ mod tests {
         );
         assert_eq!(m.masses.force[3], glam::Vec3A::new(-5.0, 0.0, 0.0));
         assert_eq!(m.masses.force[4], glam::Vec3A::new(5.0, 0.0, 0.0));
+    }
+
+    /// The stretch of octets found from the plain groups' counts is the one their flags give
+    /// (whole pairs of plain groups from `g`, below `groups`), from every group.
+    #[test]
+    fn a_stretch_of_octets_is_the_walk_of_the_plain_flags() {
+        let mut seed = 5_u32;
+        let plain: Vec<bool> = (0..600)
+            .map(|_| {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                seed >> 29 != 0
+            })
+            .collect();
+        let plan = super::LinkPlan {
+            plain_from: super::plain_from(&plain),
+            plain: plain.clone(),
+            octets: true,
+            ..Default::default()
+        };
+        let mut stretches = 0;
+        for groups in [600, 599, 377] {
+            for g in 0..=groups {
+                let mut end = g;
+                while end + 1 < groups && plain[end] && plain[end + 1] {
+                    end += 2;
+                }
+                assert_eq!(plan.octet_run(g, groups), end, "from {g} below {groups}");
+                stretches += usize::from(end > g + 2);
+            }
+        }
+        assert!(
+            stretches > 200,
+            "{stretches} stretches of two octets or more"
+        );
     }
 
     #[test]
