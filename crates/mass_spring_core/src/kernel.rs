@@ -19,7 +19,7 @@
 
 use crate::lanes::{LANES, tension_over_length};
 use crate::law::{Elastic, LinkLaw};
-use crate::model::{Activity, LinkTable, State};
+use crate::model::{Activity, BreakThresholds, LinkTable, State, near_limit_squared};
 use crate::shares::Shares;
 use crate::vector::Vector;
 
@@ -29,6 +29,12 @@ use crate::vector::Vector;
 pub(crate) struct LinkPlan {
     /// Whether group `g` (links `LANES g .. LANES g + LANES`) is four plain spring-dampers.
     plain: Vec<bool>,
+    /// Per rupture entry `i` ([`LinkTable::ruptures`]): whether entries `i .. i + 8` are eight
+    /// consecutive links, none broken, that break by distance alone (a limit ≥ 0, no finite
+    /// force limit): `Model::break_links` then prefilters their decisions eight at a time.
+    pub(crate) rupture_octet: Vec<bool>,
+    /// Per rupture entry: its prefilter's squared length (`model::near_limit_squared`).
+    pub(crate) rupture_near: Vec<f32>,
     /// Per group `g`: how many plain groups follow each other from `g` on (`g` itself
     /// included), so that a stretch of octets is found without walking its flags.
     plain_from: Vec<u32>,
@@ -99,7 +105,8 @@ impl LinkPlan {
     pub(crate) fn bytes(&self) -> usize {
         let groups = self.plain.len() + self.chain.len() + self.runs.len();
         let parameters = self.stiffness.len() + self.rest_length.len() + self.damping.len();
-        groups + 4 * (parameters + self.plain_from.len())
+        let ruptures = self.rupture_octet.len() + 4 * self.rupture_near.len();
+        groups + 4 * (parameters + self.plain_from.len()) + ruptures
     }
 
     /// Number of plain links (for reports and benchmarks).
@@ -117,6 +124,40 @@ fn plain_from(plain: &[bool]) -> Vec<u32> {
         }
     }
     from
+}
+
+/// The rupture entries' octets and prefilters (`LinkPlan::rupture_octet`, `rupture_near`),
+/// octets taken greedily in entry order.
+fn rupture_octets(
+    ruptures: &[(u32, BreakThresholds)],
+    activity: &[Activity],
+) -> (Vec<bool>, Vec<f32>) {
+    let by_distance = |&(l, t): &(u32, BreakThresholds)| {
+        t.break_distance >= 0.0
+            && !t.break_force.is_finite()
+            && activity[l as usize] != Activity::Broken
+    };
+    let mut octet = vec![false; ruptures.len()];
+    let mut i = 0;
+    while i + 8 <= ruptures.len() {
+        let eight = &ruptures[i..i + 8];
+        let l = eight[0].0;
+        if eight
+            .iter()
+            .enumerate()
+            .all(|(j, r)| r.0 == l + j as u32 && by_distance(r))
+        {
+            octet[i] = true;
+            i += 8;
+        } else {
+            i += 1;
+        }
+    }
+    let near = ruptures
+        .iter()
+        .map(|(_, t)| near_limit_squared(t.break_distance))
+        .collect();
+    (octet, near)
 }
 
 /// Whether a link takes the plain kernel: a Hooke spring (any viscosity), always active.
@@ -206,7 +247,10 @@ impl<V: Vector> LinkTable<V> {
             .collect();
         // An octet starts at every other group of a stretch: about half the runs' groups.
         let run_octets = runs.iter().filter(|&&r| r).count() / 2;
+        let (rupture_octet, rupture_near) = rupture_octets(&self.ruptures, &self.activity);
         self.plan = LinkPlan {
+            rupture_octet,
+            rupture_near,
             plain_from: plain_from(&plain),
             plain,
             stiffness,

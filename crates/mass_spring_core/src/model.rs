@@ -115,6 +115,14 @@ pub struct BreakThresholds {
     pub break_force: f32,
 }
 
+/// The squared length below which a link whose limit is `limit` is certainly not longer than
+/// it (by more than `f32`'s rounding of the square and the root can blur): the rupture
+/// decision's prefilter.
+#[inline]
+pub(crate) fn near_limit_squared(limit: f32) -> f32 {
+    limit * limit * (1.0 - 1e-6)
+}
+
 /// Why a rupture link broke.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BreakCause {
@@ -187,6 +195,7 @@ impl<V> LinkTable<V> {
     /// [`LinkTable::ruptures`]).
     pub fn set_break_thresholds(&mut self, slot: usize, thresholds: BreakThresholds) {
         self.ruptures[slot].1 = thresholds;
+        self.plan.invalidate();
     }
 
     /// Number of links that take the plain spring-damper kernel, as of the last step.
@@ -471,35 +480,67 @@ impl<V: Vector> Model<V> {
     pub fn break_links(&mut self, broken: &mut Vec<(u32, BreakCause)>) {
         let before = broken.len();
         let links = &mut self.links;
+        links.refresh_plan();
         let state = &self.masses.state;
-        for &(l, rupture) in &links.ruptures {
-            let l_us = l as usize;
-            if links.activity[l_us] == Activity::Broken {
-                continue;
+        let (octet, near) = (&links.plan.rupture_octet, &links.plan.rupture_near);
+        // Every end within the state: the octets' reads below need no check.
+        let fits = links.plan.fits(state.len());
+        let n = links.ruptures.len();
+        let mut i = 0;
+        while i < n {
+            let end = if fits && octet[i] {
+                // Eight consecutive links that break by distance alone: their squared lengths
+                // against the prefilter's limits, without a branch. Most are far from their
+                // limits, and the eight are done.
+                let l = links.ruptures[i].0 as usize;
+                let (ends, near) = (&links.ends[l..l + 8], &near[i..i + 8]);
+                let mut near_limit = false;
+                for (&[a, b], &near) in ends.iter().zip(near) {
+                    // SAFETY: every end is below the plan's bound, which fits the state.
+                    let delta = unsafe {
+                        state.get_unchecked(b as usize).position
+                            - state.get_unchecked(a as usize).position
+                    };
+                    near_limit |= delta.length_squared() > near;
+                }
+                if !near_limit {
+                    i += 8;
+                    continue;
+                }
+                i + 8
+            } else {
+                i + 1
+            };
+            for (l, rupture) in links.ruptures[i..end].iter().copied() {
+                let l_us = l as usize;
+                if links.activity[l_us] == Activity::Broken {
+                    continue;
+                }
+                let [a, b] = links.ends[l_us];
+                let delta = state[b as usize].position - state[a as usize].position;
+                // Most links are far from their limit: their squared length, below the squared
+                // limit by more than f32's rounding can blur, says so without a square root
+                // (the decision is still `d > break_distance` on the rounded `d`). A negative
+                // limit breaks any link, whose length is then reported.
+                let limit = rupture.break_distance;
+                let d = if limit < 0.0 || delta.length_squared() > near_limit_squared(limit) {
+                    delta.length()
+                } else {
+                    0.0
+                };
+                let cause = if d > limit {
+                    BreakCause::Distance(d)
+                } else if rupture.break_force.is_finite()
+                    && links.force[l_us].length() > rupture.break_force
+                {
+                    BreakCause::Force(links.force[l_us].length())
+                } else {
+                    continue;
+                };
+                links.activity[l_us] = Activity::Broken;
+                broken.push((l, cause));
             }
-            let [a, b] = links.ends[l_us];
-            let delta = state[b as usize].position - state[a as usize].position;
-            // Most links are far from their limit: their squared length, below the squared
-            // limit by more than f32's rounding can blur, says so without a square root (the
-            // decision is still `d > break_distance` on the rounded `d`).
-            let limit = rupture.break_distance;
-            let d2 = delta.length_squared();
-            let d = if d2 > limit * limit * (1.0 - 1e-6) {
-                delta.length()
-            } else {
-                0.0
-            };
-            let cause = if d > limit {
-                BreakCause::Distance(d)
-            } else if rupture.break_force.is_finite()
-                && links.force[l_us].length() > rupture.break_force
-            {
-                BreakCause::Force(links.force[l_us].length())
-            } else {
-                continue;
-            };
-            links.activity[l_us] = Activity::Broken;
-            broken.push((l, cause));
+            i = end;
         }
         if broken.len() > before {
             // A broken link leaves the plain kernel's groups.
@@ -559,6 +600,83 @@ mod tests {
         assert_eq!(inc.of(0), &[entry(0, 0), entry(2, 1)]);
         assert_eq!(inc.of(1), &[entry(0, 1), entry(1, 0)]);
         assert_eq!(inc.of(2), &[entry(1, 1), entry(2, 0)]);
+    }
+
+    /// The rupture decisions prefiltered eight links at a time are each link's own: on a chain
+    /// stretched at random, limits at the links' lengths, a hair above and below them,
+    /// negative or at random, among them links that break by force and links already broken,
+    /// the links that break, and why, in link order, are those of `d > break_distance` (or the
+    /// force past `break_force`) decided link by link.
+    #[test]
+    fn the_rupture_decisions_by_octets_are_each_links_own() {
+        use glam::Vec3A;
+        let mut m = Model::<Vec3A>::new();
+        let mut seed = 9_u32;
+        let mut r = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1 << 24) as f32
+        };
+        let n = 400;
+        let mut x = 0.0;
+        for _ in 0..n {
+            let p = Vec3A::new(x, 0.1 * r(), 0.0);
+            m.add_particle(1.0, p, Vec3A::ZERO).unwrap();
+            x += 0.5 + r();
+        }
+        let law = LinkLaw::spring_damper(10.0, 0.0, 0.5);
+        for l in 0..n as u32 - 1 {
+            let d = m.masses.state[l as usize + 1]
+                .position
+                .distance(m.masses.state[l as usize].position);
+            let below = f32::from_bits(d.to_bits() - 1);
+            let break_distance = match l % 13 {
+                _ if l % 23 == 1 => -10.0,
+                0 => d,
+                2 => below,
+                3 => f32::from_bits(d.to_bits() + 1),
+                4 => d * (0.5 + r()),
+                // Most far from their limits: whole octets of them pass the prefilter.
+                _ => d * (2.0 + r()),
+            };
+            // The recorded force is zero: a negative limit breaks it.
+            let break_force = if l % 37 == 5 { -1.0 } else { f32::INFINITY };
+            let t = BreakThresholds {
+                break_distance,
+                break_force,
+            };
+            if l % 50 == 20 {
+                // A link that never breaks, between two stretches of rupture links.
+                m.add_link(l, l + 1, law).unwrap();
+            } else {
+                m.add_conditional_link(l, l + 1, law, Activity::Always, Some(t))
+                    .unwrap();
+            }
+        }
+        for l in [30, 101, 102, 250] {
+            m.links.set_activity(l, Activity::Broken);
+        }
+        let mut expected = Vec::new();
+        for &(l, t) in m.links.ruptures() {
+            let [a, b] = m.links.ends()[l as usize];
+            let d = (m.masses.state[b as usize].position - m.masses.state[a as usize].position)
+                .length();
+            if m.links.activity()[l as usize] == Activity::Broken {
+                continue;
+            } else if d > t.break_distance {
+                expected.push((l, BreakCause::Distance(d)));
+            } else if t.break_force.is_finite() && 0.0 > t.break_force {
+                expected.push((l, BreakCause::Force(0.0)));
+            }
+        }
+        let mut broken = Vec::new();
+        m.break_links(&mut broken);
+        let octets = m.links.plan.rupture_octet.iter().filter(|&&o| o).count();
+        assert!(octets > 20, "{octets} octets");
+        assert!(expected.len() > 60, "{} breaks", expected.len());
+        assert_eq!(broken, expected);
+        // Broken for good: nothing breaks again.
+        m.break_links(&mut broken);
+        assert_eq!(broken.len(), expected.len());
     }
 
     #[test]
