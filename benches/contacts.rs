@@ -137,8 +137,13 @@ fn main() {
             start: Vec::new(),
             sorted: Vec::new(),
         };
-        let grid_pass = |par: &'static Parallelism| {
+        // `in_passes`: a settled pile's order kept through the sort's passes (the baseline of
+        // the one pass).
+        let grid_pass = |par: &'static Parallelism, in_passes: bool| {
             let (mut m, mut grid) = (model.clone(), ContactGrid::new());
+            if in_passes {
+                grid.keep_order_in_passes();
+            }
             move || {
                 m.masses.force.fill(Vec2::ZERO);
                 grid.apply(&mut m.masses, LAW, u32::MAX, None, par);
@@ -172,8 +177,12 @@ fn main() {
                     black_box(&naive_force);
                 }),
             ),
-            ("grid, 1 thread", Box::new(grid_pass(one))),
-            ("grid, 2 threads", Box::new(grid_pass(two))),
+            ("grid, 1 thread", Box::new(grid_pass(one, false))),
+            ("grid, 2 threads", Box::new(grid_pass(two, false))),
+            (
+                "grid, 1 thread, order kept through the sort's passes (before the one pass)",
+                Box::new(grid_pass(one, true)),
+            ),
             (
                 "grid, 1 thread, moving pile (sorted again)",
                 Box::new(moving_pass(one)),

@@ -114,6 +114,11 @@ pub struct ContactGrid {
     /// Whether the last call found every participant in the cell of the call before, and so
     /// kept that call's order instead of sorting again.
     pub kept_order: bool,
+    /// The last call's inverse cell size.
+    inv_cell: f32,
+    /// True: a settled pile's order is kept through the passes of a sort (cells, then keys,
+    /// then states), not in one pass: the baseline of `benches/contacts.rs`.
+    keep_in_passes: bool,
 }
 
 /// Where the counting sort writes each participant (the grid's sorted tables, sized for every
@@ -222,6 +227,23 @@ enum Keys {
 }
 
 impl Keys {
+    /// The keys for cells `lo ..= hi` of `count` participants: dense over the padded box when
+    /// it has at most 32 cells a participant (plus a few thousand), hashed otherwise.
+    fn for_box(lo: [i32; 3], hi: [i32; 3], count: usize) -> Keys {
+        let ext: [i64; 3] = core::array::from_fn(|d| i64::from(hi[d]) - i64::from(lo[d]) + 3);
+        let cells = ext[0].saturating_mul(ext[1]).saturating_mul(ext[2]);
+        if cells <= 32 * count as i64 + 4096 {
+            Keys::Dense {
+                lo,
+                stride: [1, ext[0], ext[0] * ext[1]],
+            }
+        } else {
+            Keys::Hashed {
+                mask: (count * 2).next_power_of_two() - 1,
+            }
+        }
+    }
+
     #[inline]
     fn of(self, c: [i32; 3]) -> usize {
         match self {
@@ -282,6 +304,13 @@ impl ContactGrid {
     /// An empty grid.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Keeps a settled pile's order through the passes of a sort (each participant's cell,
+    /// then its key, then its state) instead of in one pass: the baseline of
+    /// `benches/contacts.rs` (the same bits either way).
+    pub fn keep_order_in_passes(&mut self) {
+        self.keep_in_passes = true;
     }
 
     /// True when the last [`ContactGrid::apply`] found a pair touching (a contact force that is
@@ -391,7 +420,7 @@ impl ContactGrid {
             count += usize::from(part);
         }
         self.members.truncate(count);
-        self.kept_order = false;
+        let kept_before = core::mem::replace(&mut self.kept_order, false);
         if count < 2 || !r_max.is_finite() {
             self.last_keys = None;
             return None;
@@ -399,19 +428,25 @@ impl ContactGrid {
         let threads = if par.splits(count) { par.threads() } else { 1 };
         // Any pair in contact is closer than 2 r_max: it lies in neighbouring cells.
         let inv_cell = 1.0 / (2.0 * r_max);
+        let last_inv_cell = core::mem::replace(&mut self.inv_cell, inv_cell);
+        // A settled pile (the last call kept its order): its cells, keys and states in one
+        // pass, where the passes below would write each participant's cell and read it again.
+        if let Some(keys @ Keys::Dense { .. }) = self.last_keys
+            && kept_before
+            && threads == 1
+            && !self.keep_in_passes
+            && inv_cell == last_inv_cell
+            && self.members == self.last_members
+            && self.keep_in_one_pass(masses, keys)
+        {
+            self.kept_order = true;
+            return Some(keys);
+        }
         let (lo, hi) = self.cells(masses, inv_cell, threads, par);
-        let ext: [i64; 3] = core::array::from_fn(|d| i64::from(hi[d]) - i64::from(lo[d]) + 3);
-        let cells = ext[0].saturating_mul(ext[1]).saturating_mul(ext[2]);
-        let keys = if cells <= 32 * count as i64 + 4096 {
-            Keys::Dense {
-                lo,
-                stride: [1, ext[0], ext[0] * ext[1]],
-            }
-        } else {
-            Keys::Hashed {
-                mask: (count * 2).next_power_of_two() - 1,
-            }
-        };
+        let keys = Keys::for_box(lo, hi, count);
+        let cells = (0..3).fold(1_i64, |c, d| {
+            c.saturating_mul(i64::from(hi[d]) - i64::from(lo[d]) + 3)
+        });
         let (buckets, hashed) = match keys {
             Keys::Dense { .. } => (cells as usize, false),
             Keys::Hashed { mask } => (mask + 1, true),
@@ -536,6 +571,54 @@ impl ContactGrid {
         } else {
             run(0, 1);
         }
+    }
+
+    /// The last sort's order kept in one pass over the participants (one thread, the same
+    /// participants and cell size as the last call, which kept its order too): each one's cell
+    /// and key, compared with the last call's, and its state copied to its slot. True when
+    /// every key is the last one and the cells' box gives the same `keys`; otherwise the
+    /// caller sorts (the slots written here are all written again).
+    fn keep_in_one_pass<V: Vector>(&mut self, masses: &MassTable<V>, keys: Keys) -> bool {
+        let count = self.members.len();
+        if self.member_key.len() != count || self.member_slot.len() != count {
+            return false;
+        }
+        let out = self.sorted_tables();
+        let (members, slot, last) = (&self.members, &self.member_slot, &self.member_key);
+        let state = &masses.state;
+        let (mut lo, mut hi) = ([0i32; 3], [0i32; 3]);
+        lo[..V::DIM].fill(i32::MAX);
+        hi[..V::DIM].fill(i32::MIN);
+        for q in (0..count).step_by(LANES) {
+            // Four at a time, as `cells` does; the last few padded with the first's position.
+            let mut x = [[0.0_f32; LANES]; 3];
+            for j in 0..LANES {
+                let p = state[members[if q + j < count { q + j } else { q }] as usize];
+                for (d, x) in x.iter_mut().enumerate().take(V::DIM) {
+                    x[j] = p.position.coord(d);
+                }
+            }
+            let mut c = [[0_i32; LANES]; 3];
+            for (c, x) in c.iter_mut().zip(&x).take(V::DIM) {
+                *c = cells_of_four(*x, self.inv_cell);
+            }
+            let mut same = true;
+            for j in 0..LANES.min(count - q) {
+                let cell = [c[0][j], c[1][j], c[2][j]];
+                for d in 0..V::DIM {
+                    lo[d] = lo[d].min(cell[d]);
+                    hi[d] = hi[d].max(cell[d]);
+                }
+                same &= keys.of(cell) as u32 == last[q + j];
+                // SAFETY: the slots are a permutation of `0..count` (the last sort's, of the
+                // same participants), and the tables were sized for them; one thread writes.
+                unsafe { out.refresh(masses, members[q + j] as usize, slot[q + j] as usize) };
+            }
+            if !same {
+                return false;
+            }
+        }
+        Keys::for_box(lo, hi, count) == keys
     }
 
     /// Each participant's cell into `member_cell`, and the lowest and highest cell coordinates.
@@ -1342,6 +1425,22 @@ mod tests {
             let again = pass(&mut kept, &mut m);
             assert!(kept.kept_order, "nothing changed cell: the order is kept");
             assert_eq!(again, pass(&mut ContactGrid::new(), &mut m));
+            // Kept once more, now in one pass on one thread (the last call kept too): the
+            // bits of the sort's passes and of a fresh sort, the new velocities read.
+            for s in &mut m.masses.state {
+                s.velocity = s.velocity * 0.75 - V::from_vec3(Vec3::splat(0.5));
+            }
+            let once = pass(&mut kept, &mut m);
+            assert!(kept.kept_order, "nothing changed cell: the order is kept");
+            let mut in_passes = ContactGrid::new();
+            in_passes.keep_order_in_passes();
+            for _ in 0..2 {
+                pass(&mut in_passes, &mut m);
+            }
+            assert_eq!(once, pass(&mut in_passes, &mut m));
+            assert!(in_passes.kept_order);
+            assert_eq!(once, pass(&mut ContactGrid::new(), &mut m));
+            assert_ne!(once, again, "the velocities changed the forces");
             // A touching particle moved three cells away along x.
             let i = (0..n)
                 .find(|&i| m.masses.force[i] != V::ZERO)
