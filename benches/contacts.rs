@@ -184,6 +184,10 @@ fn main() {
                 Box::new(grid_pass(one, true)),
             ),
             (
+                "grid, 2 threads, order kept through the sort's passes (before the one pass)",
+                Box::new(grid_pass(two, true)),
+            ),
+            (
                 "grid, 1 thread, moving pile (sorted again)",
                 Box::new(moving_pass(one)),
             ),

@@ -433,11 +433,10 @@ impl ContactGrid {
         // pass, where the passes below would write each participant's cell and read it again.
         if let Some(keys @ Keys::Dense { .. }) = self.last_keys
             && kept_before
-            && threads == 1
             && !self.keep_in_passes
             && inv_cell == last_inv_cell
             && self.members == self.last_members
-            && self.keep_in_one_pass(masses, keys)
+            && self.keep_in_one_pass(masses, keys, threads, par)
         {
             self.kept_order = true;
             return Some(keys);
@@ -573,52 +572,85 @@ impl ContactGrid {
         }
     }
 
-    /// The last sort's order kept in one pass over the participants (one thread, the same
-    /// participants and cell size as the last call, which kept its order too): each one's cell
-    /// and key, compared with the last call's, and its state copied to its slot. True when
-    /// every key is the last one and the cells' box gives the same `keys`; otherwise the
-    /// caller sorts (the slots written here are all written again).
-    fn keep_in_one_pass<V: Vector>(&mut self, masses: &MassTable<V>, keys: Keys) -> bool {
+    /// The last sort's order kept in one pass over the participants (the same participants
+    /// and cell size as the last call, which kept its order too), on `threads` threads, each
+    /// taking a range of them: each participant's cell and key, compared with the last
+    /// call's, and its state copied to its slot. True when every key is the last one and the
+    /// cells' box gives the same `keys`; otherwise the caller sorts (the slots written here
+    /// are all written again).
+    fn keep_in_one_pass<V: Vector>(
+        &mut self,
+        masses: &MassTable<V>,
+        keys: Keys,
+        threads: usize,
+        par: &Parallelism,
+    ) -> bool {
         let count = self.members.len();
         if self.member_key.len() != count || self.member_slot.len() != count {
             return false;
         }
         let out = self.sorted_tables();
         let (members, slot, last) = (&self.members, &self.member_slot, &self.member_key);
-        let state = &masses.state;
-        let (mut lo, mut hi) = ([0i32; 3], [0i32; 3]);
-        lo[..V::DIM].fill(i32::MAX);
-        hi[..V::DIM].fill(i32::MIN);
-        for q in (0..count).step_by(LANES) {
-            // Four at a time, as `cells` does; the last few padded with the first's position.
-            let mut x = [[0.0_f32; LANES]; 3];
-            for j in 0..LANES {
-                let p = state[members[if q + j < count { q + j } else { q }] as usize];
-                for (d, x) in x.iter_mut().enumerate().take(V::DIM) {
-                    x[j] = p.position.coord(d);
-                }
-            }
-            let mut c = [[0_i32; LANES]; 3];
-            for (c, x) in c.iter_mut().zip(&x).take(V::DIM) {
-                *c = cells_of_four(*x, self.inv_cell);
-            }
+        let (state, inv_cell) = (&masses.state, self.inv_cell);
+        let mut empty = ([0i32; 3], [0i32; 3], true);
+        empty.0[..V::DIM].fill(i32::MAX);
+        empty.1[..V::DIM].fill(i32::MIN);
+        // Per member: the box of its participants' cells, and whether their keys are the last.
+        let mut found = vec![empty; threads];
+        let found_at = Shared(found.as_mut_ptr());
+        let run = |t: usize, n: usize| {
+            let (mut lo, mut hi, _) = empty;
+            let mine = share(count, n, t, 1);
             let mut same = true;
-            for j in 0..LANES.min(count - q) {
-                let cell = [c[0][j], c[1][j], c[2][j]];
-                for d in 0..V::DIM {
-                    lo[d] = lo[d].min(cell[d]);
-                    hi[d] = hi[d].max(cell[d]);
+            for q in mine.clone().step_by(LANES) {
+                // Four at a time, as `cells` does; the last few padded with the first's position.
+                let mut x = [[0.0_f32; LANES]; 3];
+                for j in 0..LANES {
+                    let p = state[members[if q + j < mine.end { q + j } else { q }] as usize];
+                    for (d, x) in x.iter_mut().enumerate().take(V::DIM) {
+                        x[j] = p.position.coord(d);
+                    }
                 }
-                same &= keys.of(cell) as u32 == last[q + j];
-                // SAFETY: the slots are a permutation of `0..count` (the last sort's, of the
-                // same participants), and the tables were sized for them; one thread writes.
-                unsafe { out.refresh(masses, members[q + j] as usize, slot[q + j] as usize) };
+                let mut c = [[0_i32; LANES]; 3];
+                for (c, x) in c.iter_mut().zip(&x).take(V::DIM) {
+                    *c = cells_of_four(*x, inv_cell);
+                }
+                for j in 0..LANES.min(mine.end - q) {
+                    let cell = [c[0][j], c[1][j], c[2][j]];
+                    for d in 0..V::DIM {
+                        lo[d] = lo[d].min(cell[d]);
+                        hi[d] = hi[d].max(cell[d]);
+                    }
+                    same &= keys.of(cell) as u32 == last[q + j];
+                    // SAFETY: the slots are a permutation of `0..count` (the last sort's, of
+                    // the same participants), and the tables were sized for them: each member
+                    // writes the slots of its own participants.
+                    unsafe { out.refresh(masses, members[q + j] as usize, slot[q + j] as usize) };
+                }
+                if !same {
+                    break;
+                }
             }
-            if !same {
-                return false;
-            }
+            // SAFETY: `t < threads`, each member its own entry.
+            unsafe { *found_at.at(t) = (lo, hi, same) };
+        };
+        if threads > 1 {
+            par.members(|t, n| {
+                assert!(n == threads && t < threads, "a team of {threads}");
+                run(t, n);
+            });
+        } else {
+            run(0, 1);
         }
-        Keys::for_box(lo, hi, count) == keys
+        let (mut lo, mut hi, mut same) = empty;
+        for (l, h, s) in found {
+            for d in 0..V::DIM {
+                lo[d] = lo[d].min(l[d]);
+                hi[d] = hi[d].max(h[d]);
+            }
+            same &= s;
+        }
+        same && Keys::for_box(lo, hi, count) == keys
     }
 
     /// Each participant's cell into `member_cell`, and the lowest and highest cell coordinates.
@@ -1425,8 +1457,8 @@ mod tests {
             let again = pass(&mut kept, &mut m);
             assert!(kept.kept_order, "nothing changed cell: the order is kept");
             assert_eq!(again, pass(&mut ContactGrid::new(), &mut m));
-            // Kept once more, now in one pass on one thread (the last call kept too): the
-            // bits of the sort's passes and of a fresh sort, the new velocities read.
+            // Kept once more, now in one pass (the last call kept too): the bits of the sort's
+            // passes and of a fresh sort, the new velocities read.
             for s in &mut m.masses.state {
                 s.velocity = s.velocity * 0.75 - V::from_vec3(Vec3::splat(0.5));
             }
@@ -1441,6 +1473,18 @@ mod tests {
             assert!(in_passes.kept_order);
             assert_eq!(once, pass(&mut ContactGrid::new(), &mut m));
             assert_ne!(once, again, "the velocities changed the forces");
+            // Two particles of the first quarter swap places: the cells' box is the same, two
+            // keys are not (on two threads, both in the first member's range).
+            let (i, j) = (n / 8, n / 4);
+            let (xi, xj) = (m.masses.state[i].position, m.masses.state[j].position);
+            (m.masses.state[i].position, m.masses.state[j].position) = (xj, xi);
+            let swapped = pass(&mut kept, &mut m);
+            assert!(!kept.kept_order, "two particles changed cell: sorted again");
+            assert_eq!(swapped, pass(&mut ContactGrid::new(), &mut m));
+            // Kept twice again, to reach the one pass before the move below.
+            pass(&mut kept, &mut m);
+            pass(&mut kept, &mut m);
+            assert!(kept.kept_order);
             // A touching particle moved three cells away along x.
             let i = (0..n)
                 .find(|&i| m.masses.force[i] != V::ZERO)
