@@ -478,7 +478,7 @@ fn core_on<V: Vector>(mut m: Model<V>, par: Parallelism) -> Stepper<'static> {
             m.step(H, Integrator::LeapFrog, &par, g);
             // The rupture links' decision, as the plugin's topology stage makes it.
             if !m.links.ruptures().is_empty() {
-                m.break_links(&mut broken);
+                m.break_links_on(&mut broken, &par);
             }
         }
     })

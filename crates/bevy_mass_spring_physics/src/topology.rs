@@ -24,7 +24,8 @@ pub(crate) fn break_links<V: PhysicsVector>(
         return;
     }
     broken.clear();
-    solver.model.break_links(&mut broken);
+    let solver = &mut *solver;
+    solver.model.break_links_on(&mut broken, &solver.par);
     for &(l, cause) in broken.iter() {
         let Some(entity) = solver.link_entity(l as usize) else {
             continue;

@@ -5,8 +5,12 @@
 //! mass, in link order) exists only so that forces can be gathered per mass in parallel without
 //! two threads ever writing the same mass.
 
+use core::ops::Range;
+
 use crate::kernel::LinkPlan;
 use crate::law::LinkLaw;
+use crate::parallel::{Parallelism, Shared};
+use crate::team::share;
 use crate::vector::Vector;
 
 /// Position and velocity of one mass, stored together because links read both (in this order:
@@ -121,6 +125,57 @@ pub struct BreakThresholds {
 #[inline]
 pub(crate) fn near_limit_squared(limit: f32) -> f32 {
     limit * limit * (1.0 - 1e-6)
+}
+
+/// The rupture decision's prefilter over the entries of [`LinkTable::ruptures`]: eight
+/// consecutive links that break by distance alone (`LinkPlan::rupture_octet`) are cleared at
+/// once when all their squared lengths are below their prefilters' (most steps, most links);
+/// any other entry is left to the decision.
+struct Sift<'a, V> {
+    ends: &'a [[u32; 2]],
+    ruptures: &'a [(u32, BreakThresholds)],
+    octet: &'a [bool],
+    near: &'a [f32],
+    state: &'a [State<V>],
+    /// Every end is within the state.
+    fits: bool,
+}
+
+impl<V: Vector> Sift<'_, V> {
+    /// Passes to `left`, in order, the ranges of the entries from `entries.start` that it
+    /// cannot clear: an octet starting before `entries.end` whole, even past it.
+    fn run(&self, entries: Range<usize>, mut left: impl FnMut(Range<usize>)) {
+        let mut i = entries.start;
+        while i < entries.end {
+            if self.fits && self.octet[i] {
+                if self.near_limit(i) {
+                    left(i..i + 8);
+                }
+                i += 8;
+            } else {
+                left(i..i + 1);
+                i += 1;
+            }
+        }
+    }
+
+    /// Whether a link of the octet at entry `i` is as long as its prefilter's length:
+    /// their squared lengths compared without a branch.
+    #[inline]
+    fn near_limit(&self, i: usize) -> bool {
+        let l = self.ruptures[i].0 as usize;
+        let (ends, near) = (&self.ends[l..l + 8], &self.near[i..i + 8]);
+        let mut near_limit = false;
+        for (&[a, b], &near) in ends.iter().zip(near) {
+            // SAFETY: every end is below the plan's bound, which fits the state (`fits`).
+            let delta = unsafe {
+                self.state.get_unchecked(b as usize).position
+                    - self.state.get_unchecked(a as usize).position
+            };
+            near_limit |= delta.length_squared() > near;
+        }
+        near_limit
+    }
 }
 
 /// Why a rupture link broke.
@@ -478,45 +533,40 @@ impl<V: Vector> Model<V> {
     /// breaks for good (its activity becomes [`Activity::Broken`]). Appends the links that broke
     /// now to `broken`, in link order.
     pub fn break_links(&mut self, broken: &mut Vec<(u32, BreakCause)>) {
+        self.break_links_on(broken, &Parallelism::Sequential);
+    }
+
+    /// [`Model::break_links`], the prefilter of the rupture links split across `par`'s
+    /// threads (each a range of them; the decisions, and their order in `broken`, are the
+    /// one-thread call's).
+    pub fn break_links_on(&mut self, broken: &mut Vec<(u32, BreakCause)>, par: &Parallelism) {
         let before = broken.len();
-        let links = &mut self.links;
-        links.refresh_plan();
+        self.links.refresh_plan();
+        let LinkTable {
+            ends,
+            activity,
+            force,
+            ruptures,
+            plan,
+            ..
+        } = &mut self.links;
         let state = &self.masses.state;
-        let (octet, near) = (&links.plan.rupture_octet, &links.plan.rupture_near);
-        // Every end within the state: the octets' reads below need no check.
-        let fits = links.plan.fits(state.len());
-        let n = links.ruptures.len();
-        let mut i = 0;
-        while i < n {
-            let end = if fits && octet[i] {
-                // Eight consecutive links that break by distance alone: their squared lengths
-                // against the prefilter's limits, without a branch. Most are far from their
-                // limits, and the eight are done.
-                let l = links.ruptures[i].0 as usize;
-                let (ends, near) = (&links.ends[l..l + 8], &near[i..i + 8]);
-                let mut near_limit = false;
-                for (&[a, b], &near) in ends.iter().zip(near) {
-                    // SAFETY: every end is below the plan's bound, which fits the state.
-                    let delta = unsafe {
-                        state.get_unchecked(b as usize).position
-                            - state.get_unchecked(a as usize).position
-                    };
-                    near_limit |= delta.length_squared() > near;
-                }
-                if !near_limit {
-                    i += 8;
-                    continue;
-                }
-                i + 8
-            } else {
-                i + 1
-            };
-            for (l, rupture) in links.ruptures[i..end].iter().copied() {
+        let sift = Sift {
+            ends,
+            ruptures,
+            octet: &plan.rupture_octet,
+            near: &plan.rupture_near,
+            state,
+            // Every end within the state: the octets' reads need no check.
+            fits: plan.fits(state.len()),
+        };
+        let decide = |entries: Range<usize>| {
+            for (l, rupture) in ruptures[entries].iter().copied() {
                 let l_us = l as usize;
-                if links.activity[l_us] == Activity::Broken {
+                if activity[l_us] == Activity::Broken {
                     continue;
                 }
-                let [a, b] = links.ends[l_us];
+                let [a, b] = ends[l_us];
                 let delta = state[b as usize].position - state[a as usize].position;
                 // Most links are far from their limit: their squared length, below the squared
                 // limit by more than f32's rounding can blur, says so without a square root
@@ -531,20 +581,41 @@ impl<V: Vector> Model<V> {
                 let cause = if d > limit {
                     BreakCause::Distance(d)
                 } else if rupture.break_force.is_finite()
-                    && links.force[l_us].length() > rupture.break_force
+                    && force[l_us].length() > rupture.break_force
                 {
-                    BreakCause::Force(links.force[l_us].length())
+                    BreakCause::Force(force[l_us].length())
                 } else {
                     continue;
                 };
-                links.activity[l_us] = Activity::Broken;
+                activity[l_us] = Activity::Broken;
                 broken.push((l, cause));
             }
-            i = end;
+        };
+        let n = ruptures.len();
+        if par.splits(n) && sift.fits {
+            // Each member sifts its range (an octet whole, where it starts), and the entries
+            // none could clear are decided here, in order.
+            let mut left: Vec<Vec<Range<usize>>> = vec![Vec::new(); par.threads()];
+            let out = Shared(left.as_mut_ptr());
+            par.members(|t, threads| {
+                let mine = share(n, threads, t, 1);
+                // An octet that starts in the range before and reaches into this one is that
+                // range's.
+                let start = (1..8)
+                    .filter(|&k| k <= mine.start)
+                    .find(|&k| sift.octet[mine.start - k])
+                    .map_or(mine.start, |k| mine.start - k + 8);
+                // SAFETY: each member writes its own list.
+                let list = unsafe { &mut *out.at(t) };
+                sift.run(start..mine.end, |entries| list.push(entries));
+            });
+            left.into_iter().flatten().for_each(decide);
+        } else {
+            sift.run(0..n, decide);
         }
         if broken.len() > before {
             // A broken link leaves the plain kernel's groups.
-            links.plan.invalidate();
+            self.links.plan.invalidate();
         }
     }
 
@@ -616,7 +687,8 @@ mod tests {
             seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
             (seed >> 8) as f32 / (1 << 24) as f32
         };
-        let n = 400;
+        // Past the parallel cut-off: the prefilter splits across threads.
+        let n = 20_000;
         let mut x = 0.0;
         for _ in 0..n {
             let p = Vec3A::new(x, 0.1 * r(), 0.0);
@@ -668,15 +740,24 @@ mod tests {
                 expected.push((l, BreakCause::Force(0.0)));
             }
         }
-        let mut broken = Vec::new();
-        m.break_links(&mut broken);
-        let octets = m.links.plan.rupture_octet.iter().filter(|&&o| o).count();
-        assert!(octets > 20, "{octets} octets");
-        assert!(expected.len() > 60, "{} breaks", expected.len());
-        assert_eq!(broken, expected);
-        // Broken for good: nothing breaks again.
-        m.break_links(&mut broken);
-        assert_eq!(broken.len(), expected.len());
+        assert!(expected.len() > 3_000, "{} breaks", expected.len());
+        // One thread, two, and a team that runs its two members one after the other, the
+        // second first.
+        for par in [
+            Parallelism::Sequential,
+            Parallelism::with_threads(2).unwrap(),
+            Parallelism::Team(std::sync::Arc::new(crate::team::Team::serial_reversed(2))),
+        ] {
+            let mut m = m.clone();
+            let mut broken = Vec::new();
+            m.break_links_on(&mut broken, &par);
+            let octets = m.links.plan.rupture_octet.iter().filter(|&&o| o).count();
+            assert!(octets > 1_000, "{octets} octets");
+            assert!(broken == expected, "{par:?}");
+            // Broken for good: nothing breaks again.
+            m.break_links_on(&mut broken, &par);
+            assert_eq!(broken.len(), expected.len());
+        }
     }
 
     #[test]
