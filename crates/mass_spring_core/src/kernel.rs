@@ -373,7 +373,14 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
     {
         use core::any::TypeId;
         debug_assert!(plan.octets);
-        let (k, l0, z) = (&plan.stiffness, &plan.rest_length, &plan.damping);
+        let tables = crate::wide::OctetTables {
+            ends,
+            chain: &plan.chain,
+            runs: &plan.runs,
+            k: &plan.stiffness,
+            l0: &plan.rest_length,
+            z: &plan.damping,
+        };
         // SAFETY: `V` is the type compared with, so the slice and the pointer are
         // reinterpreted as their own type; AVX runs (`plan.octets`) and the ends and parameters
         // are in range (the caller's contract).
@@ -381,19 +388,11 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
             if TypeId::of::<V>() == TypeId::of::<glam::Vec3A>() {
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
                 let force = force.cast::<glam::Vec3A>();
-                let tables = crate::wide::OctetTables {
-                    ends,
-                    chain: &plan.chain,
-                    runs: &plan.runs,
-                    k,
-                    l0,
-                    z,
-                };
                 crate::wide::scatter_octets_3d(state, force, tables, columns, links, owned);
             } else if TypeId::of::<V>() == TypeId::of::<glam::Vec2>() {
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
                 let force = force.cast::<glam::Vec2>();
-                crate::wide::scatter_octets_2d(state, force, ends, k, l0, z, links, owned);
+                crate::wide::scatter_octets_2d(state, force, tables, links, owned);
             } else {
                 unreachable!("the eight-lane kernel runs for Vec3A and Vec2 only");
             }

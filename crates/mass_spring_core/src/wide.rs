@@ -76,6 +76,29 @@ unsafe fn scatter<T: Copy + AddAssign + SubAssign>(
     }
 }
 
+/// Runs the octets of `$links` two at a time, their square roots and divisions side by side
+/// (`$lanes!(l)` the differences, `$tension!(lanes, l)` what the square root and division
+/// give, `$put!(lanes, tension, l)` the forces added): one octet's `√` then `÷` is a chain of
+/// ≈ 30 cycles that the rest of its work cannot hide, while the divider could start the next
+/// octet's. The last octet alone.
+macro_rules! in_pairs {
+    ($links:expr, $lanes:ident, $tension:ident, $put:ident) => {{
+        let mut l = $links.start;
+        while l + 2 * WIDTH <= $links.end {
+            let (first, second) = ($lanes!(l), $lanes!(l + WIDTH));
+            let (t_first, t_second) = ($tension!(first, l), $tension!(second, l + WIDTH));
+            $put!(first, t_first, l);
+            $put!(second, t_second, l + WIDTH);
+            l += 2 * WIDTH;
+        }
+        if l < $links.end {
+            let lanes = $lanes!(l);
+            let t = $tension!(lanes, l);
+            $put!(lanes, t, l);
+        }
+    }};
+}
+
 /// The link plan's tables that the eight-lane kernel reads ([`crate::kernel::LinkPlan`]).
 #[derive(Clone, Copy)]
 pub(crate) struct OctetTables<'a> {
@@ -163,22 +186,7 @@ pub(crate) unsafe fn scatter_octets_3d(
             }
         };
     }
-    // Two octets at a time, their square roots and divisions side by side: one octet's
-    // `√` then `÷` is a chain of ≈ 30 cycles that the rest of its work cannot hide, while the
-    // divider could start the next octet's.
-    let mut l = links.start;
-    while l + 2 * WIDTH <= links.end {
-        let (first, second) = (lanes!(l), lanes!(l + WIDTH));
-        let (t_first, t_second) = (tension!(first, l), tension!(second, l + WIDTH));
-        put!(first, t_first, l);
-        put!(second, t_second, l + WIDTH);
-        l += 2 * WIDTH;
-    }
-    if l < links.end {
-        let lanes = lanes!(l);
-        let t = tension!(lanes, l);
-        put!(lanes, t, l);
-    }
+    in_pairs!(links, lanes, tension, put);
 }
 
 /// Adds the forces `f` of the eight links from `l` to their ends (with `owned`, to those in
@@ -256,48 +264,52 @@ unsafe fn scatter_run(pa: *mut Vec3A, pb: *mut Vec3A, f: [Vec3A; WIDTH]) {
     }
 }
 
-/// [`scatter_octets_3d`] for a `Vec2` model.
+/// [`scatter_octets_3d`] for a `Vec2` model, two octets at a time as in 3D.
 ///
 /// # Safety
 /// As [`scatter_octets_3d`].
-#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx")]
 pub(crate) unsafe fn scatter_octets_2d(
     state: &[State<Vec2>],
     force: *mut Vec2,
-    ends: &[[u32; 2]],
-    k: &[f32],
-    l0: &[f32],
-    z: &[f32],
+    t: OctetTables<'_>,
     links: Range<usize>,
     owned: Option<Range<usize>>,
 ) {
-    for l in links.step_by(WIDTH) {
-        // SAFETY: the caller's contract, for the eight links from `l`.
-        unsafe {
-            let f = plain_octet_2d(state, ends, k, l0, z, l);
-            scatter(force, ends, l, f, &owned);
-        }
+    // Macros, not closures: a closure would not inherit the target feature.
+    macro_rules! lanes {
+        ($l:expr) => {
+            // SAFETY: the caller's contract, for the eight links from `$l`.
+            unsafe { lanes_2d(state, t.ends, $l) }
+        };
     }
+    macro_rules! tension {
+        ($lanes:expr, $l:expr) => {{
+            let [dx, dy, ..] = $lanes;
+            let d2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
+            // SAFETY: the caller's contract, for the eight links from `$l`.
+            tension_of(d2, unsafe { t.parameters($l) })
+        }};
+    }
+    macro_rules! put {
+        ($lanes:expr, $tension:expr, $l:expr) => {
+            // SAFETY: the caller's contract, for the eight links from `$l`.
+            unsafe { scatter(force, t.ends, $l, forces_2d(&$lanes, $tension), &owned) }
+        };
+    }
+    in_pairs!(links, lanes, tension, put);
 }
 
-/// The forces on end `a` of the plain links `l .. l + 8` of a `Vec2` model: the operations of
-/// the scalar kernel in 2D (`Δx² + Δy²`, `√`, `k (d − l0) / d`, `Δ s + Δv z`, the viscous force
-/// alone for coincident ends). Link `j`'s state difference `[Δx Δy Δvx Δvy]` shares a register
-/// with link `j + 4`'s, so one in-lane 4 × 4 transpose gives the eight links' coordinates.
+/// The state differences of the plain links `l .. l + 8` of a `Vec2` model, a coordinate a
+/// register: `[Δx Δy Δvx Δvy]`. Link `j`'s state difference `[Δx Δy Δvx Δvy]` shares a
+/// register with link `j + 4`'s, so one in-lane 4 × 4 transpose gives the eight links'
+/// coordinates.
 ///
 /// # Safety
-/// As [`octet_rows`] and [`tension`].
+/// As [`octet_rows`].
 #[inline]
 #[target_feature(enable = "avx")]
-unsafe fn plain_octet_2d(
-    state: &[State<Vec2>],
-    ends: &[[u32; 2]],
-    k: &[f32],
-    l0: &[f32],
-    z: &[f32],
-    l: usize,
-) -> [Vec2; WIDTH] {
+unsafe fn lanes_2d(state: &[State<Vec2>], ends: &[[u32; 2]], l: usize) -> [__m256; 4] {
     let s = state.as_ptr().cast::<f32>();
     // Row j: [Δx Δy Δvx Δvy] of link l + j | the same of link l + j + 4.
     let mut r = [_mm256_setzero_ps(); 4];
@@ -323,23 +335,21 @@ unsafe fn plain_octet_2d(
     let t1 = _mm256_unpackhi_ps(r[0], r[1]);
     let t2 = _mm256_unpacklo_ps(r[2], r[3]);
     let t3 = _mm256_unpackhi_ps(r[2], r[3]);
-    let dx = _mm256_shuffle_ps::<0x44>(t0, t2);
-    let dy = _mm256_shuffle_ps::<0xEE>(t0, t2);
-    let dvx = _mm256_shuffle_ps::<0x44>(t1, t3);
-    let dvy = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    [
+        _mm256_shuffle_ps::<0x44>(t0, t2),
+        _mm256_shuffle_ps::<0xEE>(t0, t2),
+        _mm256_shuffle_ps::<0x44>(t1, t3),
+        _mm256_shuffle_ps::<0xEE>(t1, t3),
+    ]
+}
 
-    // SAFETY: `l + 8` floats of each parameter table (the caller's contract).
-    let (k, l0, z) = unsafe {
-        (
-            _mm256_loadu_ps(k.as_ptr().add(l)),
-            _mm256_loadu_ps(l0.as_ptr().add(l)),
-            _mm256_loadu_ps(z.as_ptr().add(l)),
-        )
-    };
-    let d2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
-    let apart = _mm256_cmp_ps::<_CMP_GT_OQ>(d2, _mm256_setzero_ps());
-    let d = _mm256_sqrt_ps(_mm256_blendv_ps(_mm256_set1_ps(1.0), d2, apart));
-    let t = _mm256_div_ps(_mm256_mul_ps(k, _mm256_sub_ps(d, l0)), d);
+/// The forces on end `a` of eight plain links of a `Vec2` model (end `b` receives the
+/// opposite), from their coordinates ([`lanes_2d`]) and their [`tension_of`]: `Δ s + Δv z`,
+/// the viscous force alone where the ends coincide.
+#[inline]
+#[target_feature(enable = "avx")]
+fn forces_2d([dx, dy, dvx, dvy]: &[__m256; 4], [t, apart, z]: [__m256; 3]) -> [Vec2; WIDTH] {
+    // A macro, not a closure: a closure would not inherit this function's target feature.
     macro_rules! force {
         ($delta:expr, $delta_v:expr) => {{
             let viscous = _mm256_mul_ps($delta_v, z);
@@ -347,7 +357,7 @@ unsafe fn plain_octet_2d(
             _mm256_blendv_ps(viscous, total, apart)
         }};
     }
-    let (fx, fy) = (force!(dx, dvx), force!(dy, dvy));
+    let (fx, fy) = (force!(*dx, *dvx), force!(*dy, *dvy));
     // [fx fy] of links 0, 1 | 4, 5, and of links 2, 3 | 6, 7.
     let lo = _mm256_unpacklo_ps(fx, fy);
     let hi = _mm256_unpackhi_ps(fx, fy);
@@ -504,12 +514,19 @@ fn transposed(r: [__m256; WIDTH]) -> [__m256; 6] {
 /// force alone) and `z`.
 #[inline]
 #[target_feature(enable = "avx")]
-fn tension(lanes: &[__m256; 6], [k, l0, z]: [__m256; 3]) -> [__m256; 3] {
+fn tension(lanes: &[__m256; 6], parameters: [__m256; 3]) -> [__m256; 3] {
     let [dx, dy, dz, ..] = *lanes;
     let d2 = _mm256_add_ps(
         _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
         _mm256_mul_ps(dz, dz),
     );
+    tension_of(d2, parameters)
+}
+
+/// [`tension`] from the links' squared lengths `d2`, in 2D and 3D.
+#[inline]
+#[target_feature(enable = "avx")]
+fn tension_of(d2: __m256, [k, l0, z]: [__m256; 3]) -> [__m256; 3] {
     let apart = _mm256_cmp_ps::<_CMP_GT_OQ>(d2, _mm256_setzero_ps());
     let d = _mm256_sqrt_ps(_mm256_blendv_ps(_mm256_set1_ps(1.0), d2, apart));
     let t = _mm256_div_ps(_mm256_mul_ps(k, _mm256_sub_ps(d, l0)), d);

@@ -195,6 +195,62 @@ impl SortedTables {
     }
 }
 
+/// The cells of the participants `q .. q + 4` below `end`, a coordinate a row, computed four
+/// at a time ([`cells_of_four`]); the lanes past `end` take `q`'s position, their cells to be
+/// discarded.
+#[inline(always)]
+fn cells_of_members<V: Vector>(
+    state: &[crate::model::State<V>],
+    members: &[u32],
+    q: usize,
+    end: usize,
+    inv_cell: f32,
+) -> [[i32; LANES]; 3] {
+    let mut x = [[0.0_f32; LANES]; 3];
+    for j in 0..LANES {
+        let p = state[members[if q + j < end { q + j } else { q }] as usize];
+        for (d, x) in x.iter_mut().enumerate().take(V::DIM) {
+            x[j] = p.position.coord(d);
+        }
+    }
+    let mut c = [[0_i32; LANES]; 3];
+    for (c, x) in c.iter_mut().zip(&x).take(V::DIM) {
+        *c = cells_of_four(*x, inv_cell);
+    }
+    c
+}
+
+/// Runs `run(t, threads)` for every member `t` of `par`'s team when `threads > 1` (the team's
+/// size), or `run(0, 1)` on this thread.
+fn on_threads(threads: usize, par: &Parallelism, run: impl Fn(usize, usize) + Send + Sync) {
+    if threads > 1 {
+        par.members(|t, n| {
+            assert!(n == threads && t < threads, "a team of {threads}");
+            run(t, n);
+        });
+    } else {
+        run(0, 1);
+    }
+}
+
+/// The box of no cell: `(lo, hi)` at the far ends of `i32` in each of `DIM` coordinates.
+fn empty_box<V: Vector>() -> ([i32; 3], [i32; 3]) {
+    let (mut lo, mut hi) = ([0i32; 3], [0i32; 3]);
+    lo[..V::DIM].fill(i32::MAX);
+    hi[..V::DIM].fill(i32::MIN);
+    (lo, hi)
+}
+
+/// The box `(lo, hi)` of cells widened to hold cell `c` (its `DIM` coordinates).
+#[inline(always)]
+fn widen<V: Vector>((mut lo, mut hi): ([i32; 3], [i32; 3]), c: [i32; 3]) -> ([i32; 3], [i32; 3]) {
+    for d in 0..V::DIM {
+        lo[d] = lo[d].min(c[d]);
+        hi[d] = hi[d].max(c[d]);
+    }
+    (lo, hi)
+}
+
 /// A touching pair `k, m` found by [`ContactGrid::pairs_once`], waiting for its force: `k` in
 /// the low half, `m` in the high one (one store).
 type Touching = u64;
@@ -538,11 +594,7 @@ impl ContactGrid {
                 differ.store(true, Ordering::Relaxed);
             }
         };
-        if threads > 1 {
-            par.members(run);
-        } else {
-            run(0, 1);
-        }
+        on_threads(threads, par, run);
         !differ.into_inner()
     }
 
@@ -565,11 +617,7 @@ impl ContactGrid {
                 }
             }
         };
-        if threads > 1 {
-            par.members(run);
-        } else {
-            run(0, 1);
-        }
+        on_threads(threads, par, run);
     }
 
     /// The last sort's order kept in one pass over the participants (the same participants
@@ -592,9 +640,8 @@ impl ContactGrid {
         let out = self.sorted_tables();
         let (members, slot, last) = (&self.members, &self.member_slot, &self.member_key);
         let (state, inv_cell) = (&masses.state, self.inv_cell);
-        let mut empty = ([0i32; 3], [0i32; 3], true);
-        empty.0[..V::DIM].fill(i32::MAX);
-        empty.1[..V::DIM].fill(i32::MIN);
+        let (lo, hi) = empty_box::<V>();
+        let empty = (lo, hi, true);
         // Per member: the box of its participants' cells, and whether their keys are the last.
         let mut found = vec![empty; threads];
         let found_at = Shared(found.as_mut_ptr());
@@ -603,24 +650,10 @@ impl ContactGrid {
             let mine = share(count, n, t, 1);
             let mut same = true;
             for q in mine.clone().step_by(LANES) {
-                // Four at a time, as `cells` does; the last few padded with the first's position.
-                let mut x = [[0.0_f32; LANES]; 3];
-                for j in 0..LANES {
-                    let p = state[members[if q + j < mine.end { q + j } else { q }] as usize];
-                    for (d, x) in x.iter_mut().enumerate().take(V::DIM) {
-                        x[j] = p.position.coord(d);
-                    }
-                }
-                let mut c = [[0_i32; LANES]; 3];
-                for (c, x) in c.iter_mut().zip(&x).take(V::DIM) {
-                    *c = cells_of_four(*x, inv_cell);
-                }
+                let c = cells_of_members(state, members, q, mine.end, inv_cell);
                 for j in 0..LANES.min(mine.end - q) {
                     let cell = [c[0][j], c[1][j], c[2][j]];
-                    for d in 0..V::DIM {
-                        lo[d] = lo[d].min(cell[d]);
-                        hi[d] = hi[d].max(cell[d]);
-                    }
+                    (lo, hi) = widen::<V>((lo, hi), cell);
                     same &= keys.of(cell) as u32 == last[q + j];
                     // SAFETY: the slots are a permutation of `0..count` (the last sort's, of
                     // the same participants), and the tables were sized for them: each member
@@ -634,20 +667,10 @@ impl ContactGrid {
             // SAFETY: `t < threads`, each member its own entry.
             unsafe { *found_at.at(t) = (lo, hi, same) };
         };
-        if threads > 1 {
-            par.members(|t, n| {
-                assert!(n == threads && t < threads, "a team of {threads}");
-                run(t, n);
-            });
-        } else {
-            run(0, 1);
-        }
+        on_threads(threads, par, run);
         let (mut lo, mut hi, mut same) = empty;
         for (l, h, s) in found {
-            for d in 0..V::DIM {
-                lo[d] = lo[d].min(l[d]);
-                hi[d] = hi[d].max(h[d]);
-            }
+            (lo, hi) = widen::<V>(widen::<V>((lo, hi), l), h);
             same &= s;
         }
         same && Keys::for_box(lo, hi, count) == keys
@@ -665,16 +688,7 @@ impl ContactGrid {
         // Every cell is written below, each by the member that computes it.
         self.member_cell.resize(count, [0; 3]);
         let state = &masses.state;
-        let mut empty = ([0i32; 3], [0i32; 3]);
-        empty.0[..V::DIM].fill(i32::MAX);
-        empty.1[..V::DIM].fill(i32::MIN);
-        let widen = |(mut lo, mut hi): ([i32; 3], [i32; 3]), c: [i32; 3]| {
-            for d in 0..V::DIM {
-                lo[d] = lo[d].min(c[d]);
-                hi[d] = hi[d].max(c[d]);
-            }
-            (lo, hi)
-        };
+        let empty = empty_box::<V>();
         let mut bounds = vec![empty; threads];
         let out = Shared(bounds.as_mut_ptr());
         let cell = Shared(self.member_cell.as_mut_ptr());
@@ -682,23 +696,11 @@ impl ContactGrid {
         let run = |t: usize, n: usize| {
             let mut b = empty;
             let mine = share(count, n, t, 1);
-            // Four participants at a time ([`cells_of_four`]); the last few padded with the
-            // first's position, their cells discarded.
             for q in mine.clone().step_by(LANES) {
-                let mut x = [[0.0_f32; LANES]; 3];
-                for j in 0..LANES {
-                    let p = state[members[if q + j < mine.end { q + j } else { q }] as usize];
-                    for (d, x) in x.iter_mut().enumerate().take(V::DIM) {
-                        x[j] = p.position.coord(d);
-                    }
-                }
-                let mut c = [[0_i32; LANES]; 3];
-                for (c, x) in c.iter_mut().zip(&x).take(V::DIM) {
-                    *c = cells_of_four(*x, inv_cell);
-                }
+                let c = cells_of_members(state, members, q, mine.end, inv_cell);
                 for j in 0..LANES.min(mine.end - q) {
                     let c = [c[0][j], c[1][j], c[2][j]];
-                    b = widen(b, c);
+                    b = widen::<V>(b, c);
                     // SAFETY: `q + j < count`; each member writes its own range.
                     unsafe { *cell.at(q + j) = c };
                 }
@@ -706,17 +708,10 @@ impl ContactGrid {
             // SAFETY: `t < threads`, each member its own entry.
             unsafe { *out.at(t) = b };
         };
-        if threads > 1 {
-            par.members(|t, n| {
-                assert!(n == threads && t < threads, "a team of {threads}");
-                run(t, n);
-            });
-        } else {
-            run(0, 1);
-        }
+        on_threads(threads, par, run);
         bounds
             .into_iter()
-            .fold(empty, |a, (lo, hi)| widen(widen(a, lo), hi))
+            .fold(empty, |a, (lo, hi)| widen::<V>(widen::<V>(a, lo), hi))
     }
 
     /// The counting sort on `threads` threads: each counts its range of participants into its
