@@ -144,9 +144,10 @@ impl<V: Vector> Model<V> {
         // a ring of the masses needed at once.
         let reads_columns = plan.reads_columns::<V>(n);
         if reads_columns {
-            match whole_columns {
-                true => columns.resize(n),
-                false => columns.ring(n, frontiers.span),
+            if *whole_columns {
+                columns.resize(n);
+            } else {
+                columns.ring(n, frontiers.span);
             }
         }
         let columns = columns.pointers();
