@@ -24,7 +24,8 @@ use glam::Vec3;
 use crate::model::State;
 use crate::vector::Vector;
 
-/// Six columns of `f32`, one per coordinate of position and velocity (3D).
+/// Six columns of `f32`, one per coordinate of position and velocity (a 2D model's `z` and
+/// `vz` unused).
 #[derive(Clone, Debug)]
 pub(crate) struct Columns {
     data: [Vec<f32>; 6],
@@ -121,7 +122,8 @@ pub(crate) struct ColumnsRead {
 }
 
 /// Copies the states `range` into the columns behind `p`: eight at a time through the link
-/// kernel's transpose where it runs (`Vec3A` with AVX: the only model that reads columns).
+/// kernel's transpose for `Vec3A` with AVX, one mass at a time for `Vec2` (the two models
+/// that read columns).
 ///
 /// # Safety
 /// `p` are the pointers of columns with room for `range.end` masses (or a ring), which nothing
@@ -169,15 +171,14 @@ pub(crate) unsafe fn copy_each<V: Vector>(
     state: &[State<V>],
     range: Range<usize>,
 ) {
+    // The model's `DIM` coordinates (a 2D model's columns 2 and 5 stay unread).
     let put = |q: usize, x: Vec3, v: Vec3| {
-        // SAFETY: `q` is a slot of each column (the caller's contract).
-        unsafe {
-            *p.p[0].add(q) = x.x;
-            *p.p[1].add(q) = x.y;
-            *p.p[2].add(q) = x.z;
-            *p.p[3].add(q) = v.x;
-            *p.p[4].add(q) = v.y;
-            *p.p[5].add(q) = v.z;
+        for c in 0..V::DIM {
+            // SAFETY: `q` is a slot of each column (the caller's contract).
+            unsafe {
+                *p.p[c].add(q) = x[c];
+                *p.p[3 + c].add(q) = v[c];
+            }
         }
     };
     for (i, s) in state[range.clone()].iter().enumerate() {

@@ -80,7 +80,7 @@ impl LinkPlan {
     /// one for every two masses and gains (×0.92 at 128², neutral at 316²); a rope, one for
     /// every eight, loses what the copy costs (×1.03–1.3, `benches/step.rs`).
     pub(crate) fn reads_columns<V: Vector>(&self, masses: usize) -> bool {
-        self.octets && V::DIM == 3 && 4 * self.run_octets >= masses.max(1)
+        self.octets && V::DIM >= 2 && 4 * self.run_octets >= masses.max(1)
     }
 
     /// Marks the plan for a rebuild before the next link stage.
@@ -392,7 +392,7 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
             } else if TypeId::of::<V>() == TypeId::of::<glam::Vec2>() {
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
                 let force = force.cast::<glam::Vec2>();
-                crate::wide::scatter_octets_2d(state, force, tables, links, owned);
+                crate::wide::scatter_octets_2d(state, force, tables, columns, links, owned);
             } else {
                 unreachable!("the eight-lane kernel runs for Vec3A and Vec2 only");
             }

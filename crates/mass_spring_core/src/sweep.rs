@@ -254,6 +254,92 @@ mod tests {
         assert!(f.settled[..f.settled.len() - 1].iter().all(|&s| s == 0));
     }
 
+    /// The cloth below in 2D (the x–y plane, hanging along y): its runs are read from the
+    /// state's columns too. The sweep (its columns a ring), the sweep with columns for every
+    /// mass, the three passes and two threads give one set of bits, a mass thrown mid-run.
+    #[test]
+    fn a_2d_cloth_in_runs_gives_the_passes_bits() {
+        let side = 105;
+        let build = || {
+            let mut m = Model::<Vec2>::new();
+            let id = |i: usize, j: usize| (j * side + i) as u32;
+            for j in 0..side {
+                for i in 0..side {
+                    let x = Vec2::new(i as f32, -(j as f32)) * 0.1;
+                    let x = x + Vec2::new(0.0, 0.01 * (i % 3) as f32);
+                    if j == 0 {
+                        m.add_fixed(x).unwrap();
+                    } else {
+                        m.add_particle(0.01, x, Vec2::ZERO).unwrap();
+                    }
+                }
+            }
+            let mut add = |a: u32, b: u32| {
+                let l0 = m.masses.state[a as usize]
+                    .position
+                    .distance(m.masses.state[b as usize].position);
+                m.add_link(a, b, LinkLaw::spring_damper(50.0, 0.01, 0.98 * l0))
+                    .unwrap();
+            };
+            for j in 0..side {
+                (0..side - 1).for_each(|i| add(id(i, j), id(i + 1, j)));
+                if j + 1 < side {
+                    (0..side).for_each(|i| add(id(i, j), id(i, j + 1)));
+                    (0..side - 1).for_each(|i| add(id(i, j), id(i + 1, j + 1)));
+                    (0..side - 1).for_each(|i| add(id(i + 1, j), id(i, j + 1)));
+                }
+            }
+            m
+        };
+        let run = |whole: bool, three_passes: bool, threads: usize| {
+            let mut m = build();
+            if whole {
+                m.keep_columns_whole();
+            }
+            if three_passes {
+                m.keep_to_three_passes();
+            }
+            let par = Parallelism::with_threads(threads).unwrap();
+            for step in 0..50 {
+                if step == 20 {
+                    m.masses.state[700].velocity = Vec2::new(3.0, 1.0);
+                    m.masses.fresh[700] = true;
+                }
+                assert!(m.step(1e-3, Integrator::LeapFrog, &par, Some(Vec2::NEG_Y * 9.81)));
+            }
+            let bits: Vec<_> = m
+                .masses
+                .state
+                .iter()
+                .map(|s| (s.position.to_array(), s.velocity.to_array()))
+                .map(|(x, v)| (x.map(f32::to_bits), v.map(f32::to_bits)))
+                .collect();
+            (bits, m)
+        };
+        let (swept, m) = run(false, false, 1);
+        if m.links.plan.octets {
+            assert!(m.links.plan.reads_columns::<Vec2>(m.masses.len()));
+            let ring = m
+                .links
+                .plan
+                .frontiers
+                .as_ref()
+                .unwrap()
+                .span
+                .next_power_of_two();
+            assert_eq!(m.columns.bytes(), 6 * 4 * (ring + 8), "a ring");
+        }
+        assert!(swept == run(true, false, 1).0, "the ring changed the bits");
+        assert!(
+            swept == run(false, true, 1).0,
+            "the columns changed the bits"
+        );
+        assert!(
+            swept == run(false, false, 2).0,
+            "two threads changed the bits"
+        );
+    }
+
     /// A cloth whose links run row by row, a kind at a time (along the row, down, both
     /// diagonals): most octets are runs, read from the state's columns, the row's own a chain.
     /// The sweep, and the region on two threads (each copying its own masses' columns), give

@@ -18,7 +18,7 @@
 
 use core::arch::x86_64::*;
 
-use core::ops::{AddAssign, Range, SubAssign};
+use core::ops::{Add, AddAssign, Range, Sub, SubAssign};
 
 use glam::{Vec2, Vec3A};
 
@@ -38,6 +38,11 @@ pub(crate) const WIDTH: usize = 8;
 pub(crate) fn available() -> bool {
     std::arch::is_x86_feature_detected!("avx")
 }
+
+/// A force the kernels scatter: `Vec3A` or `Vec2`.
+trait Force: Copy + AddAssign + SubAssign + Add<Output = Self> + Sub<Output = Self> {}
+impl Force for Vec3A {}
+impl Force for Vec2 {}
 
 /// Adds the forces `f` of the links `l .. l + 8` to their ends, link by link in order (`+F` at
 /// end `a`, `−F` at end `b`), or, with `owned`, to the ends in that range of masses only.
@@ -196,11 +201,11 @@ pub(crate) unsafe fn scatter_octets_3d(
 /// # Safety
 /// As [`scatter_octets_3d`], for the eight links from `l`.
 #[inline(always)]
-unsafe fn put(
-    force: *mut Vec3A,
+unsafe fn put<T: Force>(
+    force: *mut T,
     t: &OctetTables<'_>,
     l: usize,
-    f: [Vec3A; WIDTH],
+    f: [T; WIDTH],
     owned: &Option<Range<usize>>,
 ) {
     // SAFETY: the caller's contract.
@@ -235,7 +240,7 @@ unsafe fn put(
 /// # Safety
 /// `p .. p + 9` are forces no other thread writes.
 #[inline(always)]
-unsafe fn scatter_chain(p: *mut Vec3A, f: [Vec3A; WIDTH]) {
+unsafe fn scatter_chain<T: Force>(p: *mut T, f: [T; WIDTH]) {
     // SAFETY: the caller's contract.
     unsafe {
         *p += f[0];
@@ -254,7 +259,7 @@ unsafe fn scatter_chain(p: *mut Vec3A, f: [Vec3A; WIDTH]) {
 /// # Safety
 /// `pa .. pa + 8` and `pb .. pb + 8` are forces no other thread writes.
 #[inline(always)]
-unsafe fn scatter_run(pa: *mut Vec3A, pb: *mut Vec3A, f: [Vec3A; WIDTH]) {
+unsafe fn scatter_run<T: Force>(pa: *mut T, pb: *mut T, f: [T; WIDTH]) {
     for (j, f) in f.into_iter().enumerate() {
         // SAFETY: the caller's contract.
         unsafe {
@@ -273,14 +278,25 @@ pub(crate) unsafe fn scatter_octets_2d(
     state: &[State<Vec2>],
     force: *mut Vec2,
     t: OctetTables<'_>,
+    columns: Option<&ColumnsRead>,
     links: Range<usize>,
     owned: Option<Range<usize>>,
 ) {
-    // Macros, not closures: a closure would not inherit the target feature.
+    // Macros, not closures: a closure would not inherit the target feature. A run's
+    // differences from the state's columns, any other octet's from its sixteen states.
     macro_rules! lanes {
         ($l:expr) => {
-            // SAFETY: the caller's contract, for the eight links from `$l`.
-            unsafe { lanes_2d(state, t.ends, $l) }
+            // SAFETY: the caller's contract, for the eight links from `$l`; a run's sixteen
+            // masses are its links' ends.
+            unsafe {
+                match columns {
+                    Some(columns) if *t.runs.get_unchecked($l / 4) => {
+                        let [a, b] = t.ends.get_unchecked($l).map(|e| e as usize);
+                        run_lanes_2d(columns, a, b)
+                    }
+                    _ => lanes_2d(state, t.ends, $l),
+                }
+            }
         };
     }
     macro_rules! tension {
@@ -294,7 +310,7 @@ pub(crate) unsafe fn scatter_octets_2d(
     macro_rules! put {
         ($lanes:expr, $tension:expr, $l:expr) => {
             // SAFETY: the caller's contract, for the eight links from `$l`.
-            unsafe { scatter(force, t.ends, $l, forces_2d(&$lanes, $tension), &owned) }
+            unsafe { put(force, &t, $l, forces_2d(&$lanes, $tension), &owned) }
         };
     }
     in_pairs!(links, lanes, tension, put);
@@ -436,6 +452,23 @@ unsafe fn run_lanes(columns: &ColumnsRead, a: usize, b: usize) -> [__m256; 6] {
     let (a, b) = (a & columns.mask, b & columns.mask);
     // SAFETY: the caller's contract: eight floats from `a` and from `b` in each column.
     core::array::from_fn(|c| unsafe {
+        _mm256_sub_ps(
+            _mm256_loadu_ps(columns.p[c].add(b)),
+            _mm256_loadu_ps(columns.p[c].add(a)),
+        )
+    })
+}
+
+/// [`run_lanes`] for a `Vec2` model: `[Δx Δy Δvx Δvy]` from columns 0, 1, 3 and 4.
+///
+/// # Safety
+/// As [`run_lanes`].
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn run_lanes_2d(columns: &ColumnsRead, a: usize, b: usize) -> [__m256; 4] {
+    let (a, b) = (a & columns.mask, b & columns.mask);
+    // SAFETY: the caller's contract: eight floats from `a` and from `b` in each column.
+    [0, 1, 3, 4].map(|c| unsafe {
         _mm256_sub_ps(
             _mm256_loadu_ps(columns.p[c].add(b)),
             _mm256_loadu_ps(columns.p[c].add(a)),
