@@ -122,8 +122,8 @@ pub(crate) struct ColumnsRead {
 }
 
 /// Copies the states `range` into the columns behind `p`: eight at a time through the link
-/// kernel's transpose for `Vec3A` with AVX, one mass at a time for `Vec2` (the two models
-/// that read columns).
+/// kernel's transpose where it runs (`Vec3A` and `Vec2` with AVX: the two models that read
+/// columns).
 ///
 /// # Safety
 /// `p` are the pointers of columns with room for `range.end` masses (or a ring), which nothing
@@ -142,6 +142,17 @@ pub(crate) unsafe fn copy_states<V: Vector>(
         unsafe {
             let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
             crate::wide::copy_states_3d(p, state, range);
+        }
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if core::any::TypeId::of::<V>() == core::any::TypeId::of::<glam::Vec2>()
+        && crate::wide::available()
+    {
+        // SAFETY: `V` is `Vec2` (compared above) and AVX runs; the caller's contract.
+        unsafe {
+            let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
+            crate::wide::copy_states_2d(p, state, range);
         }
         return;
     }

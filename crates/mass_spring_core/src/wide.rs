@@ -347,16 +347,7 @@ unsafe fn lanes_2d(state: &[State<Vec2>], ends: &[[u32; 2]], l: usize) -> [__m25
             *r = _mm256_sub_ps(pair!(b0, b1), pair!(a0, a1));
         }
     }
-    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
-    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
-    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
-    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
-    [
-        _mm256_shuffle_ps::<0x44>(t0, t2),
-        _mm256_shuffle_ps::<0xEE>(t0, t2),
-        _mm256_shuffle_ps::<0x44>(t1, t3),
-        _mm256_shuffle_ps::<0xEE>(t1, t3),
-    ]
+    transposed_2d(r)
 }
 
 /// The forces on end `a` of eight plain links of a `Vec2` model (end `b` receives the
@@ -509,6 +500,63 @@ pub(crate) unsafe fn copy_states_3d(
     }
     // SAFETY: as above.
     unsafe { copy_each(p, state, i..range.end) };
+}
+
+/// [`copy_states_3d`] for a `Vec2` model: eight states at a time through the 2D kernel's
+/// transpose into columns 0, 1, 3 and 4 (`x`, `y`, `vx`, `vy`).
+///
+/// # Safety
+/// As [`copy_states_3d`].
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn copy_states_2d(
+    p: &ColumnPointers,
+    state: &[State<Vec2>],
+    range: Range<usize>,
+) {
+    let s = state.as_ptr().cast::<f32>();
+    let mut i = range.start;
+    while i + WIDTH <= range.end {
+        // SAFETY: the eight states from `i`, and room for them in each column (the caller's
+        // contract).
+        unsafe {
+            match p.eight_at(i) {
+                Some((p, q)) => {
+                    // Row j: the state of mass i + j | that of mass i + j + 4.
+                    let r: [__m256; 4] = core::array::from_fn(|j| {
+                        _mm256_insertf128_ps::<1>(
+                            _mm256_castps128_ps256(_mm_loadu_ps(s.add(4 * (i + j)))),
+                            _mm_loadu_ps(s.add(4 * (i + j + 4))),
+                        )
+                    });
+                    for (c, lane) in [0, 1, 3, 4].into_iter().zip(transposed_2d(r)) {
+                        _mm256_storeu_ps(p[c].add(q), lane);
+                    }
+                }
+                None => copy_each(p, state, i..i + WIDTH),
+            }
+        }
+        i += WIDTH;
+    }
+    // SAFETY: as above.
+    unsafe { copy_each(p, state, i..range.end) };
+}
+
+/// Rows `[x y vx vy]` of eight masses or links (row `j`: `j` in the low half, `j + 4` in the
+/// high one) to their coordinates, a register each: `[x y vx vy]`, one in-lane 4 × 4
+/// transpose.
+#[inline]
+#[target_feature(enable = "avx")]
+fn transposed_2d(r: [__m256; 4]) -> [__m256; 4] {
+    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    [
+        _mm256_shuffle_ps::<0x44>(t0, t2),
+        _mm256_shuffle_ps::<0xEE>(t0, t2),
+        _mm256_shuffle_ps::<0x44>(t1, t3),
+        _mm256_shuffle_ps::<0xEE>(t1, t3),
+    ]
 }
 
 /// Rows `[Δx Δy Δz _ Δvx Δvy Δvz _]` of eight links to their coordinates, a register each:
