@@ -245,6 +245,42 @@ fn naive(c: &Net) -> Stepper<'_> {
     })
 }
 
+/// The naive loop of [`naive`] in 1D: the net laid along x (`f32` positions, the length `|Δ|`,
+/// no square root), no gravity (it acts along y). The baseline of the 1D rows.
+fn naive_1d(c: &Net) -> Stepper<'_> {
+    let mut x: Vec<f32> = c.positions.iter().map(|p| p.x).collect();
+    let mut v = vec![0.0_f32; x.len()];
+    let mut f = vec![0.0_f32; x.len()];
+    let inv_m: Vec<f32> = c
+        .fixed
+        .iter()
+        .map(|&fx| if fx { 0.0 } else { 1.0 })
+        .collect();
+    let rest: Vec<f32> = c
+        .links
+        .iter()
+        .map(|&[a, b]| (c.positions[b as usize].x - c.positions[a as usize].x).abs())
+        .collect();
+    Box::new(move |n| {
+        for _ in 0..n {
+            f.iter_mut().for_each(|f| *f = 0.0);
+            for (l, &[a, b]) in c.links.iter().enumerate() {
+                let (a, b) = (a as usize, b as usize);
+                let d = x[b] - x[a];
+                let len = d.abs();
+                let fl = d * (K * (len - rest[l]) / len) + (v[b] - v[a]) * Z;
+                f[a] += fl;
+                f[b] -= fl;
+            }
+            for i in 0..x.len() {
+                v[i] += f[i] * (H * inv_m[i]);
+                x[i] += v[i] * H;
+            }
+        }
+        black_box(&x);
+    })
+}
+
 fn core_model<V: Vector>(c: &Net) -> Model<V> {
     core_model_placed(c, V::from_vec3)
 }
@@ -861,6 +897,22 @@ fn main() {
                 c.links.len(),
                 t * 1e9 / links,
             ));
+        }
+        if scene == "rope" {
+            // 1D: the rope along its length (a string), against the naive loop in 1D.
+            let mut one_d: Vec<Stepper<'static>> =
+                vec![naive_1d(c), core::<f32>(c, 1), core::<f32>(c, 2)];
+            let measured = interleaved(&mut one_d, steps, rounds);
+            for (name, &(t, ratio)) in [
+                "naive 1D (the rope along its length), 1 thread",
+                "core f32 (the rope in 1D), 1 thread, × naive 1D",
+                "core f32 (the rope in 1D), 2 threads, × naive 1D",
+            ]
+            .iter()
+            .zip(&measured)
+            {
+                row(name, t, ratio);
+            }
         }
         let compared = assert_same_bits(c, steps);
         println!(

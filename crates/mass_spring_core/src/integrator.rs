@@ -262,6 +262,18 @@ pub(crate) fn kick_drift_all<V: Vector>(
     h: f32,
     half_start: bool,
 ) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if core::any::TypeId::of::<V>() == core::any::TypeId::of::<f32>() && crate::wide::available() {
+        // SAFETY: `V` is `f32` (the slices reinterpreted as their own type); AVX runs; the
+        // rows are one length (zipped below, checked here).
+        unsafe {
+            let n = state.len();
+            assert!(force.len() >= n && inv_mass.len() >= n && fresh.len() >= n);
+            let state = &mut *(core::ptr::from_mut(state) as *mut [State<f32>]);
+            let force = &*(core::ptr::from_ref(force) as *const [f32]);
+            return crate::wide::kick_drift_1d(state, force, inv_mass, fresh, h, half_start);
+        }
+    }
     let rows = force.iter().zip(inv_mass).zip(fresh);
     state
         .iter_mut()

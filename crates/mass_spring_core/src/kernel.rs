@@ -9,7 +9,7 @@
 //! and the four square roots and divisions in one SIMD operation ([`crate::lanes`]). Any other
 //! group runs each link's general law.
 //!
-//! Where the states are `Vec3A` or `Vec2` and the processor has AVX, stretches of plain groups
+//! Where the states are `Vec3A`, `Vec2` or `f32` and the processor has AVX, stretches of plain groups
 //! run eight links at a time instead ([`crate::wide`], detected at run time), with the same bits.
 //!
 //! The plain kernel computes, link by link, exactly the operations of
@@ -58,7 +58,7 @@ pub(crate) struct LinkPlan {
     /// False when the table changed since the plan was built.
     built: bool,
     /// True when pairs of plain groups run through the eight-lane kernel
-    /// ([`scatter_octets`]: `Vec3A` or `Vec2` states on a processor with AVX).
+    /// ([`scatter_octets`]: `Vec3A`, `Vec2` or `f32` states on a processor with AVX).
     pub(crate) octets: bool,
     /// Per group `g`: whether links `4g .. 4g + 8` are a stretch of chain, link `j` joining
     /// masses `a + j` and `a + j + 1` (a rope): its eight-lane kernel then loads nine states
@@ -166,7 +166,7 @@ fn is_plain(law: &LinkLaw, activity: Activity) -> bool {
 }
 
 impl<V: Vector> LinkTable<V> {
-    /// Whether pairs of plain groups run through the eight-lane kernel (`Vec3A` or `Vec2` on a
+    /// Whether pairs of plain groups run through the eight-lane kernel (`Vec3A`, `Vec2` or `f32` on a
     /// processor with AVX), as of the last step.
     pub fn eight_lane_kernel(&self) -> bool {
         self.plan.octets
@@ -335,13 +335,18 @@ pub(crate) unsafe fn plain_group<V: Vector>(
     })
 }
 
-/// True when `V` is `Vec3A` or `Vec2` and this processor runs the eight-lane kernel.
+/// True when `V` is `Vec3A`, `Vec2` or `f32` and this processor runs the eight-lane kernel.
 fn octets_available<V: Vector>() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         use core::any::TypeId;
         let v = TypeId::of::<V>();
-        (v == TypeId::of::<glam::Vec3A>() || v == TypeId::of::<glam::Vec2>())
+        [
+            TypeId::of::<glam::Vec3A>(),
+            TypeId::of::<glam::Vec2>(),
+            TypeId::of::<f32>(),
+        ]
+        .contains(&v)
             && crate::wide::available()
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -357,7 +362,7 @@ fn octets_available<V: Vector>() -> bool {
 /// # Safety
 /// As [`plain_group`] for every group of `links`, `force` points to a table of every mass the
 /// links name, written by no one else (or, with `owned`, in that range), and `plan.octets` (so
-/// `V` is `Vec3A` or `Vec2` and AVX runs); `columns`, when given, hold every end of the runs
+/// `V` is `Vec3A`, `Vec2` or `f32` and AVX runs); `columns`, when given, hold every end of the runs
 /// among `links` ([`crate::columns`], `V` then `Vec3A`).
 #[inline(always)]
 pub(crate) unsafe fn scatter_octets<V: Vector>(
@@ -393,8 +398,12 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
                 let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
                 let force = force.cast::<glam::Vec2>();
                 crate::wide::scatter_octets_2d(state, force, tables, columns, links, owned);
+            } else if TypeId::of::<V>() == TypeId::of::<f32>() {
+                // 1D states are read directly: no columns (`reads_columns` needs two axes).
+                let state = &*(core::ptr::from_ref(state) as *const [State<f32>]);
+                crate::wide::scatter_octets_1d(state, force.cast::<f32>(), tables, links, owned);
             } else {
-                unreachable!("the eight-lane kernel runs for Vec3A and Vec2 only");
+                unreachable!("the eight-lane kernel runs for Vec3A, Vec2 and f32 only");
             }
         }
     }
@@ -510,7 +519,7 @@ mod tests {
             #[cfg(target_arch = "x86_64")]
             assert_eq!(
                 octets,
-                (V::DIM == 2 || V::DIM == 3 && core::mem::size_of::<V>() == 16)
+                (V::DIM <= 2 || V::DIM == 3 && core::mem::size_of::<V>() == 16)
                     && std::arch::is_x86_feature_detected!("avx")
             );
             for (par, octets) in [

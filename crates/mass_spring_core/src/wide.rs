@@ -1,6 +1,6 @@
-//! Eight plain links at once for 3D models stored as `Vec3A` and 2D models (`Vec2`), on
-//! processors with AVX (detected at run time; the four-lane kernel of [`crate::kernel`] runs
-//! everywhere else).
+//! Eight plain links at once for 3D models stored as `Vec3A`, 2D models (`Vec2`) and 1D
+//! models (`f32`, [`one_d`]), on processors with AVX (detected at run time; the four-lane
+//! kernel of [`crate::kernel`] runs everywhere else).
 //!
 //! A `State<Vec3A>` is 32 bytes — position and velocity side by side — which is one AVX
 //! register (a `State<Vec2>` is 16 bytes, half of one: two links' states share a register). The kernel loads the two end states of each of eight links and subtracts them
@@ -103,6 +103,9 @@ macro_rules! in_pairs {
         }
     }};
 }
+
+mod one_d;
+pub(crate) use one_d::{kick_drift_1d, scatter_octets_1d, weigh_1d};
 
 /// The link plan's tables that the eight-lane kernel reads ([`crate::kernel::LinkPlan`]).
 #[derive(Clone, Copy)]

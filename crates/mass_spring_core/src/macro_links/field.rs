@@ -164,6 +164,21 @@ impl<V: Vector> MassField<'_, V> {
         groups: &[u32],
         radius: &[f32],
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if let (Some((g, mask)), true) = (self.gravity, self.gravity_alone())
+            && core::any::TypeId::of::<V>() == core::any::TypeId::of::<f32>()
+            && crate::wide::available()
+        {
+            // SAFETY: `V` is `f32` (reinterpreted as its own type); AVX runs; the rows are
+            // one length (checked).
+            unsafe {
+                let n = force.len();
+                assert!(mass.len() >= n && inv_mass.len() >= n && groups.len() >= n);
+                let force = &mut *(core::ptr::from_mut(force) as *mut [f32]);
+                let g = *(core::ptr::from_ref(&g) as *const f32);
+                return crate::wide::weigh_1d(force, mass, inv_mass, groups, g, mask);
+            }
+        }
         let rows = force.iter_mut().zip(mass.iter().zip(inv_mass).zip(groups));
         if let (Some((g, mask)), true) = (self.gravity, self.gravity_alone()) {
             for (f, ((&m, &w), &groups)) in rows {
