@@ -19,13 +19,13 @@ pub(crate) fn writeback<V: PhysicsVector>(
 ) {
     let write_transform = clock.is_last_step_of_run();
     let masses = &solver.model.masses;
-    for (index, mut pmat, transform) in &mut pmats {
+    pmats.iter_mut().for_each(|(index, mut pmat, transform)| {
         // Spawned during this step: not in the tables yet.
         let Some(&s) = masses.state.get(index.0 as usize) else {
-            continue;
+            return;
         };
         if solver.inert[index.0 as usize] || !s.position.is_finite() || !s.velocity.is_finite() {
-            continue;
+            return;
         }
         let pmat = pmat.bypass_change_detection();
         pmat.position = V::from_dense(s.position);
@@ -37,5 +37,5 @@ pub(crate) fn writeback<V: PhysicsVector>(
                 transform.translation = translation;
             }
         }
-    }
+    });
 }
