@@ -889,30 +889,29 @@ fn main() {
         drop(steppers);
         // The naive step's median, for the predictor's ratio below.
         let base = measured[0].0;
-        for (name, &(t, ratio)) in names.iter().zip(&measured) {
-            row(name, t, ratio);
-            csv.push_str(&format!(
-                "{scene},{size},{},{},\"{name}\",{:.4},{ratio:.4}\n",
-                c.positions.len(),
-                c.links.len(),
-                t * 1e9 / links,
-            ));
-        }
+        let mut record = |names: &[&str], measured: &[(f64, f64)]| {
+            for (name, &(t, ratio)) in names.iter().zip(measured) {
+                row(name, t, ratio);
+                csv.push_str(&format!(
+                    "{scene},{size},{},{},\"{name}\",{:.4},{ratio:.4}\n",
+                    c.positions.len(),
+                    c.links.len(),
+                    t * 1e9 / links,
+                ));
+            }
+        };
+        record(&names, &measured);
         if scene == "rope" {
-            // 1D: the rope along its length (a string), against the naive loop in 1D.
+            // 1D: the rope along its length (a string), its ratios to the naive loop in 1D.
             let mut one_d: Vec<Stepper<'static>> =
                 vec![naive_1d(c), core::<f32>(c, 1), core::<f32>(c, 2)];
             let measured = interleaved(&mut one_d, steps, rounds);
-            for (name, &(t, ratio)) in [
+            let names = [
                 "naive 1D (the rope along its length), 1 thread",
                 "core f32 (the rope in 1D), 1 thread, × naive 1D",
                 "core f32 (the rope in 1D), 2 threads, × naive 1D",
-            ]
-            .iter()
-            .zip(&measured)
-            {
-                row(name, t, ratio);
-            }
+            ];
+            record(&names, &measured);
         }
         let compared = assert_same_bits(c, steps);
         println!(

@@ -262,16 +262,28 @@ pub(crate) fn kick_drift_all<V: Vector>(
     h: f32,
     half_start: bool,
 ) -> bool {
+    // 1D and 2D eight lanes at a time where AVX runs (`Vec3A` is a register a mass already).
     #[cfg(target_arch = "x86_64")]
-    if core::any::TypeId::of::<V>() == core::any::TypeId::of::<f32>() && crate::wide::available() {
-        // SAFETY: `V` is `f32` (the slices reinterpreted as their own type); AVX runs; the
-        // rows are one length (zipped below, checked here).
-        unsafe {
+    {
+        use core::any::TypeId;
+        let v = TypeId::of::<V>();
+        if (v == TypeId::of::<f32>() || v == TypeId::of::<glam::Vec2>()) && crate::wide::available()
+        {
             let n = state.len();
             assert!(force.len() >= n && inv_mass.len() >= n && fresh.len() >= n);
-            let state = &mut *(core::ptr::from_mut(state) as *mut [State<f32>]);
-            let force = &*(core::ptr::from_ref(force) as *const [f32]);
-            return crate::wide::kick_drift_1d(state, force, inv_mass, fresh, h, half_start);
+            // SAFETY: `V` is the type compared with (the slices reinterpreted as their own
+            // type); AVX runs; the rows are as long as the states (checked).
+            unsafe {
+                return if v == TypeId::of::<f32>() {
+                    let state = &mut *(core::ptr::from_mut(state) as *mut [State<f32>]);
+                    let force = &*(core::ptr::from_ref(force) as *const [f32]);
+                    crate::wide::kick_drift_1d(state, force, inv_mass, fresh, h, half_start)
+                } else {
+                    let state = &mut *(core::ptr::from_mut(state) as *mut [State<glam::Vec2>]);
+                    let force = &*(core::ptr::from_ref(force) as *const [glam::Vec2]);
+                    crate::wide::kick_drift_2d(state, force, inv_mass, fresh, h, half_start)
+                };
+            }
         }
     }
     let rows = force.iter().zip(inv_mass).zip(fresh);

@@ -104,8 +104,10 @@ macro_rules! in_pairs {
     }};
 }
 
+mod mass_loops;
 mod one_d;
-pub(crate) use one_d::{kick_drift_1d, scatter_octets_1d, weigh_1d};
+pub(crate) use mass_loops::{kick_drift_1d, kick_drift_2d, weigh_1d, weigh_2d};
+pub(crate) use one_d::scatter_octets_1d;
 
 /// The link plan's tables that the eight-lane kernel reads ([`crate::kernel::LinkPlan`]).
 #[derive(Clone, Copy)]

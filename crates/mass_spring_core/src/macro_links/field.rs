@@ -164,19 +164,30 @@ impl<V: Vector> MassField<'_, V> {
         groups: &[u32],
         radius: &[f32],
     ) {
+        // 1D and 2D gravity eight lanes at a time where AVX runs.
         #[cfg(target_arch = "x86_64")]
-        if let (Some((g, mask)), true) = (self.gravity, self.gravity_alone())
-            && core::any::TypeId::of::<V>() == core::any::TypeId::of::<f32>()
-            && crate::wide::available()
-        {
-            // SAFETY: `V` is `f32` (reinterpreted as its own type); AVX runs; the rows are
-            // one length (checked).
-            unsafe {
+        if let (Some((g, mask)), true) = (self.gravity, self.gravity_alone()) {
+            use core::any::TypeId;
+            let v = TypeId::of::<V>();
+            if (v == TypeId::of::<f32>() || v == TypeId::of::<glam::Vec2>())
+                && crate::wide::available()
+            {
                 let n = force.len();
                 assert!(mass.len() >= n && inv_mass.len() >= n && groups.len() >= n);
-                let force = &mut *(core::ptr::from_mut(force) as *mut [f32]);
-                let g = *(core::ptr::from_ref(&g) as *const f32);
-                return crate::wide::weigh_1d(force, mass, inv_mass, groups, g, mask);
+                // SAFETY: `V` is the type compared with (reinterpreted as its own type); AVX
+                // runs; the rows are as long as the forces (checked).
+                unsafe {
+                    if v == TypeId::of::<f32>() {
+                        let force = &mut *(core::ptr::from_mut(force) as *mut [f32]);
+                        let g = *(core::ptr::from_ref(&g) as *const f32);
+                        crate::wide::weigh_1d(force, mass, inv_mass, groups, g, mask);
+                    } else {
+                        let force = &mut *(core::ptr::from_mut(force) as *mut [glam::Vec2]);
+                        let g = *(core::ptr::from_ref(&g) as *const glam::Vec2);
+                        crate::wide::weigh_2d(force, mass, inv_mass, groups, g, mask);
+                    }
+                }
+                return;
             }
         }
         let rows = force.iter_mut().zip(mass.iter().zip(inv_mass).zip(groups));

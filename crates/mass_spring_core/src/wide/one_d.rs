@@ -103,7 +103,7 @@ pub(crate) unsafe fn scatter_octets_1d(
 /// AVX is available; `a + 8 <= state.len()`.
 #[inline]
 #[target_feature(enable = "avx")]
-unsafe fn eight_states(state: &[State<f32>], a: usize) -> [__m256; 2] {
+pub(super) unsafe fn eight_states(state: &[State<f32>], a: usize) -> [__m256; 2] {
     // SAFETY: the 64 bytes of the eight states from `a` (the caller's contract).
     let (s0, s1) = unsafe {
         let p = state.as_ptr().add(a).cast::<f32>();
@@ -202,129 +202,10 @@ unsafe fn add_chain(p: *mut f32, f: __m256) {
     }
 }
 
-/// [`crate::integrator::kick_drift_all`] for an `f32` model, eight masses at a time: each
-/// mobile mass's velocity kicked by `h F w` and flushed of a magnitude below
-/// [`TINY`](crate::vector::TINY), its position drifted by `h v`; fixed points stay. The same
-/// operations as [`crate::integrator::kick_drift`], so the same bits. Eight masses of which one
-/// restarts LeapFrog with a half kick (`fresh`, a velocity just set) take the mass-by-mass
-/// update, as does the tail. Returns whether every state is finite.
-///
-/// # Safety
-/// AVX is available; `force`, `inv_mass` and `fresh` are at least as long as `state`.
-#[target_feature(enable = "avx")]
-pub(crate) unsafe fn kick_drift_1d(
-    state: &mut [State<f32>],
-    force: &[f32],
-    inv_mass: &[f32],
-    fresh: &[bool],
-    h: f32,
-    half_start: bool,
-) -> bool {
-    use crate::integrator::kick_drift;
-    let n = state.len();
-    let whole = n / WIDTH * WIDTH;
-    let (step, tiny) = (_mm256_set1_ps(h), _mm256_set1_ps(crate::vector::TINY));
-    let (sign, infinity) = (_mm256_set1_ps(-0.0), _mm256_set1_ps(f32::INFINITY));
-    let mut finite = _mm256_cmp_ps::<_CMP_EQ_OQ>(step, step);
-    let mut ok = true;
-    let mut i = 0;
-    while i < whole {
-        // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
-        unsafe {
-            let restarts =
-                half_start && u64::from_ne_bytes(*fresh.as_ptr().add(i).cast::<[u8; 8]>()) != 0;
-            if restarts {
-                for j in i..i + WIDTH {
-                    let s = state.get_unchecked_mut(j);
-                    let (f, w, fresh) = (force[j], inv_mass[j], fresh[j]);
-                    ok &= kick_drift(s, f, w, fresh, h, half_start);
-                }
-                i += WIDTH;
-                continue;
-            }
-            let [x, v] = eight_states(state, i);
-            let f = _mm256_loadu_ps(force.as_ptr().add(i));
-            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
-            let mobile = _mm256_cmp_ps::<_CMP_GT_OQ>(w, _mm256_setzero_ps());
-            let kicked = _mm256_add_ps(v, _mm256_mul_ps(f, _mm256_mul_ps(step, w)));
-            let small = _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_andnot_ps(sign, kicked), tiny);
-            let kicked = _mm256_andnot_ps(small, kicked);
-            let drifted = _mm256_add_ps(x, _mm256_mul_ps(kicked, step));
-            let x = _mm256_blendv_ps(x, drifted, mobile);
-            let v = _mm256_blendv_ps(v, kicked, mobile);
-            let bounded =
-                |c: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_andnot_ps(sign, c), infinity);
-            finite = _mm256_and_ps(finite, _mm256_and_ps(bounded(x), bounded(v)));
-            // Back to [x0 v0 x1 v1 | x2 v2 x3 v3] and [x4 v4 x5 v5 | x6 v6 x7 v7].
-            let (lo, hi) = (_mm256_unpacklo_ps(x, v), _mm256_unpackhi_ps(x, v));
-            let p = state.as_mut_ptr().add(i).cast::<f32>();
-            _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(lo, hi));
-            _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x31>(lo, hi));
-        }
-        i += WIDTH;
-    }
-    for j in whole..n {
-        ok &= kick_drift(
-            &mut state[j],
-            force[j],
-            inv_mass[j],
-            fresh[j],
-            h,
-            half_start,
-        );
-    }
-    ok & (_mm256_movemask_ps(finite) == 0xFF)
-}
-
-/// The forces gravity alone starts an `f32` model's masses at, eight at a time: `0 + g m`
-/// where the mass feels it (mobile, in one of the groups of `mask`), `0` elsewhere — the bits
-/// of [`crate::macro_links::weight`] mass by mass.
-///
-/// # Safety
-/// AVX is available; `mass`, `inv_mass` and `groups` are at least as long as `force`.
-#[target_feature(enable = "avx")]
-pub(crate) unsafe fn weigh_1d(
-    force: &mut [f32],
-    mass: &[f32],
-    inv_mass: &[f32],
-    groups: &[u32],
-    g: f32,
-    mask: u32,
-) {
-    use crate::macro_links::weight;
-    let n = force.len();
-    let whole = n / WIDTH * WIDTH;
-    let (gravity, zero) = (_mm256_set1_ps(g), _mm256_setzero_ps());
-    let (groups_mask, no_group) = (_mm_set1_epi32(mask as i32), _mm_setzero_si128());
-    let mut i = 0;
-    while i < whole {
-        // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
-        unsafe {
-            let m = _mm256_loadu_ps(mass.as_ptr().add(i));
-            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
-            // `groups & mask == 0`, four masses a half (AVX has no 256-bit integer operations).
-            let outside = |at: usize| {
-                let k = _mm_loadu_si128(groups.as_ptr().add(at).cast());
-                _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(k, groups_mask), no_group))
-            };
-            let outside = _mm256_set_m128(outside(i + 4), outside(i));
-            let mobile = _mm256_cmp_ps::<_CMP_GT_OQ>(w, zero);
-            let feels = _mm256_andnot_ps(outside, mobile);
-            let f = _mm256_and_ps(feels, _mm256_add_ps(zero, _mm256_mul_ps(gravity, m)));
-            _mm256_storeu_ps(force.as_mut_ptr().add(i), f);
-        }
-        i += WIDTH;
-    }
-    for j in whole..n {
-        force[j] = weight(g, mass[j], inv_mass[j], groups[j], mask);
-    }
-}
-
 #[cfg(test)]
 mod tests {
-    use crate::integrator::kick_drift;
     use crate::law::LinkLaw;
-    use crate::model::{Model, State};
+    use crate::model::Model;
     use crate::parallel::Parallelism;
 
     /// Uniform numbers in `[0, 1)` from a fixed seed.
@@ -396,93 +277,6 @@ mod tests {
                 "{runs} runs, {chains} chains"
             );
             assert_eq!(bits(&m.masses.force), bits(&expected), "{par:?}");
-        }
-    }
-
-    /// The eight-lane update of a 1D model gives the mass-by-mass update's bits: mobile masses
-    /// and fixed points, velocities kicked to below the flush, masses that restart LeapFrog
-    /// with a half kick, a tail of five; and it reports a non-finite state wherever it is.
-    #[test]
-    fn the_1d_update_gives_the_mass_by_mass_bits() {
-        if !super::super::available() {
-            return;
-        }
-        let mut r = numbers(5);
-        let n = 1_005;
-        let h = 1e-3;
-        let start: Vec<State<f32>> = (0..n)
-            .map(|i| State {
-                position: 10.0 * r() - 5.0,
-                // Every 13th velocity is cancelled by its kick to a magnitude below `TINY`.
-                velocity: if i % 13 == 0 { 1e-31 } else { r() - 0.5 },
-            })
-            .collect();
-        let force: Vec<f32> = (0..n)
-            .map(|i| if i % 13 == 0 { 0.0 } else { 100.0 * r() - 50.0 })
-            .collect();
-        let inv_mass: Vec<f32> = (0..n)
-            .map(|i| if i % 7 == 0 { 0.0 } else { 0.5 + r() })
-            .collect();
-        let bits = |s: &[State<f32>]| -> Vec<[u32; 2]> {
-            s.iter()
-                .map(|s| [s.position.to_bits(), s.velocity.to_bits()])
-                .collect()
-        };
-        for (half_start, fresh_every) in [(true, 50), (false, 50), (true, usize::MAX)] {
-            let fresh: Vec<bool> = (0..n).map(|i| i % fresh_every == 3).collect();
-            for broken in [None, Some(998), Some(300)] {
-                let mut force = force.clone();
-                if let Some(i) = broken {
-                    force[i] = f32::NAN;
-                }
-                let mut one_by_one = start.clone();
-                let expected = one_by_one.iter_mut().enumerate().fold(true, |ok, (i, s)| {
-                    kick_drift(s, force[i], inv_mass[i], fresh[i], h, half_start) & ok
-                });
-                let mut eight = start.clone();
-                // SAFETY: AVX checked above; the rows have one length.
-                let finite = unsafe {
-                    super::kick_drift_1d(&mut eight, &force, &inv_mass, &fresh, h, half_start)
-                };
-                assert_eq!(bits(&eight), bits(&one_by_one), "{half_start} {broken:?}");
-                assert_eq!(finite, expected);
-                assert_eq!(finite, broken.is_none_or(|i| inv_mass[i] == 0.0));
-                if broken.is_none() {
-                    let flushed = start.iter().zip(&one_by_one);
-                    let flushed = flushed.filter(|(s, e)| s.velocity != 0.0 && e.velocity == 0.0);
-                    assert!(flushed.count() > 50, "velocities flushed to zero");
-                }
-            }
-        }
-    }
-
-    /// Gravity's starting forces eight masses at a time are the mass-by-mass weights: mobile
-    /// masses in and out of gravity's groups (group 31 among them, whose bit is a float's
-    /// sign), fixed points, a `−0` weight (`0 + (−0)` is `+0`), a tail of three.
-    #[test]
-    fn the_1d_weights_are_those_mass_by_mass() {
-        if !super::super::available() {
-            return;
-        }
-        let mut r = numbers(3);
-        let n = 803;
-        let mass: Vec<f32> = (0..n)
-            .map(|i| if i == 9 { 0.0 } else { 0.1 + r() })
-            .collect();
-        let inv_mass: Vec<f32> = (0..n).map(|i| if i % 6 == 0 { 0.0 } else { 1.0 }).collect();
-        let groups: Vec<u32> = (0..n).map(|i| [1, 2, 1 << 31, 5, 1, 3, 2][i % 7]).collect();
-        for (g, mask) in [(-9.81, 1), (-9.81, 1 << 31), (-0.0, u32::MAX), (3.5, 0)] {
-            let mut expected = vec![7.0; n];
-            for i in 0..n {
-                expected[i] = crate::macro_links::weight(g, mass[i], inv_mass[i], groups[i], mask);
-            }
-            let mut force = vec![7.0; n];
-            // SAFETY: AVX checked above; the rows have one length.
-            unsafe { super::weigh_1d(&mut force, &mass, &inv_mass, &groups, g, mask) };
-            let bits = |f: &[f32]| f.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&force), bits(&expected), "g {g}, groups {mask:#x}");
-            let felt = force.iter().filter(|&&f| f != 0.0).count();
-            assert_eq!(felt > 0, g != -0.0 && mask != 0, "{felt} masses weighed");
         }
     }
 }

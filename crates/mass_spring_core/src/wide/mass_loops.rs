@@ -1,0 +1,434 @@
+//! The sweep's and the region's mass loops eight lanes wide, for the models whose vector type
+//! has no SIMD of its own: 1D (`f32`, eight masses a register) and 2D (`Vec2`, four masses of
+//! two coordinates). A `Vec3A` mass already fills a 128-bit register.
+//!
+//! Each lane is one coordinate of one mass, and gets exactly the scalar loop's operations —
+//! the LeapFrog kick `v + f (h w)` flushed of magnitudes below [`TINY`], the drift `x + v h`,
+//! gravity's weight `0 + g m` — so the bits are those of
+//! [`kick_drift`](crate::integrator::kick_drift) and [`weight`] mass by mass. Where the scalar
+//! loop branches (a fixed point, a mass outside gravity's groups), the lanes compute and a
+//! blend keeps what the branch would have; masses restarting LeapFrog with a half kick
+//! (`fresh`) and the tail take the scalar loop.
+
+use core::arch::x86_64::*;
+
+use glam::Vec2;
+
+use super::WIDTH;
+use super::one_d::eight_states;
+use crate::integrator::kick_drift;
+use crate::macro_links::weight;
+use crate::model::State;
+use crate::vector::TINY;
+
+const _: () = assert!(core::mem::size_of::<State<Vec2>>() == 16);
+
+/// The kick and drift of eight lanes (`x`, `v`, `f`, `w` a coordinate each): the new `x` and
+/// `v` (unchanged where `w ≤ 0`) and the lanes left finite.
+#[inline]
+#[target_feature(enable = "avx")]
+fn kick_drift_lanes(x: __m256, v: __m256, f: __m256, w: __m256, h: f32) -> [__m256; 3] {
+    let (step, sign) = (_mm256_set1_ps(h), _mm256_set1_ps(-0.0));
+    let magnitude = |c: __m256| _mm256_andnot_ps(sign, c);
+    let mobile = _mm256_cmp_ps::<_CMP_GT_OQ>(w, _mm256_setzero_ps());
+    let kicked = _mm256_add_ps(v, _mm256_mul_ps(f, _mm256_mul_ps(step, w)));
+    let tiny = _mm256_cmp_ps::<_CMP_LT_OQ>(magnitude(kicked), _mm256_set1_ps(TINY));
+    let kicked = _mm256_andnot_ps(tiny, kicked);
+    let drifted = _mm256_add_ps(x, _mm256_mul_ps(kicked, step));
+    let x = _mm256_blendv_ps(x, drifted, mobile);
+    let v = _mm256_blendv_ps(v, kicked, mobile);
+    let infinity = _mm256_set1_ps(f32::INFINITY);
+    let bounded = |c: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(magnitude(c), infinity);
+    [x, v, _mm256_and_ps(bounded(x), bounded(v))]
+}
+
+/// `0 + g m` where the lane's mass feels gravity, `+0` elsewhere (`outside`: its groups miss
+/// gravity's; `w ≤ 0`: a fixed point).
+#[inline]
+#[target_feature(enable = "avx")]
+fn weight_lanes(g: __m256, m: __m256, w: __m256, outside: __m256) -> __m256 {
+    let zero = _mm256_setzero_ps();
+    let feels = _mm256_andnot_ps(outside, _mm256_cmp_ps::<_CMP_GT_OQ>(w, zero));
+    _mm256_and_ps(feels, _mm256_add_ps(zero, _mm256_mul_ps(g, m)))
+}
+
+/// Whether each of the four masses' `groups` miss `mask`, a lane each (AVX has no 256-bit
+/// integer operations).
+///
+/// # Safety
+/// `groups` points at four groups.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn outside(groups: *const u32, mask: __m128i) -> __m128 {
+    // SAFETY: the caller's contract.
+    let k = unsafe { _mm_loadu_si128(groups.cast()) };
+    _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(k, mask), _mm_setzero_si128()))
+}
+
+/// `[a0 a0 a1 a1 | a2 a2 a3 a3]`: four masses' values, one a coordinate of a 2D mass.
+#[inline]
+#[target_feature(enable = "avx")]
+fn doubled(a: __m128) -> __m256 {
+    _mm256_set_m128(_mm_unpackhi_ps(a, a), _mm_unpacklo_ps(a, a))
+}
+
+/// Whether any of the `count` masses from `i` restarts LeapFrog with a half kick.
+///
+/// # Safety
+/// `i + count <= fresh.len()`, `count` 4 or 8.
+#[inline(always)]
+unsafe fn restarts(fresh: &[bool], i: usize, count: usize) -> bool {
+    // SAFETY: the caller's contract.
+    unsafe {
+        let p = fresh.as_ptr().add(i);
+        if count == 8 {
+            u64::from_ne_bytes(*p.cast::<[u8; 8]>()) != 0
+        } else {
+            u32::from_ne_bytes(*p.cast::<[u8; 4]>()) != 0
+        }
+    }
+}
+
+/// [`crate::integrator::kick_drift_all`] for an `f32` model, eight masses at a time. Returns
+/// whether every state is finite.
+///
+/// # Safety
+/// AVX is available; `force`, `inv_mass` and `fresh` are at least as long as `state`.
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn kick_drift_1d(
+    state: &mut [State<f32>],
+    force: &[f32],
+    inv_mass: &[f32],
+    fresh: &[bool],
+    h: f32,
+    half_start: bool,
+) -> bool {
+    let n = state.len();
+    let whole = n / WIDTH * WIDTH;
+    let mut finite = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+    let mut ok = true;
+    let mut i = 0;
+    while i < whole {
+        // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
+        unsafe {
+            if half_start && restarts(fresh, i, WIDTH) {
+                for j in i..i + WIDTH {
+                    let s = state.get_unchecked_mut(j);
+                    ok &= kick_drift(s, force[j], inv_mass[j], fresh[j], h, half_start);
+                }
+                i += WIDTH;
+                continue;
+            }
+            let [x, v] = eight_states(state, i);
+            let f = _mm256_loadu_ps(force.as_ptr().add(i));
+            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
+            let [x, v, bounded] = kick_drift_lanes(x, v, f, w, h);
+            finite = _mm256_and_ps(finite, bounded);
+            // Back to [x0 v0 x1 v1 | x2 v2 x3 v3] and [x4 v4 x5 v5 | x6 v6 x7 v7].
+            let (lo, hi) = (_mm256_unpacklo_ps(x, v), _mm256_unpackhi_ps(x, v));
+            let p = state.as_mut_ptr().add(i).cast::<f32>();
+            _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(lo, hi));
+            _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x31>(lo, hi));
+        }
+        i += WIDTH;
+    }
+    for j in whole..n {
+        ok &= kick_drift(
+            &mut state[j],
+            force[j],
+            inv_mass[j],
+            fresh[j],
+            h,
+            half_start,
+        );
+    }
+    ok & (_mm256_movemask_ps(finite) == 0xFF)
+}
+
+/// [`crate::integrator::kick_drift_all`] for a `Vec2` model, four masses (eight coordinates)
+/// at a time. Returns whether every state is finite.
+///
+/// # Safety
+/// AVX is available; `force`, `inv_mass` and `fresh` are at least as long as `state`.
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn kick_drift_2d(
+    state: &mut [State<Vec2>],
+    force: &[Vec2],
+    inv_mass: &[f32],
+    fresh: &[bool],
+    h: f32,
+    half_start: bool,
+) -> bool {
+    const MASSES: usize = WIDTH / 2;
+    let n = state.len();
+    let whole = n / MASSES * MASSES;
+    let mut finite = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+    let mut ok = true;
+    let mut i = 0;
+    while i < whole {
+        // SAFETY: masses `i .. i + 4` are in every table (the caller's contract).
+        unsafe {
+            if half_start && restarts(fresh, i, MASSES) {
+                for j in i..i + MASSES {
+                    let s = state.get_unchecked_mut(j);
+                    ok &= kick_drift(s, force[j], inv_mass[j], fresh[j], h, half_start);
+                }
+                i += MASSES;
+                continue;
+            }
+            let p = state.as_mut_ptr().add(i).cast::<f32>();
+            // [x0 y0 vx0 vy0 | x1 y1 vx1 vy1] and the same of masses 2 and 3, then
+            // [x0 y0 vx0 vy0 | x2 y2 vx2 vy2] and [x1 y1 vx1 vy1 | x3 y3 vx3 vy3].
+            let (s0, s1) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
+            let lo = _mm256_permute2f128_ps::<0x20>(s0, s1);
+            let hi = _mm256_permute2f128_ps::<0x31>(s0, s1);
+            // [x0 y0 x1 y1 | x2 y2 x3 y3], and the velocities alike.
+            let x = _mm256_shuffle_ps::<0b01_00_01_00>(lo, hi);
+            let v = _mm256_shuffle_ps::<0b11_10_11_10>(lo, hi);
+            let f = _mm256_loadu_ps(force.as_ptr().add(i).cast::<f32>());
+            let w = doubled(_mm_loadu_ps(inv_mass.as_ptr().add(i)));
+            let [x, v, bounded] = kick_drift_lanes(x, v, f, w, h);
+            finite = _mm256_and_ps(finite, bounded);
+            let lo = _mm256_shuffle_ps::<0b01_00_01_00>(x, v);
+            let hi = _mm256_shuffle_ps::<0b11_10_11_10>(x, v);
+            _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(lo, hi));
+            _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x31>(lo, hi));
+        }
+        i += MASSES;
+    }
+    for j in whole..n {
+        ok &= kick_drift(
+            &mut state[j],
+            force[j],
+            inv_mass[j],
+            fresh[j],
+            h,
+            half_start,
+        );
+    }
+    ok & (_mm256_movemask_ps(finite) == 0xFF)
+}
+
+/// The forces gravity alone starts an `f32` model's masses at, eight at a time: the bits of
+/// [`weight`] mass by mass.
+///
+/// # Safety
+/// AVX is available; `mass`, `inv_mass` and `groups` are at least as long as `force`.
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn weigh_1d(
+    force: &mut [f32],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    g: f32,
+    mask: u32,
+) {
+    let n = force.len();
+    let whole = n / WIDTH * WIDTH;
+    let (gravity, groups_mask) = (_mm256_set1_ps(g), _mm_set1_epi32(mask as i32));
+    for i in (0..whole).step_by(WIDTH) {
+        // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
+        unsafe {
+            let m = _mm256_loadu_ps(mass.as_ptr().add(i));
+            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
+            let g = groups.as_ptr().add(i);
+            let out = _mm256_set_m128(outside(g.add(4), groups_mask), outside(g, groups_mask));
+            _mm256_storeu_ps(force.as_mut_ptr().add(i), weight_lanes(gravity, m, w, out));
+        }
+    }
+    for j in whole..n {
+        force[j] = weight(g, mass[j], inv_mass[j], groups[j], mask);
+    }
+}
+
+/// The forces gravity alone starts a `Vec2` model's masses at, four at a time: the bits of
+/// [`weight`] mass by mass.
+///
+/// # Safety
+/// AVX is available; `mass`, `inv_mass` and `groups` are at least as long as `force`.
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn weigh_2d(
+    force: &mut [Vec2],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    g: Vec2,
+    mask: u32,
+) {
+    const MASSES: usize = WIDTH / 2;
+    let n = force.len();
+    let whole = n / MASSES * MASSES;
+    let gravity = _mm256_setr_ps(g.x, g.y, g.x, g.y, g.x, g.y, g.x, g.y);
+    let groups_mask = _mm_set1_epi32(mask as i32);
+    for i in (0..whole).step_by(MASSES) {
+        // SAFETY: masses `i .. i + 4` are in every table (the caller's contract).
+        unsafe {
+            let m = doubled(_mm_loadu_ps(mass.as_ptr().add(i)));
+            let w = doubled(_mm_loadu_ps(inv_mass.as_ptr().add(i)));
+            let out = doubled(outside(groups.as_ptr().add(i), groups_mask));
+            let f = weight_lanes(gravity, m, w, out);
+            _mm256_storeu_ps(force.as_mut_ptr().add(i).cast::<f32>(), f);
+        }
+    }
+    for j in whole..n {
+        force[j] = weight(g, mass[j], inv_mass[j], groups[j], mask);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec2;
+
+    use crate::integrator::kick_drift;
+    use crate::macro_links::weight;
+    use crate::model::State;
+    use crate::vector::Vector;
+
+    /// Uniform numbers in `[0, 1)` from a fixed seed.
+    fn numbers(mut seed: u32) -> impl FnMut() -> f32 {
+        move || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1 << 24) as f32
+        }
+    }
+
+    /// An eight-lane update: `(state, force, inv_mass, fresh, h, half_start)`.
+    type Update<V> = unsafe fn(&mut [State<V>], &[V], &[f32], &[bool], f32, bool) -> bool;
+    /// An eight-lane weighing: `(force, mass, inv_mass, groups, g, mask)`.
+    type Weigh<V> = unsafe fn(&mut [V], &[f32], &[f32], &[u32], V, u32);
+
+    /// The bits of every coordinate of `v`.
+    fn bits<V: Vector>(v: &[V]) -> Vec<u32> {
+        v.iter()
+            .flat_map(|v| (0..V::DIM).map(move |c| v.coord(c).to_bits()))
+            .collect()
+    }
+
+    /// The eight-lane update, `wide`, gives the mass-by-mass update's bits: mobile masses and
+    /// fixed points, velocities kicked to below the flush, masses that restart LeapFrog with a
+    /// half kick, a tail; and it reports a non-finite state wherever it is.
+    fn the_update_gives_the_mass_by_mass_bits<V: Vector>(
+        wide: Update<V>,
+        pick: impl Fn(&mut dyn FnMut() -> f32) -> V,
+    ) {
+        let mut r = numbers(5);
+        let n = 1_005;
+        let h = 1e-3;
+        let start: Vec<State<V>> = (0..n)
+            .map(|i| State {
+                position: pick(&mut r) * 10.0,
+                // Every 13th velocity is left by its kick below `TINY`, and flushed.
+                velocity: if i % 13 == 0 {
+                    V::from_vec3(glam::Vec3::splat(1e-31))
+                } else {
+                    pick(&mut r)
+                },
+            })
+            .collect();
+        let force: Vec<V> = (0..n)
+            .map(|i| {
+                if i % 13 == 0 {
+                    V::ZERO
+                } else {
+                    pick(&mut r) * 100.0
+                }
+            })
+            .collect();
+        let inv_mass: Vec<f32> = (0..n)
+            .map(|i| if i % 7 == 0 { 0.0 } else { 0.5 + r() })
+            .collect();
+        let states = |s: &[State<V>]| -> Vec<u32> {
+            let (x, v): (Vec<V>, Vec<V>) = s.iter().map(|s| (s.position, s.velocity)).unzip();
+            [bits(&x), bits(&v)].concat()
+        };
+        for (half_start, fresh_every) in [(true, 50), (false, 50), (true, usize::MAX)] {
+            let fresh: Vec<bool> = (0..n).map(|i| i % fresh_every == 3).collect();
+            for broken in [None, Some(998), Some(300)] {
+                let mut force = force.clone();
+                if let Some(i) = broken {
+                    force[i] = V::from_vec3(glam::Vec3::splat(f32::NAN));
+                }
+                let mut one_by_one = start.clone();
+                let expected = one_by_one.iter_mut().enumerate().fold(true, |ok, (i, s)| {
+                    kick_drift(s, force[i], inv_mass[i], fresh[i], h, half_start) & ok
+                });
+                let mut lanes = start.clone();
+                // SAFETY: AVX checked by the caller; the rows have one length.
+                let finite = unsafe { wide(&mut lanes, &force, &inv_mass, &fresh, h, half_start) };
+                assert_eq!(
+                    states(&lanes),
+                    states(&one_by_one),
+                    "{half_start} {broken:?}"
+                );
+                assert_eq!(finite, expected);
+                assert_eq!(finite, broken.is_none_or(|i| inv_mass[i] == 0.0));
+                if broken.is_none() {
+                    let flushed = start.iter().zip(&one_by_one);
+                    let flushed =
+                        flushed.filter(|(s, e)| s.velocity != V::ZERO && e.velocity == V::ZERO);
+                    assert!(flushed.count() > 50, "velocities flushed to zero");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_1d_update_gives_the_mass_by_mass_bits() {
+        if super::super::available() {
+            the_update_gives_the_mass_by_mass_bits::<f32>(super::kick_drift_1d, |r| r() - 0.5);
+        }
+    }
+
+    #[test]
+    fn the_2d_update_gives_the_mass_by_mass_bits() {
+        if super::super::available() {
+            the_update_gives_the_mass_by_mass_bits::<Vec2>(super::kick_drift_2d, |r| {
+                Vec2::new(r() - 0.5, r() - 0.5)
+            });
+        }
+    }
+
+    /// Gravity's starting forces eight lanes at a time, `wide`, are the mass-by-mass weights:
+    /// mobile masses in and out of gravity's groups (group 31 among them, whose bit is a
+    /// float's sign), fixed points, a `−0` weight (`0 + (−0)` is `+0`), a tail.
+    fn the_weights_are_those_mass_by_mass<V: Vector>(wide: Weigh<V>, down: V) {
+        let mut r = numbers(3);
+        let n = 803;
+        let mass: Vec<f32> = (0..n)
+            .map(|i| if i == 9 { 0.0 } else { 0.1 + r() })
+            .collect();
+        let inv_mass: Vec<f32> = (0..n).map(|i| if i % 6 == 0 { 0.0 } else { 1.0 }).collect();
+        let groups: Vec<u32> = (0..n).map(|i| [1, 2, 1 << 31, 5, 1, 3, 2][i % 7]).collect();
+        let cases = [
+            (down * 9.81, 1),
+            (down * 9.81, 1 << 31),
+            (down * 0.0, u32::MAX),
+            (down * -3.5, 0),
+        ];
+        for (g, mask) in cases {
+            let expected: Vec<V> = (0..n)
+                .map(|i| weight(g, mass[i], inv_mass[i], groups[i], mask))
+                .collect();
+            let mut force = vec![down * 7.0; n];
+            // SAFETY: AVX checked by the caller; the rows have one length.
+            unsafe { wide(&mut force, &mass, &inv_mass, &groups, g, mask) };
+            assert_eq!(bits(&force), bits(&expected), "g {g:?}, groups {mask:#x}");
+            let felt = force.iter().filter(|&&f| f != V::ZERO).count();
+            assert_eq!(felt > 0, g != V::ZERO && mask != 0, "{felt} masses weighed");
+        }
+    }
+
+    #[test]
+    fn the_1d_weights_are_those_mass_by_mass() {
+        if super::super::available() {
+            the_weights_are_those_mass_by_mass::<f32>(super::weigh_1d, -1.0);
+        }
+    }
+
+    #[test]
+    fn the_2d_weights_are_those_mass_by_mass() {
+        if super::super::available() {
+            the_weights_are_those_mass_by_mass::<Vec2>(super::weigh_2d, Vec2::new(0.6, -0.8));
+        }
+    }
+}
