@@ -142,14 +142,8 @@ impl Integrator {
                 let finite = if par.splits(state.len()) {
                     par.all(state, |i, s| update(s, force[i], inv_mass[i], fresh[i]))
                 } else {
-                    // Zipped tables, no index: the loop carries no bounds check.
-                    let tables = force.iter().zip(inv_mass).zip(fresh.iter());
-                    state
-                        .iter_mut()
-                        .zip(tables)
-                        .fold(true, |ok, (s, ((&f, &w), &fresh))| {
-                            update(s, f, w, fresh) & ok
-                        })
+                    // The sweep's loop (eight lanes wide in 1D and 2D).
+                    kick_drift_all(state, force, inv_mass, fresh, h, half_start)
                 };
                 fresh.fill(false);
                 finite

@@ -164,6 +164,11 @@ impl<V: Vector> MassField<'_, V> {
         groups: &[u32],
         radius: &[f32],
     ) {
+        // No macro-link at all (an instrument's string): the forces start at zero.
+        if self.gravity.is_none() && self.gravity_alone() {
+            force.fill(V::ZERO);
+            return;
+        }
         // 1D and 2D gravity eight lanes at a time where AVX runs.
         #[cfg(target_arch = "x86_64")]
         if let (Some((g, mask)), true) = (self.gravity, self.gravity_alone()) {
