@@ -341,8 +341,8 @@ fn core_with_rupture(c: &Net) -> Stepper<'static> {
     core_stepper(m, 1)
 }
 
-/// The same cloth in 2D (its x-z plane as the model's x-y, hanging in -y): two coordinates a
-/// mass.
+/// The same net in 2D (its x-z plane as the model's x-y, hanging in -y: the cloth, or the rope
+/// along x): two coordinates a mass.
 fn core_2d(c: &Net, threads: usize) -> Stepper<'static> {
     let m = core_model_placed(c, |p| Vec2::new(p.x, p.z));
     core_stepper(m, threads)
@@ -783,6 +783,12 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
             plugin(c, 2, PluginRow::StagesApart),
         ),
     ];
+    if scene == "rope" {
+        v.extend([
+            ("core Vec2 (the rope in 2D), 1 thread", core_2d(c, 1)),
+            ("core Vec2 (the rope in 2D), 2 threads", core_2d(c, 2)),
+        ]);
+    }
     if scene == "cloth" {
         let more: Vec<(&'static str, Stepper<'static>)> = vec![
             (

@@ -256,13 +256,17 @@ pub(crate) fn kick_drift_all<V: Vector>(
     h: f32,
     half_start: bool,
 ) -> bool {
-    // 1D and 2D eight lanes at a time where AVX runs (`Vec3A` is a register a mass already).
+    // Eight lanes at a time where AVX runs: eight 1D masses, four 2D or two `Vec3A` ones.
     #[cfg(target_arch = "x86_64")]
     {
         use core::any::TypeId;
         let v = TypeId::of::<V>();
-        if (v == TypeId::of::<f32>() || v == TypeId::of::<glam::Vec2>()) && crate::wide::available()
-        {
+        let wide = [
+            TypeId::of::<f32>(),
+            TypeId::of::<glam::Vec2>(),
+            TypeId::of::<glam::Vec3A>(),
+        ];
+        if wide.contains(&v) && crate::wide::available() {
             let n = state.len();
             assert!(force.len() >= n && inv_mass.len() >= n && fresh.len() >= n);
             // SAFETY: `V` is the type compared with (the slices reinterpreted as their own
@@ -272,10 +276,14 @@ pub(crate) fn kick_drift_all<V: Vector>(
                     let state = &mut *(core::ptr::from_mut(state) as *mut [State<f32>]);
                     let force = &*(core::ptr::from_ref(force) as *const [f32]);
                     crate::wide::kick_drift_1d(state, force, inv_mass, fresh, h, half_start)
-                } else {
+                } else if v == TypeId::of::<glam::Vec2>() {
                     let state = &mut *(core::ptr::from_mut(state) as *mut [State<glam::Vec2>]);
                     let force = &*(core::ptr::from_ref(force) as *const [glam::Vec2]);
                     crate::wide::kick_drift_2d(state, force, inv_mass, fresh, h, half_start)
+                } else {
+                    let state = &mut *(core::ptr::from_mut(state) as *mut [State<glam::Vec3A>]);
+                    let force = &*(core::ptr::from_ref(force) as *const [glam::Vec3A]);
+                    crate::wide::kick_drift_3d(state, force, inv_mass, fresh, h, half_start)
                 };
             }
         }

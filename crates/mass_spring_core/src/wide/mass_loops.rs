@@ -1,6 +1,7 @@
-//! The sweep's and the region's mass loops eight lanes wide, for the models whose vector type
-//! has no SIMD of its own: 1D (`f32`, eight masses a register) and 2D (`Vec2`, four masses of
-//! two coordinates). A `Vec3A` mass already fills a 128-bit register.
+//! The sweep's and the region's mass loops eight lanes wide: 1D (`f32`, eight masses a
+//! register), 2D (`Vec2`, four masses of two coordinates: `glam`'s `Vec2` has no SIMD of its
+//! own) and, for the kick and drift, 3D (`Vec3A`, two masses of four lanes, without the
+//! branches of a mass at a time; its weights gained nothing so, `docs/perf`).
 //!
 //! Each lane is one coordinate of one mass, and gets exactly the scalar loop's operations —
 //! the LeapFrog kick `v + f (h w)` flushed of magnitudes below [`TINY`], the drift `x + v h`,
@@ -12,7 +13,7 @@
 
 use core::arch::x86_64::*;
 
-use glam::Vec2;
+use glam::{Vec2, Vec3A};
 
 use super::WIDTH;
 use super::one_d::eight_states;
@@ -209,6 +210,67 @@ pub(crate) unsafe fn kick_drift_2d(
     ok & (_mm256_movemask_ps(finite) == 0xFF)
 }
 
+/// [`crate::integrator::kick_drift_all`] for a `Vec3A` model, two masses (their four lanes
+/// each, the padding lane computed as `glam` computes it) at a time. Returns whether every
+/// state is finite (its three coordinates, as [`Vec3A::is_finite`]).
+///
+/// # Safety
+/// AVX is available; `force`, `inv_mass` and `fresh` are at least as long as `state`.
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn kick_drift_3d(
+    state: &mut [State<Vec3A>],
+    force: &[Vec3A],
+    inv_mass: &[f32],
+    fresh: &[bool],
+    h: f32,
+    half_start: bool,
+) -> bool {
+    const MASSES: usize = 2;
+    let n = state.len();
+    let whole = n / MASSES * MASSES;
+    let mut finite = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+    let mut ok = true;
+    let mut i = 0;
+    while i < whole {
+        // SAFETY: masses `i .. i + 2` are in every table (the caller's contract).
+        unsafe {
+            if half_start && (fresh[i] | fresh[i + 1]) {
+                for j in i..i + MASSES {
+                    let s = state.get_unchecked_mut(j);
+                    ok &= kick_drift(s, force[j], inv_mass[j], fresh[j], h, half_start);
+                }
+                i += MASSES;
+                continue;
+            }
+            let p = state.as_mut_ptr().add(i).cast::<f32>();
+            // [x_i | v_i] and [x_i+1 | v_i+1], then [x_i | x_i+1] and [v_i | v_i+1].
+            let (s0, s1) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
+            let x = _mm256_permute2f128_ps::<0x20>(s0, s1);
+            let v = _mm256_permute2f128_ps::<0x31>(s0, s1);
+            let f = _mm256_loadu_ps(force.as_ptr().add(i).cast::<f32>());
+            let (w0, w1) = (*inv_mass.get_unchecked(i), *inv_mass.get_unchecked(i + 1));
+            let w = _mm256_set_m128(_mm_set1_ps(w1), _mm_set1_ps(w0));
+            let [x, v, bounded] = kick_drift_lanes(x, v, f, w, h);
+            // The padding lanes (3 and 7) are not coordinates: `is_finite` leaves them out.
+            finite = _mm256_and_ps(finite, _mm256_blend_ps::<0b1000_1000>(bounded, finite));
+            _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(x, v));
+            _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x31>(x, v));
+        }
+        i += MASSES;
+    }
+    for j in whole..n {
+        ok &= kick_drift(
+            &mut state[j],
+            force[j],
+            inv_mass[j],
+            fresh[j],
+            h,
+            half_start,
+        );
+    }
+    ok & (_mm256_movemask_ps(finite) == 0xFF)
+}
+
 /// The forces gravity alone starts an `f32` model's masses at, eight at a time: the bits of
 /// [`weight`] mass by mass.
 ///
@@ -277,7 +339,7 @@ pub(crate) unsafe fn weigh_2d(
 
 #[cfg(test)]
 mod tests {
-    use glam::Vec2;
+    use glam::{Vec2, Vec3A};
 
     use crate::integrator::kick_drift;
     use crate::macro_links::weight;
@@ -416,6 +478,49 @@ mod tests {
             let felt = force.iter().filter(|&&f| f != V::ZERO).count();
             assert_eq!(felt > 0, g != V::ZERO && mask != 0, "{felt} masses weighed");
         }
+    }
+
+    #[test]
+    fn the_3d_update_gives_the_mass_by_mass_bits() {
+        if super::super::available() {
+            the_update_gives_the_mass_by_mass_bits::<Vec3A>(super::kick_drift_3d, |r| {
+                Vec3A::new(r() - 0.5, r() - 0.5, r() - 0.5)
+            });
+        }
+    }
+
+    /// A `Vec3A`'s padding lane is not a coordinate: a state finite in its three is finite,
+    /// whatever its padding holds (`Vec3A::is_finite`).
+    #[test]
+    fn the_3d_update_ignores_the_padding_lane() {
+        use core::arch::x86_64::_mm_set_ps;
+        if !super::super::available() {
+            return;
+        }
+        let n = 10;
+        // SAFETY: SSE is part of x86_64.
+        let padded = |x: f32| Vec3A::from(unsafe { _mm_set_ps(f32::NAN, x, -x, 0.5 * x) });
+        let mut state: Vec<State<Vec3A>> = (0..n)
+            .map(|i| State {
+                position: padded(i as f32),
+                velocity: padded(0.1),
+            })
+            .collect();
+        let force = vec![padded(1.0); n];
+        let (inv_mass, fresh) = (vec![1.0; n], vec![false; n]);
+        let mut one_by_one = state.clone();
+        let expected = one_by_one.iter_mut().enumerate().fold(true, |ok, (i, s)| {
+            kick_drift(s, force[i], inv_mass[i], fresh[i], 1e-3, true) & ok
+        });
+        // SAFETY: AVX checked above; the rows have one length.
+        let finite =
+            unsafe { super::kick_drift_3d(&mut state, &force, &inv_mass, &fresh, 1e-3, true) };
+        assert!(expected && finite, "finite in x, y and z");
+        let (x, v): (Vec<Vec3A>, Vec<Vec3A>) =
+            state.iter().map(|s| (s.position, s.velocity)).unzip();
+        let (ex, ev): (Vec<Vec3A>, Vec<Vec3A>) =
+            one_by_one.iter().map(|s| (s.position, s.velocity)).unzip();
+        assert_eq!([bits(&x), bits(&v)], [bits(&ex), bits(&ev)]);
     }
 
     #[test]
