@@ -162,8 +162,8 @@ fn modes(dir: &std::path::Path) -> Result<()> {
 /// The header every benchmark's CSV starts with (the peers' adds columns after these).
 const PERF_HEADER: &str = "scene,size,masses,links,variant,ns_per_link_step,ratio_to_naive";
 
-/// The variants a chart draws; the others (memory, the predictor, the watch, the kernels kept
-/// for comparison) stay in the tables.
+/// The variants a chart draws; the others (memory, the predictor, the watch, the kernels and
+/// layouts kept as baselines, "(before …)") stay in the tables.
 fn charted(variant: &str) -> bool {
     [
         "naive",
@@ -184,6 +184,7 @@ fn charted(variant: &str) -> bool {
         && !variant.contains("rayon")
         && !variant.contains("rupture link")
         && !variant.contains("apart")
+        && !variant.contains("(before")
 }
 
 /// The fields of one CSV line, a quoted field's commas kept.
