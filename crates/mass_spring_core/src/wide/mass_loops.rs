@@ -76,18 +76,61 @@ fn doubled(a: __m128) -> __m256 {
 /// Whether any of the `count` masses from `i` restarts LeapFrog with a half kick.
 ///
 /// # Safety
-/// `i + count <= fresh.len()`, `count` 4 or 8.
+/// `i + count <= fresh.len()`, `count` 2, 4 or 8.
 #[inline(always)]
 unsafe fn restarts(fresh: &[bool], i: usize, count: usize) -> bool {
     // SAFETY: the caller's contract.
     unsafe {
         let p = fresh.as_ptr().add(i);
-        if count == 8 {
-            u64::from_ne_bytes(*p.cast::<[u8; 8]>()) != 0
-        } else {
-            u32::from_ne_bytes(*p.cast::<[u8; 4]>()) != 0
+        match count {
+            8 => u64::from_ne_bytes(*p.cast::<[u8; 8]>()) != 0,
+            4 => u32::from_ne_bytes(*p.cast::<[u8; 4]>()) != 0,
+            _ => u16::from_ne_bytes(*p.cast::<[u8; 2]>()) != 0,
         }
     }
+}
+
+/// The kick and drift of `$masses` masses a register, shared by the three dimensions: `$lanes`
+/// gives the eight lanes' `[x, v, f, w]` of the masses from `$i`, `$store` writes back `$x`
+/// and `$v`; the lanes of `$padding` (a blend mask) are not coordinates and stay out of the
+/// finite check. Masses restarting LeapFrog with a half kick, and the tail, take the scalar
+/// update. The value: whether every state is finite.
+macro_rules! kick_drift_loop {
+    (
+        ($state:ident, $force:ident, $inv_mass:ident, $fresh:ident, $h:ident, $half_start:ident),
+        $masses:expr, $padding:expr,
+        |$i:ident| $lanes:block,
+        |$x:ident, $v:ident| $store:block
+    ) => {{
+        let n = $state.len();
+        let whole = n / $masses * $masses;
+        let mut finite = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+        let mut ok = true;
+        let mut $i = 0;
+        while $i < whole {
+            // SAFETY: masses `i .. i + $masses` are in every table (the caller's contract).
+            unsafe {
+                if $half_start && restarts($fresh, $i, $masses) {
+                    for j in $i..$i + $masses {
+                        let s = $state.get_unchecked_mut(j);
+                        ok &= kick_drift(s, $force[j], $inv_mass[j], $fresh[j], $h, $half_start);
+                    }
+                } else {
+                    let [x, v, f, w] = $lanes;
+                    let [$x, $v, bounded] = kick_drift_lanes(x, v, f, w, $h);
+                    let bounded = _mm256_blend_ps::<$padding>(bounded, finite);
+                    finite = _mm256_and_ps(finite, bounded);
+                    $store
+                }
+            }
+            $i += $masses;
+        }
+        for j in whole..n {
+            let s = &mut $state[j];
+            ok &= kick_drift(s, $force[j], $inv_mass[j], $fresh[j], $h, $half_start);
+        }
+        ok & (_mm256_movemask_ps(finite) == 0xFF)
+    }};
 }
 
 /// [`crate::integrator::kick_drift_all`] for an `f32` model, eight masses at a time. Returns
@@ -104,46 +147,23 @@ pub(crate) unsafe fn kick_drift_1d(
     h: f32,
     half_start: bool,
 ) -> bool {
-    let n = state.len();
-    let whole = n / WIDTH * WIDTH;
-    let mut finite = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
-    let mut ok = true;
-    let mut i = 0;
-    while i < whole {
-        // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
-        unsafe {
-            if half_start && restarts(fresh, i, WIDTH) {
-                for j in i..i + WIDTH {
-                    let s = state.get_unchecked_mut(j);
-                    ok &= kick_drift(s, force[j], inv_mass[j], fresh[j], h, half_start);
-                }
-                i += WIDTH;
-                continue;
-            }
+    kick_drift_loop!(
+        (state, force, inv_mass, fresh, h, half_start),
+        WIDTH,
+        0,
+        |i| {
             let [x, v] = eight_states(state, i);
             let f = _mm256_loadu_ps(force.as_ptr().add(i));
-            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
-            let [x, v, bounded] = kick_drift_lanes(x, v, f, w, h);
-            finite = _mm256_and_ps(finite, bounded);
+            [x, v, f, _mm256_loadu_ps(inv_mass.as_ptr().add(i))]
+        },
+        |x, v| {
             // Back to [x0 v0 x1 v1 | x2 v2 x3 v3] and [x4 v4 x5 v5 | x6 v6 x7 v7].
             let (lo, hi) = (_mm256_unpacklo_ps(x, v), _mm256_unpackhi_ps(x, v));
             let p = state.as_mut_ptr().add(i).cast::<f32>();
             _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(lo, hi));
             _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x31>(lo, hi));
         }
-        i += WIDTH;
-    }
-    for j in whole..n {
-        ok &= kick_drift(
-            &mut state[j],
-            force[j],
-            inv_mass[j],
-            fresh[j],
-            h,
-            half_start,
-        );
-    }
-    ok & (_mm256_movemask_ps(finite) == 0xFF)
+    )
 }
 
 /// [`crate::integrator::kick_drift_all`] for a `Vec2` model, four masses (eight coordinates)
@@ -160,24 +180,12 @@ pub(crate) unsafe fn kick_drift_2d(
     h: f32,
     half_start: bool,
 ) -> bool {
-    const MASSES: usize = WIDTH / 2;
-    let n = state.len();
-    let whole = n / MASSES * MASSES;
-    let mut finite = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
-    let mut ok = true;
-    let mut i = 0;
-    while i < whole {
-        // SAFETY: masses `i .. i + 4` are in every table (the caller's contract).
-        unsafe {
-            if half_start && restarts(fresh, i, MASSES) {
-                for j in i..i + MASSES {
-                    let s = state.get_unchecked_mut(j);
-                    ok &= kick_drift(s, force[j], inv_mass[j], fresh[j], h, half_start);
-                }
-                i += MASSES;
-                continue;
-            }
-            let p = state.as_mut_ptr().add(i).cast::<f32>();
+    kick_drift_loop!(
+        (state, force, inv_mass, fresh, h, half_start),
+        WIDTH / 2,
+        0,
+        |i| {
+            let p = state.as_ptr().add(i).cast::<f32>();
             // [x0 y0 vx0 vy0 | x1 y1 vx1 vy1] and the same of masses 2 and 3, then
             // [x0 y0 vx0 vy0 | x2 y2 vx2 vy2] and [x1 y1 vx1 vy1 | x3 y3 vx3 vy3].
             let (s0, s1) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
@@ -187,27 +195,16 @@ pub(crate) unsafe fn kick_drift_2d(
             let x = _mm256_shuffle_ps::<0b01_00_01_00>(lo, hi);
             let v = _mm256_shuffle_ps::<0b11_10_11_10>(lo, hi);
             let f = _mm256_loadu_ps(force.as_ptr().add(i).cast::<f32>());
-            let w = doubled(_mm_loadu_ps(inv_mass.as_ptr().add(i)));
-            let [x, v, bounded] = kick_drift_lanes(x, v, f, w, h);
-            finite = _mm256_and_ps(finite, bounded);
+            [x, v, f, doubled(_mm_loadu_ps(inv_mass.as_ptr().add(i)))]
+        },
+        |x, v| {
             let lo = _mm256_shuffle_ps::<0b01_00_01_00>(x, v);
             let hi = _mm256_shuffle_ps::<0b11_10_11_10>(x, v);
+            let p = state.as_mut_ptr().add(i).cast::<f32>();
             _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(lo, hi));
             _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x31>(lo, hi));
         }
-        i += MASSES;
-    }
-    for j in whole..n {
-        ok &= kick_drift(
-            &mut state[j],
-            force[j],
-            inv_mass[j],
-            fresh[j],
-            h,
-            half_start,
-        );
-    }
-    ok & (_mm256_movemask_ps(finite) == 0xFF)
+    )
 }
 
 /// [`crate::integrator::kick_drift_all`] for a `Vec3A` model, two masses (their four lanes
@@ -225,50 +222,27 @@ pub(crate) unsafe fn kick_drift_3d(
     h: f32,
     half_start: bool,
 ) -> bool {
-    const MASSES: usize = 2;
-    let n = state.len();
-    let whole = n / MASSES * MASSES;
-    let mut finite = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
-    let mut ok = true;
-    let mut i = 0;
-    while i < whole {
-        // SAFETY: masses `i .. i + 2` are in every table (the caller's contract).
-        unsafe {
-            if half_start && (fresh[i] | fresh[i + 1]) {
-                for j in i..i + MASSES {
-                    let s = state.get_unchecked_mut(j);
-                    ok &= kick_drift(s, force[j], inv_mass[j], fresh[j], h, half_start);
-                }
-                i += MASSES;
-                continue;
-            }
-            let p = state.as_mut_ptr().add(i).cast::<f32>();
+    // The padding lanes (3 and 7) are not coordinates: `is_finite` leaves them out.
+    kick_drift_loop!(
+        (state, force, inv_mass, fresh, h, half_start),
+        2,
+        0b1000_1000,
+        |i| {
+            let p = state.as_ptr().add(i).cast::<f32>();
             // [x_i | v_i] and [x_i+1 | v_i+1], then [x_i | x_i+1] and [v_i | v_i+1].
             let (s0, s1) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
             let x = _mm256_permute2f128_ps::<0x20>(s0, s1);
             let v = _mm256_permute2f128_ps::<0x31>(s0, s1);
             let f = _mm256_loadu_ps(force.as_ptr().add(i).cast::<f32>());
             let (w0, w1) = (*inv_mass.get_unchecked(i), *inv_mass.get_unchecked(i + 1));
-            let w = _mm256_set_m128(_mm_set1_ps(w1), _mm_set1_ps(w0));
-            let [x, v, bounded] = kick_drift_lanes(x, v, f, w, h);
-            // The padding lanes (3 and 7) are not coordinates: `is_finite` leaves them out.
-            finite = _mm256_and_ps(finite, _mm256_blend_ps::<0b1000_1000>(bounded, finite));
+            [x, v, f, _mm256_set_m128(_mm_set1_ps(w1), _mm_set1_ps(w0))]
+        },
+        |x, v| {
+            let p = state.as_mut_ptr().add(i).cast::<f32>();
             _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(x, v));
             _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x31>(x, v));
         }
-        i += MASSES;
-    }
-    for j in whole..n {
-        ok &= kick_drift(
-            &mut state[j],
-            force[j],
-            inv_mass[j],
-            fresh[j],
-            h,
-            half_start,
-        );
-    }
-    ok & (_mm256_movemask_ps(finite) == 0xFF)
+    )
 }
 
 /// The forces gravity alone starts an `f32` model's masses at, eight at a time: the bits of
