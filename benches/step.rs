@@ -473,6 +473,14 @@ fn core_runs_in_rows(c: &Net, threads: usize) -> Stepper<'static> {
     core_stepper(m, threads)
 }
 
+/// The `Vec3A` core on two threads with its region's runs read from a copy of the state's
+/// columns (its baseline, the same bits).
+fn core_region_columns(c: &Net) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.links.read_region_columns();
+    core_stepper(m, 2)
+}
+
 /// The `Vec3A` core on one thread with the sweep's state columns for every mass instead of a
 /// ring (its baseline, the same bits).
 fn core_whole_columns(c: &Net) -> Stepper<'static> {
@@ -757,8 +765,8 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
             core_runs_in_rows(c, 1),
         ),
         (
-            "core Vec3A, 2 threads, runs read from the state's rows (before the columns)",
-            core_runs_in_rows(c, 2),
+            "core Vec3A, 2 threads, runs read from the region's columns (before the rows on threads)",
+            core_region_columns(c),
         ),
         (
             "core Vec3A, 1 thread, columns for every mass (before the ring)",

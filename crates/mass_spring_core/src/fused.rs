@@ -86,8 +86,11 @@ impl<V: Vector> Model<V> {
         let (mass, inv_mass, groups) = (&masses.mass, &masses.inv_mass, &masses.groups);
         let (fresh, radius) = (&masses.fresh, &masses.radius);
         // The state's columns for the link runs: each member copies its own masses' states,
-        // and after a barrier every member's links read them.
-        let reads_columns = plan.reads_columns::<V>(n);
+        // and after a barrier every member's links read them. In 2D; a 3D region reads its
+        // runs from the rows, faster on two threads than the copy's phase and barrier (medians
+        // of 16 alternated runs, 0.31 / 0.335 / 0.345 against 0.345 / 0.355 / 0.36 naive
+        // steps at 128² / 256² / 316²: `docs/perf`, change 48).
+        let reads_columns = plan.reads_columns::<V>(n) && (V::DIM == 2 || plan.region_columns);
         if reads_columns {
             columns.resize(n);
         }

@@ -53,6 +53,9 @@ pub(crate) struct LinkPlan {
     /// True: the split stays equal instead of following the members' speeds (the baseline of
     /// `benches/step.rs`).
     pub(crate) equal_shares: bool,
+    /// True: a 3D region copies the state's columns for its runs, as the sweep does, instead
+    /// of reading the runs from the state's rows (the baseline of `benches/step.rs`).
+    pub(crate) region_columns: bool,
     /// The one-thread sweep's frontiers ([`crate::sweep`]), built at its first step.
     pub(crate) frontiers: Option<crate::sweep::Frontiers>,
     /// False when the table changed since the plan was built.
@@ -196,6 +199,16 @@ impl<V: Vector> LinkTable<V> {
         self.plan.run_octets = 0;
     }
 
+    /// Has a 3D model's region on several threads copy the state's columns for its runs, in a
+    /// phase and a barrier of their own, instead of reading the runs from the state's rows:
+    /// the baseline of `benches/step.rs` (the copy costs the region more than it saves, where
+    /// the one-thread sweep's ring gains). The same bits either way; the next change to the
+    /// table restores the default.
+    pub fn read_region_columns(&mut self) {
+        self.refresh_plan();
+        self.plan.region_columns = true;
+    }
+
     /// Keeps the link region's shares equal instead of following the members' measured
     /// speeds ([`crate::shares`]): the baseline of `benches/step.rs`. The same bits either
     /// way; the next change to the table restores the default.
@@ -265,6 +278,7 @@ impl<V: Vector> LinkTable<V> {
             shares: None,
             kept_bounds: self.plan.bounds_to_keep(),
             equal_shares: false,
+            region_columns: false,
             frontiers: None,
             built: true,
             octets: octets_available::<V>(),

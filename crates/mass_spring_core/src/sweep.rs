@@ -464,6 +464,35 @@ mod tests {
         assert!(m.links.plan.shares.is_some(), "the region ran");
         assert!(swept == region, "a member wrote another's forces");
         assert!(swept == run(false, 2).0, "two threads changed the bits");
+        // The region's runs from its copy of the columns (the baseline): the same bits, a
+        // column copied by the other member, or a step ago, would show.
+        for par in [serial.clone(), Parallelism::with_threads(2).unwrap()] {
+            let mut m = build();
+            m.links.read_region_columns();
+            for step in 0..50 {
+                if step == 20 {
+                    m.masses.state[700].velocity = Vec3A::new(0.0, 3.0, 1.0);
+                    m.masses.fresh[700] = true;
+                    m.masses.state[1_000].position += Vec3A::new(0.0, 0.05, 0.0);
+                }
+                assert!(m.step(1e-3, Integrator::LeapFrog, &par, Some(Vec3A::NEG_Y * 9.81)));
+            }
+            let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+            let states: Vec<_> = m
+                .masses
+                .state
+                .iter()
+                .map(|s| (bits(s.position), bits(s.velocity)))
+                .collect();
+            assert!(swept == states, "the region's columns changed the bits");
+            if m.links.plan.octets {
+                assert_eq!(
+                    m.columns.bytes(),
+                    6 * 4 * side * side,
+                    "the region's columns"
+                );
+            }
+        }
         // Uneven splits, as the shares take when they follow the members' speeds: on a
         // multiple of eight, mid-row and not, a small share and a large one.
         let masses = side * side;
