@@ -142,7 +142,7 @@ impl Integrator {
                 let finite = if par.splits(state.len()) {
                     par.all(state, |i, s| update(s, force[i], inv_mass[i], fresh[i]))
                 } else {
-                    // The sweep's loop (eight lanes wide in 1D and 2D).
+                    // The sweep's loop (eight lanes wide where AVX runs, in 1D, 2D and 3D).
                     kick_drift_all(state, force, inv_mass, fresh, h, half_start)
                 };
                 fresh.fill(false);

@@ -667,3 +667,14 @@ fn lane_forces(lanes: &[__m256; 6], [t, apart, z]: [__m256; 3]) -> [Vec3A; WIDTH
         high!(f37),
     ]
 }
+
+#[cfg(test)]
+mod tests {
+    /// Uniform numbers in `[0, 1)` from a fixed seed, for the kernels' tests.
+    pub(super) fn numbers(mut seed: u32) -> impl FnMut() -> f32 {
+        move || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1 << 24) as f32
+        }
+    }
+}

@@ -313,20 +313,13 @@ pub(crate) unsafe fn weigh_2d(
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::numbers;
     use glam::{Vec2, Vec3A};
 
     use crate::integrator::kick_drift;
     use crate::macro_links::weight;
     use crate::model::State;
     use crate::vector::Vector;
-
-    /// Uniform numbers in `[0, 1)` from a fixed seed.
-    fn numbers(mut seed: u32) -> impl FnMut() -> f32 {
-        move || {
-            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            (seed >> 8) as f32 / (1 << 24) as f32
-        }
-    }
 
     /// An eight-lane update: `(state, force, inv_mass, fresh, h, half_start)`.
     type Update<V> = unsafe fn(&mut [State<V>], &[V], &[f32], &[bool], f32, bool) -> bool;

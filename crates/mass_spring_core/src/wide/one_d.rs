@@ -204,17 +204,10 @@ unsafe fn add_chain(p: *mut f32, f: __m256) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::numbers;
     use crate::law::LinkLaw;
     use crate::model::Model;
     use crate::parallel::Parallelism;
-
-    /// Uniform numbers in `[0, 1)` from a fixed seed.
-    fn numbers(mut seed: u32) -> impl FnMut() -> f32 {
-        move || {
-            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            (seed >> 8) as f32 / (1 << 24) as f32
-        }
-    }
 
     /// A string whose links come in runs — each mass to its neighbour (a chain), to the one
     /// three on (runs whose ends overlap) and to the one ten on (runs apart) — with random
