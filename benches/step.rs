@@ -528,6 +528,31 @@ fn core_on<V: Vector>(mut m: Model<V>, par: Parallelism) -> Stepper<'static> {
     })
 }
 
+/// The core step with the divergence watch's energy of motion after it: summed by the fused
+/// step as it integrates (`tallied`), or by a pass of its own after it (before).
+fn core_watched(c: &Net, threads: usize, tallied: bool) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    let par = Parallelism::with_threads(threads).unwrap();
+    let g = Vec3A::NEG_Y * 9.81;
+    let gravity = Some(GravityField {
+        acceleration: g,
+        groups: u32::MAX,
+    });
+    if tallied {
+        m.tally_motion_energy(gravity);
+    }
+    Box::new(move |n| {
+        for _ in 0..n {
+            m.step(H, Integrator::LeapFrog, &par, Some(g));
+            let energy = match m.take_step_motion_energy() {
+                Some(energy) => energy,
+                None => m.masses.motion_energy_on(gravity, &par),
+            };
+            black_box(energy);
+        }
+    })
+}
+
 /// The core cloth after `steps` steps on one thread, on two, on a rayon pool and with the
 /// four-lane kernel: the bits must not depend on the path (issue 10 asks it of the benchmark run
 /// too, not only of the tests). Returns the number of masses compared.
@@ -779,6 +804,22 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         (
             "core Vec3A, 2 threads, stages apart (one region a stage)",
             core_apart(c, 2),
+        ),
+        (
+            "core Vec3A, 1 thread, the watch's energy summed as it integrates",
+            core_watched(c, 1, true),
+        ),
+        (
+            "core Vec3A, 1 thread, the watch's energy in a pass after the step (before)",
+            core_watched(c, 1, false),
+        ),
+        (
+            "core Vec3A, 2 threads, the watch's energy summed as it integrates",
+            core_watched(c, 2, true),
+        ),
+        (
+            "core Vec3A, 2 threads, the watch's energy in a pass after the step (before)",
+            core_watched(c, 2, false),
         ),
         ("plugin, 1 thread", plugin(c, 1, PluginRow::Default)),
         ("plugin, 2 threads", plugin(c, 2, PluginRow::Default)),

@@ -111,6 +111,8 @@ pub(crate) fn distribute_link_forces<V: PhysicsVector>(
     }
     if std::mem::take(&mut solver.pending_clear) {
         // Nothing but the starting forces acted: the whole pass in one call, or its start now.
+        // The step sums the watch's energy of motion as it integrates.
+        solver.model.tally_motion_energy(gravity);
         let fused =
             solver.with_field(|model, par, field| model.step_fused(h, integrator, par, field));
         match fused {

@@ -21,11 +21,16 @@ pub(crate) fn watch_divergence<V: PhysicsVector>(
     policy: DivergencePolicy,
     finite: bool,
 ) -> Option<SimulationDiverged> {
+    // Summed by a fused step as it integrated (taken even when unused: never seen stale).
+    let tallied = solver.model.take_step_motion_energy();
     let runaway = finite && {
-        let energy = solver
-            .model
-            .masses
-            .motion_energy_on(solver.gravity, &solver.par);
+        let energy = match tallied {
+            Some(energy) => energy,
+            None => solver
+                .model
+                .masses
+                .motion_energy_on(solver.gravity, &solver.par),
+        };
         solver.watch.supply(solver.gravity_kick);
         let found = solver.watch.observe(energy, &solver.model.masses.state);
         if let Some(kind) = found {

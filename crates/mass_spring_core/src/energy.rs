@@ -14,7 +14,7 @@
 use crate::macro_links::feels;
 use core::ops::Range;
 
-use crate::model::{Activity, MassTable, Model};
+use crate::model::{Activity, MassTable, Model, State};
 use crate::parallel::{MIN_PARALLEL_LEN, Parallelism, Shared};
 use crate::team::share;
 use crate::vector::Vector;
@@ -22,7 +22,7 @@ use crate::vector::Vector;
 /// Interleaved partial sums of the per-step passes.
 const SUMS: usize = 4;
 /// Masses a block of the energy pass sums in f32 before adding them in f64.
-const BLOCK: usize = 256;
+pub(crate) const BLOCK: usize = 256;
 
 /// Uniform gravity as the energy bookkeeping sees it: acceleration and group mask.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,27 +82,17 @@ impl<V: Vector> MassTable<V> {
         sum_blocks(sums.into_iter())
     }
 
-    /// The kinetic energy and gravity's potential of the masses `range`, in f32 (the pass runs
-    /// every step; f64 a term cost what the kinetic energy alone used to), each summed
-    /// coordinate by coordinate — `m v_c² / 2` and `−m g_c x_c` — so that there is no dot
-    /// product a mass and the coordinates' chains of additions run side by side.
+    /// [`block_energy`] of the masses `range`.
     fn block_energy(&self, range: Range<usize>, g: V, mask: u32) -> (f32, f32) {
-        let (mut t, mut u) = (V::ZERO, V::ZERO);
-        let rows = self.state[range.clone()]
-            .iter()
-            .zip(&self.mass[range.clone()]);
-        let rows = rows
-            .zip(&self.inv_mass[range.clone()])
-            .zip(&self.groups[range]);
-        for (((s, &m), &w), &groups) in rows {
-            if w > 0.0 {
-                t += s.velocity.mul_each(s.velocity) * (0.5 * m);
-                if groups & mask != 0 {
-                    u -= g.mul_each(s.position) * m;
-                }
-            }
-        }
-        (t.sum_coords(), u.sum_coords())
+        let r = range.clone();
+        block_energy(
+            &self.state[range],
+            &self.mass[r.clone()],
+            &self.inv_mass[r.clone()],
+            &self.groups[r],
+            g,
+            mask,
+        )
     }
 
     /// `Σ m` over the mobile masses gravity acts on.
@@ -156,8 +146,185 @@ impl<V: Vector> MassTable<V> {
     }
 }
 
+/// Masses a block sums side by side: mass `i` goes to sum `i % SIDE`, as the eight lanes of a
+/// register hold them — eight 1D masses, four 2D, two `Vec3A` (one `Vec3`, which has no wide
+/// loop) — so that the sums have one set of bits with the wide loop or without it.
+const fn side_by_side<V>() -> usize {
+    match core::mem::size_of::<V>() {
+        4 => 8,
+        8 => 4,
+        16 => 2,
+        _ => 1,
+    }
+}
+
+/// The kinetic energy and gravity's potential of one block of masses (the rows of its `state`,
+/// `mass`, `inv_mass` and `groups`), in f32 (the pass runs every step; f64 a term cost what the
+/// kinetic energy alone used to): each coordinate's `v_c² (m / 2)` and `−(g_c x_c) m` summed in
+/// [`side_by_side`] sums (eight lanes wide where AVX runs), the sums added in order, then the
+/// coordinates. A fixed point's factors are `+0`, as is a mass's `m` outside gravity's groups.
+fn block_energy<V: Vector>(
+    state: &[State<V>],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    g: V,
+    mask: u32,
+) -> (f32, f32) {
+    let wide = cfg!(target_arch = "x86_64") && crate::wide::available();
+    block_energy_lanes(state, mass, inv_mass, groups, g, mask, wide)
+}
+
+/// [`block_energy`], eight lanes wide where `wide` (and `V` has a wide loop) or a mass at a
+/// time: the same bits.
+fn block_energy_lanes<V: Vector>(
+    state: &[State<V>],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    g: V,
+    mask: u32,
+    wide: bool,
+) -> (f32, f32) {
+    let side = side_by_side::<V>();
+    let (mut t, mut u) = ([V::ZERO; 8], [V::ZERO; 8]);
+    let mut from = 0;
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::any::TypeId;
+        let v = TypeId::of::<V>();
+        let types = [
+            TypeId::of::<f32>(),
+            TypeId::of::<glam::Vec2>(),
+            TypeId::of::<glam::Vec3A>(),
+        ];
+        if wide && types.contains(&v) && crate::wide::available() {
+            let n = state.len();
+            assert!(mass.len() >= n && inv_mass.len() >= n && groups.len() >= n);
+            // SAFETY: `V` is the type compared with (the rows and `g` reinterpreted as their
+            // own type); AVX runs; the rows are as long as the states (checked). The lanes
+            // are `side` values of `V` (32 bytes either way), read unaligned.
+            unsafe {
+                let (lanes, whole) = if v == TypeId::of::<f32>() {
+                    let state = &*(core::ptr::from_ref(state) as *const [State<f32>]);
+                    let g = core::mem::transmute_copy::<V, f32>(&g);
+                    crate::wide::energy_1d(state, mass, inv_mass, groups, g, mask)
+                } else if v == TypeId::of::<glam::Vec2>() {
+                    let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
+                    let g = core::mem::transmute_copy::<V, glam::Vec2>(&g);
+                    crate::wide::energy_2d(state, mass, inv_mass, groups, g, mask)
+                } else {
+                    let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
+                    let g = core::mem::transmute_copy::<V, glam::Vec3A>(&g);
+                    crate::wide::energy_3d(state, mass, inv_mass, groups, g, mask)
+                };
+                for j in 0..side {
+                    t[j] = lanes[0].as_ptr().cast::<V>().add(j).read_unaligned();
+                    u[j] = lanes[1].as_ptr().cast::<V>().add(j).read_unaligned();
+                }
+                from = whole;
+            }
+        }
+    }
+    let rows = state.iter().zip(mass).zip(inv_mass).zip(groups);
+    // `from` is a multiple of `side`: mass `i` goes to sum `i % side`.
+    for (i, (((s, &m), &w), &groups)) in rows.enumerate().skip(from) {
+        // `m / 2` and `m`, or `+0` where the mass is fixed (or, for `U`, outside gravity's
+        // groups), as factors: the wide loop's terms.
+        let mobile = w > 0.0;
+        let kinetic = if mobile { 0.5 * m } else { 0.0 };
+        let potential = if mobile && groups & mask != 0 { m } else { 0.0 };
+        t[i % side] += s.velocity.mul_each(s.velocity) * kinetic;
+        u[i % side] -= g.mul_each(s.position) * potential;
+    }
+    let t = t[1..side].iter().fold(t[0], |a, &b| a + b);
+    let u = u[1..side].iter().fold(u[0], |a, &b| a + b);
+    (t.sum_coords(), u.sum_coords())
+}
+
+/// What the fused steps sum as they integrate, for the divergence watch
+/// ([`Model::tally_motion_energy`]).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct MotionTally<V> {
+    /// Whether the fused steps sum the energy of motion.
+    pub(crate) wanted: bool,
+    /// The gravity whose potential they sum.
+    pub(crate) gravity: Option<GravityField<V>>,
+    /// What the last step summed, until taken.
+    pub(crate) last: Option<MotionEnergy>,
+    /// The region's sums, a block each.
+    pub(crate) blocks: Vec<(f32, f32)>,
+}
+
+/// The energy of motion summed block by block while a step makes its masses final, each block
+/// while it is still in the cache: [`MassTable::motion_energy`]'s blocks, added in its order,
+/// so its bits.
+pub(crate) struct BlockTally<'a, V> {
+    mass: &'a [f32],
+    inv_mass: &'a [f32],
+    groups: &'a [u32],
+    g: V,
+    mask: u32,
+    /// The masses below this are summed.
+    summed: usize,
+    energy: MotionEnergy,
+}
+
+impl<'a, V: Vector> BlockTally<'a, V> {
+    /// A tally of the masses of `mass`, `inv_mass` and `groups` (a whole table's) under
+    /// `gravity`.
+    pub(crate) fn new(
+        mass: &'a [f32],
+        inv_mass: &'a [f32],
+        groups: &'a [u32],
+        gravity: Option<GravityField<V>>,
+    ) -> Self {
+        let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
+        BlockTally {
+            mass,
+            inv_mass,
+            groups,
+            g,
+            mask,
+            summed: 0,
+            energy: MotionEnergy::default(),
+        }
+    }
+
+    /// Adds the blocks below `settled` not summed yet: the whole ones, and the last (shorter)
+    /// block once `settled` is the table's end. `state` is the whole table's.
+    pub(crate) fn reach(&mut self, state: &[State<V>], settled: usize) {
+        let n = self.mass.len();
+        while self.summed < n && (self.summed + BLOCK <= settled || settled == n) {
+            let (t, u) = self.block(state, self.summed / BLOCK);
+            self.energy.kinetic += f64::from(t);
+            self.energy.gravity_potential += f64::from(u);
+            self.summed += BLOCK;
+        }
+    }
+
+    /// The sums of block `b` of `state` (the whole table's).
+    pub(crate) fn block(&self, state: &[State<V>], b: usize) -> (f32, f32) {
+        let range = b * BLOCK..((b + 1) * BLOCK).min(self.mass.len());
+        let r = range.clone();
+        block_energy(
+            &state[range],
+            &self.mass[r.clone()],
+            &self.inv_mass[r.clone()],
+            &self.groups[r],
+            self.g,
+            self.mask,
+        )
+    }
+
+    /// The energy summed so far.
+    pub(crate) fn energy(&self) -> MotionEnergy {
+        self.energy
+    }
+}
+
 /// The blocks' f32 sums of the energy pass, added in f64 in their order.
-fn sum_blocks(blocks: impl Iterator<Item = (f32, f32)>) -> MotionEnergy {
+pub(crate) fn sum_blocks(blocks: impl Iterator<Item = (f32, f32)>) -> MotionEnergy {
     let mut e = MotionEnergy::default();
     for (t, u) in blocks {
         e.kinetic += f64::from(t);
@@ -167,6 +334,27 @@ fn sum_blocks(blocks: impl Iterator<Item = (f32, f32)>) -> MotionEnergy {
 }
 
 impl<V: Vector> Model<V> {
+    /// Makes every fused step ([`Model::step_fused`]: one sweep, or one region on threads) sum
+    /// the energy of motion under `gravity` as it integrates, each block of masses while it is
+    /// still in the cache: the divergence watch's sum without a pass over the masses of its
+    /// own ([`Model::take_step_motion_energy`]).
+    pub fn tally_motion_energy(&mut self, gravity: Option<GravityField<V>>) {
+        self.tally.wanted = true;
+        self.tally.gravity = gravity;
+    }
+
+    /// Stops what [`Model::tally_motion_energy`] started.
+    pub fn stop_tallying_motion_energy(&mut self) {
+        self.tally = MotionTally::default();
+    }
+
+    /// [`MassTable::motion_energy`] of the state the last step left, with its bits, when that
+    /// step was fused and summed it ([`Model::tally_motion_energy`]); `None` otherwise, or
+    /// once taken.
+    pub fn take_step_motion_energy(&mut self) -> Option<MotionEnergy> {
+        self.tally.last.take()
+    }
+
     /// Everything the model holds: kinetic energy, gravity's potential and the potential of
     /// the links that acted at the last step.
     pub fn total_energy(&self, gravity: Option<GravityField<V>>) -> f64 {
@@ -215,9 +403,10 @@ impl<V: Vector> Model<V> {
 
 #[cfg(test)]
 mod tests {
-    use super::GravityField;
+    use super::{GravityField, block_energy, block_energy_lanes};
     use crate::law::LinkLaw;
     use crate::model::Model;
+    use crate::model::State;
     use glam::Vec2;
 
     /// A mass 2 m above the origin at rest on a stretched spring: `m g h + k s² / 2`.
@@ -285,6 +474,145 @@ mod tests {
             "{} vs {kinetic}",
             one.kinetic
         );
+    }
+
+    /// The energy a fused step tallies as it integrates — in one sweep, and in one region on
+    /// two and three threads and on a team that runs its members one after the other, the
+    /// second first — is the pass's after the step, bits and all, step after step while the
+    /// shares' bounds move: a rope of 41,003 masses (its last block short, the bounds of three
+    /// equal shares inside blocks), some fixed, some outside gravity's groups, in 1D, 2D and
+    /// 3D.
+    fn the_tally_gives_the_pass_bits<V: crate::vector::Vector>() {
+        use crate::integrator::Integrator;
+        use crate::macro_links::MassField;
+        use crate::parallel::Parallelism;
+        use crate::team::Team;
+        use glam::Vec3;
+        let n = 41_003_u32;
+        let build = || {
+            let mut m = Model::<V>::new();
+            for i in 0..n {
+                let f = i as f32;
+                let x = V::from_vec3(Vec3::new(0.01 * f, f.sin(), f.cos()));
+                let v = V::from_vec3(Vec3::new((0.37 * f).sin(), (0.11 * f).cos(), 0.3));
+                if i % 97 == 0 {
+                    m.add_fixed(x).unwrap();
+                } else {
+                    m.add_particle(0.5 + (i % 7) as f32, x, v).unwrap();
+                }
+                if i % 5 == 0 {
+                    m.masses.groups[i as usize] = 2;
+                }
+            }
+            for i in 0..n - 1 {
+                m.add_link(i, i + 1, LinkLaw::spring_damper(50.0, 0.02, 0.01))
+                    .unwrap();
+            }
+            m
+        };
+        // Along the rope too: 1D keeps its `x`.
+        let g = V::from_vec3(Vec3::new(-3.0, -9.81, 0.0));
+        let gravity = Some(GravityField {
+            acceleration: g,
+            groups: 1,
+        });
+        let field = MassField::gravity(Some((g, 1)));
+        let bits = |e: super::MotionEnergy| (e.kinetic.to_bits(), e.gravity_potential.to_bits());
+        let serial = Parallelism::Team(std::sync::Arc::new(Team::serial_reversed(2)));
+        for par in [
+            Parallelism::Sequential,
+            Parallelism::with_threads(2).unwrap(),
+            Parallelism::with_threads(3).unwrap(),
+            serial,
+        ] {
+            let mut m = build();
+            m.tally_motion_energy(gravity);
+            for step in 0..40 {
+                let fused = m.step_fused(1e-3, Integrator::LeapFrog, &par, &field);
+                assert_eq!(fused, Some(true), "{par:?}: the step was not fused");
+                let tallied = m.take_step_motion_energy().expect("tallied");
+                let pass = m.masses.motion_energy(gravity);
+                assert_eq!(bits(tallied), bits(pass), "{par:?}, step {step}");
+                assert!(pass.kinetic > 1_000.0 && pass.gravity_potential != 0.0);
+                assert_eq!(m.take_step_motion_energy(), None, "taken once");
+            }
+            // A step that is not fused tallies nothing.
+            m.step_fused(1e-3, Integrator::Rk4, &par, &field);
+            assert_eq!(m.take_step_motion_energy(), None);
+            m.stop_tallying_motion_energy();
+            m.step_fused(1e-3, Integrator::LeapFrog, &par, &field);
+            assert_eq!(m.take_step_motion_energy(), None);
+        }
+    }
+
+    /// A block's sums eight lanes wide are those a mass at a time, bits and all, and the
+    /// energy `Σ m v² / 2`, `−Σ m g·x` within f32's rounding: fixed points, masses outside
+    /// gravity's groups, a block's length that is no multiple of a register.
+    fn a_block_sums_one_bits_wide_or_not<V: crate::vector::Vector>() {
+        use glam::Vec3;
+        let n = 253;
+        let mut seed = 7_u32;
+        let mut r = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1 << 24) as f32 - 0.5
+        };
+        let mut pick = || V::from_vec3(Vec3::new(r(), r(), r()));
+        let state: Vec<State<V>> = (0..n)
+            .map(|_| State {
+                position: pick() * 10.0,
+                velocity: pick() * 3.0,
+            })
+            .collect();
+        let mass: Vec<f32> = (0..n)
+            .map(|i| {
+                if i % 11 == 0 {
+                    f32::INFINITY
+                } else {
+                    0.5 + (i % 5) as f32
+                }
+            })
+            .collect();
+        let inv_mass: Vec<f32> = mass.iter().map(|m| 1.0 / m).collect();
+        let groups: Vec<u32> = (0..n).map(|i| if i % 3 == 0 { 2 } else { 1 }).collect();
+        let g = V::from_vec3(Vec3::new(-3.0, -9.81, 1.0));
+        let sums = |wide| {
+            let (t, u) = block_energy_lanes(&state, &mass, &inv_mass, &groups, g, 1, wide);
+            (t.to_bits(), u.to_bits())
+        };
+        assert_eq!(sums(true), sums(false));
+        let (t, u) = block_energy(&state, &mass, &inv_mass, &groups, g, 1);
+        let mobile = (0..n).filter(|&i| inv_mass[i] > 0.0);
+        let (mut kinetic, mut potential) = (0.0_f64, 0.0_f64);
+        for i in mobile {
+            let m = f64::from(mass[i]);
+            kinetic += 0.5 * m * f64::from(state[i].velocity.length_squared());
+            if groups[i] == 1 {
+                potential -= m * f64::from(g.dot(state[i].position));
+            }
+        }
+        assert!(
+            (f64::from(t) - kinetic).abs() < 1e-5 * kinetic,
+            "{t} {kinetic}"
+        );
+        assert!(
+            (f64::from(u) - potential).abs() < 1e-4 * potential.abs(),
+            "{u} {potential}"
+        );
+    }
+
+    #[test]
+    fn a_block_sums_one_bits_wide_or_not_in_every_dimension() {
+        a_block_sums_one_bits_wide_or_not::<f32>();
+        a_block_sums_one_bits_wide_or_not::<glam::Vec2>();
+        a_block_sums_one_bits_wide_or_not::<glam::Vec3>();
+        a_block_sums_one_bits_wide_or_not::<glam::Vec3A>();
+    }
+
+    #[test]
+    fn the_tally_gives_the_pass_bits_in_every_dimension() {
+        the_tally_gives_the_pass_bits::<f32>();
+        the_tally_gives_the_pass_bits::<glam::Vec2>();
+        the_tally_gives_the_pass_bits::<glam::Vec3A>();
     }
 
     /// Gravity's own force is left out of the work (its potential counts it); what is left

@@ -18,6 +18,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::columns::copy_states;
+use crate::energy::{BLOCK, BlockTally, sum_blocks};
 use crate::integrator::{Integrator, kick_drift_all};
 use crate::macro_links::MassField;
 use crate::model::Model;
@@ -55,6 +56,7 @@ impl<V: Vector> Model<V> {
             links,
             incidence,
             columns,
+            tally,
             ..
         } = self;
         links.refresh_plan();
@@ -143,28 +145,56 @@ impl<V: Vector> Model<V> {
                 unsafe { walk.walk(t, threads) };
             })
         };
+        // The energy of motion, when tallied: each member sums the blocks inside its share
+        // as it integrates them (while in its cache); the blocks across a bound between two
+        // shares are summed after the region.
+        let energy = tally
+            .wanted
+            .then(|| BlockTally::new(mass, inv_mass, groups, tally.gravity));
+        let blocks = n.div_ceil(BLOCK);
+        if energy.is_some() {
+            tally.blocks.resize(blocks, (0.0, 0.0));
+        }
+        let sums = Shared(tally.blocks.as_mut_ptr());
         let finite = AtomicBool::new(true);
         let integrate = |t: usize, _| {
             timed(t, &|| {
                 let mine = shares.masses(t);
-                // SAFETY: the members' shares are disjoint; every force is final (the barrier):
-                // no one writes forces now, nor reads another's state.
-                let (part, forces) = unsafe {
-                    (
-                        state.slice(mine.clone()),
-                        core::slice::from_raw_parts(force.ptr().add(mine.start), mine.len()),
-                    )
-                };
-                let ok = kick_drift_all(
-                    part,
-                    forces,
-                    &inv_mass[mine.clone()],
-                    &fresh[mine],
-                    h,
-                    half_start,
-                );
-                if !ok {
-                    finite.store(false, Ordering::Relaxed);
+                // The share in pieces that end on the blocks' bounds, so that each whole
+                // block's sums are taken right after its integration.
+                let mut start = mine.start;
+                while start < mine.end {
+                    let end = ((start / BLOCK + 1) * BLOCK).min(mine.end);
+                    // SAFETY: the members' shares are disjoint; every force is final (the
+                    // barrier): no one writes forces now, nor reads another's state.
+                    let (part, forces) = unsafe {
+                        (
+                            state.slice(start..end),
+                            core::slice::from_raw_parts(force.ptr().add(start), end - start),
+                        )
+                    };
+                    let ok = kick_drift_all(
+                        part,
+                        forces,
+                        &inv_mass[start..end],
+                        &fresh[start..end],
+                        h,
+                        half_start,
+                    );
+                    if !ok {
+                        finite.store(false, Ordering::Relaxed);
+                    }
+                    let whole = start.is_multiple_of(BLOCK) && (end - start == BLOCK || end == n);
+                    if let (Some(energy), true) = (&energy, whole) {
+                        // SAFETY: block `start / BLOCK` lies in this member's share, whose
+                        // states are final and its own; its entry of `sums` is its alone.
+                        unsafe {
+                            let block = start / BLOCK;
+                            let rows = core::slice::from_raw_parts(state.ptr(), n);
+                            *sums.at(block) = energy.block(rows, block);
+                        }
+                    }
+                    start = end;
                 }
             })
         };
@@ -172,6 +202,17 @@ impl<V: Vector> Model<V> {
             par.members_in_phases([&copy, &forces, &integrate]);
         } else {
             par.members_in_phases([&forces, &integrate]);
+        }
+        if let Some(energy) = energy {
+            // The blocks across a bound between two members' shares.
+            for t in 1..threads {
+                let bound = shares.masses(t).start;
+                if !bound.is_multiple_of(BLOCK) && bound < n {
+                    let block = bound / BLOCK;
+                    tally.blocks[block] = energy.block(&masses.state, block);
+                }
+            }
+            tally.last = Some(sum_blocks(tally.blocks.iter().copied()));
         }
         masses.fresh.fill(false);
         let shares = links.plan.shares.as_mut().expect("built above");

@@ -376,6 +376,8 @@ pub struct Model<V> {
     pub(crate) columns: crate::columns::Columns,
     /// Set by [`Model::keep_columns_whole`]: the sweep's columns hold every mass, not a ring.
     pub(crate) whole_columns: bool,
+    /// The energy of motion the fused steps sum ([`Model::tally_motion_energy`]).
+    pub(crate) tally: crate::energy::MotionTally<V>,
 }
 
 impl<V: Vector> Model<V> {

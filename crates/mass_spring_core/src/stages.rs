@@ -235,6 +235,7 @@ impl<V: Vector> Model<V> {
         par: &Parallelism,
         field: &MassField<'_, V>,
     ) -> Option<bool> {
+        self.tally.last = None;
         self.step_in_one_region(h, integrator, par, field)
             .or_else(|| self.step_in_one_sweep(h, integrator, par, field))
     }

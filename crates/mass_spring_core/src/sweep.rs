@@ -18,6 +18,7 @@
 //! in `stages.rs` with the stages apart and together, and in `macro_links/field.rs`).
 
 use crate::columns::copy_states;
+use crate::energy::BlockTally;
 use crate::integrator::{Integrator, kick_drift_all};
 use crate::kernel::LinkPlan;
 use crate::lanes::LANES;
@@ -123,6 +124,7 @@ impl<V: Vector> Model<V> {
             links,
             columns,
             whole_columns,
+            tally,
             ..
         } = self;
         links.refresh_plan();
@@ -161,6 +163,9 @@ impl<V: Vector> Model<V> {
             &masses.fresh,
         );
         let radius = &masses.radius;
+        let mut energy = tally
+            .wanted
+            .then(|| BlockTally::new(mass, inv_mass, groups, tally.gravity));
         let (state, force) = (&mut masses.state[..], &mut masses.force[..]);
         // Zipped slices, no index: the loops carry no bounds check.
         let weigh = |state: &[State<V>], force: &mut [V], range: core::ops::Range<usize>| {
@@ -206,10 +211,17 @@ impl<V: Vector> Model<V> {
             if s > settled_to {
                 finite &= settle(state, force, settled_to..s);
                 settled_to = s;
+                if let Some(energy) = &mut energy {
+                    energy.reach(state, settled_to);
+                }
             }
         }
         weigh(state, force, weighed_to..n);
         finite &= settle(state, force, settled_to..n);
+        if let Some(mut energy) = energy {
+            energy.reach(state, n);
+            tally.last = Some(energy.energy());
+        }
         masses.fresh.fill(false);
         Some(finite)
     }

@@ -106,7 +106,10 @@ macro_rules! in_pairs {
 
 mod mass_loops;
 mod one_d;
-pub(crate) use mass_loops::{kick_drift_1d, kick_drift_2d, kick_drift_3d, weigh_1d, weigh_2d};
+pub(crate) use mass_loops::{
+    energy_1d, energy_2d, energy_3d, kick_drift_1d, kick_drift_2d, kick_drift_3d, weigh_1d,
+    weigh_2d,
+};
 pub(crate) use one_d::scatter_octets_1d;
 
 /// The link plan's tables that the eight-lane kernel reads ([`crate::kernel::LinkPlan`]).

@@ -311,6 +311,181 @@ pub(crate) unsafe fn weigh_2d(
     }
 }
 
+/// The energy pass's factors of eight masses' lanes (`m`, `w` and `outside` a lane each):
+/// `m / 2` where the mass is mobile and `+0` elsewhere, for `v_c²`; `m` where gravity acts on
+/// it too and `+0` elsewhere, for `g_c x_c` (as [`crate::energy`]'s sums mass by mass).
+#[inline]
+#[target_feature(enable = "avx")]
+fn energy_factors(m: __m256, w: __m256, outside: __m256) -> [__m256; 2] {
+    let mobile = _mm256_cmp_ps::<_CMP_GT_OQ>(w, _mm256_setzero_ps());
+    let feels = _mm256_andnot_ps(outside, mobile);
+    let half = _mm256_mul_ps(_mm256_set1_ps(0.5), m);
+    [_mm256_and_ps(mobile, half), _mm256_and_ps(feels, m)]
+}
+
+/// The energy pass's sums, a lane each: `t + v_c² k` and `u − g_c x_c p` (`k`, `p`: the
+/// lane's [`energy_factors`]).
+#[inline]
+#[target_feature(enable = "avx")]
+fn energy_lanes(lanes: [__m256; 4], g: __m256, [t, u]: [__m256; 2]) -> [__m256; 2] {
+    let [x, v, kinetic, potential] = lanes;
+    [
+        _mm256_add_ps(t, _mm256_mul_ps(_mm256_mul_ps(v, v), kinetic)),
+        _mm256_sub_ps(u, _mm256_mul_ps(_mm256_mul_ps(g, x), potential)),
+    ]
+}
+
+/// Two registers of sums into their lanes.
+#[inline]
+#[target_feature(enable = "avx")]
+fn stored([t, u]: [__m256; 2]) -> [[f32; WIDTH]; 2] {
+    let mut lanes = [[0.0_f32; WIDTH]; 2];
+    // SAFETY: two registers into two arrays of eight lanes.
+    unsafe {
+        _mm256_storeu_ps(lanes[0].as_mut_ptr(), t);
+        _mm256_storeu_ps(lanes[1].as_mut_ptr(), u);
+    }
+    lanes
+}
+
+/// Whether each of eight masses' `groups` miss `mask`, a lane each.
+///
+/// # Safety
+/// `groups` points at eight groups.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn outside_eight(groups: *const u32, mask: __m128i) -> __m256 {
+    // SAFETY: the caller's contract.
+    unsafe { _mm256_set_m128(outside(groups.add(4), mask), outside(groups, mask)) }
+}
+
+/// The energy pass's sums of a block of an `f32` model, eight masses a register (a mass a
+/// lane): the lanes, and the masses summed (the tail is the caller's).
+///
+/// # Safety
+/// AVX is available; `mass`, `inv_mass` and `groups` are at least as long as `state`.
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn energy_1d(
+    state: &[State<f32>],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    g: f32,
+    mask: u32,
+) -> ([[f32; WIDTH]; 2], usize) {
+    let whole = state.len() / WIDTH * WIDTH;
+    let (g, groups_mask) = (_mm256_set1_ps(g), _mm_set1_epi32(mask as i32));
+    let mut sums = [_mm256_setzero_ps(); 2];
+    for i in (0..whole).step_by(WIDTH) {
+        // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
+        unsafe {
+            let [x, v] = eight_states(state, i);
+            let m = _mm256_loadu_ps(mass.as_ptr().add(i));
+            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
+            let [k, p] = energy_factors(m, w, outside_eight(groups.as_ptr().add(i), groups_mask));
+            sums = energy_lanes([x, v, k, p], g, sums);
+        }
+    }
+    (stored(sums), whole)
+}
+
+/// The energy pass's sums of a block of a `Vec2` model, four masses a register (a coordinate
+/// a lane): the lanes, and the masses summed (the tail is the caller's).
+///
+/// # Safety
+/// AVX is available; `mass`, `inv_mass` and `groups` are at least as long as `state`.
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn energy_2d(
+    state: &[State<Vec2>],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    g: Vec2,
+    mask: u32,
+) -> ([[f32; WIDTH]; 2], usize) {
+    const MASSES: usize = WIDTH / 2;
+    let whole = state.len() / MASSES * MASSES;
+    let g = _mm256_setr_ps(g.x, g.y, g.x, g.y, g.x, g.y, g.x, g.y);
+    let groups_mask = _mm_set1_epi32(mask as i32);
+    let mut sums = [_mm256_setzero_ps(); 2];
+    for i in (0..whole).step_by(MASSES) {
+        // SAFETY: masses `i .. i + 4` are in every table (the caller's contract).
+        unsafe {
+            let p = state.as_ptr().add(i).cast::<f32>();
+            // As the kick and drift load them: [x0 y0 x1 y1 | x2 y2 x3 y3] and the velocities.
+            let (s0, s1) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
+            let lo = _mm256_permute2f128_ps::<0x20>(s0, s1);
+            let hi = _mm256_permute2f128_ps::<0x31>(s0, s1);
+            let x = _mm256_shuffle_ps::<0b01_00_01_00>(lo, hi);
+            let v = _mm256_shuffle_ps::<0b11_10_11_10>(lo, hi);
+            let m = doubled(_mm_loadu_ps(mass.as_ptr().add(i)));
+            let w = doubled(_mm_loadu_ps(inv_mass.as_ptr().add(i)));
+            let out = doubled(outside(groups.as_ptr().add(i), groups_mask));
+            let [k, p] = energy_factors(m, w, out);
+            sums = energy_lanes([x, v, k, p], g, sums);
+        }
+    }
+    (stored(sums), whole)
+}
+
+/// The energy pass's sums of a block of a `Vec3A` model, two masses a register (their four
+/// lanes each): the lanes, and the masses summed (the tail is the caller's). The factors are
+/// found eight masses at a time, then spread over each pair's lanes.
+///
+/// # Safety
+/// AVX is available; `mass`, `inv_mass` and `groups` are at least as long as `state`.
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn energy_3d(
+    state: &[State<Vec3A>],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    g: Vec3A,
+    mask: u32,
+) -> ([[f32; WIDTH]; 2], usize) {
+    let whole = state.len() / WIDTH * WIDTH;
+    // The padding lane is summed as glam sums it, and left out with it.
+    let g = _mm_setr_ps(g.x, g.y, g.z, 0.0);
+    let (g, groups_mask) = (_mm256_set_m128(g, g), _mm_set1_epi32(mask as i32));
+    // Masses 0 and 1 of four in a lane's half, then 2 and 3.
+    let (first, second) = (
+        _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
+        _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
+    );
+    let mut sums = [_mm256_setzero_ps(); 2];
+    for i in (0..whole).step_by(WIDTH) {
+        // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
+        unsafe {
+            let m = _mm256_loadu_ps(mass.as_ptr().add(i));
+            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
+            let out = outside_eight(groups.as_ptr().add(i), groups_mask);
+            let [k, p] = energy_factors(m, w, out);
+            let halves = [
+                (
+                    _mm256_permute2f128_ps::<0x00>(k, k),
+                    _mm256_permute2f128_ps::<0x00>(p, p),
+                ),
+                (
+                    _mm256_permute2f128_ps::<0x11>(k, k),
+                    _mm256_permute2f128_ps::<0x11>(p, p),
+                ),
+            ];
+            for (h, (k, p)) in halves.into_iter().enumerate() {
+                for (q, pick) in [first, second].into_iter().enumerate() {
+                    let j = i + 4 * h + 2 * q;
+                    let s = state.as_ptr().add(j).cast::<f32>();
+                    let (s0, s1) = (_mm256_loadu_ps(s), _mm256_loadu_ps(s.add(8)));
+                    let x = _mm256_permute2f128_ps::<0x20>(s0, s1);
+                    let v = _mm256_permute2f128_ps::<0x31>(s0, s1);
+                    let (k, p) = (_mm256_permutevar_ps(k, pick), _mm256_permutevar_ps(p, pick));
+                    sums = energy_lanes([x, v, k, p], g, sums);
+                }
+            }
+        }
+    }
+    (stored(sums), whole)
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::tests::numbers;
