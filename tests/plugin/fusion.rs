@@ -39,9 +39,10 @@ fn probe(solver: Res<MassSpringSolver<Vec3>>, mut seen: ResMut<Seen>) {
 }
 
 /// A hanging net of 12 × 12 masses (structural and shear spring-dampers, the top row fixed)
-/// after `steps` steps on `threads` threads: the bits of every state, the fused passes, the
+/// after `steps` steps on `threads` threads: the bits of every state and of the divergence
+/// watch's budget ratio (the energy it was given: the wind's work), the fused passes, the
 /// forces the probe saw.
-fn run(extra: Extra, threads: usize, steps: u64) -> (Vec<[u32; 6]>, u64, f32) {
+fn run(extra: Extra, threads: usize, steps: u64) -> ((Vec<[u32; 6]>, u64), u64, f32) {
     let mut app = headless_app::<Vec3>(1000.0, threads);
     app.insert_resource(Gravity::new(Vec3::new(0.0, -9.81, 0.0)))
         .init_resource::<Seen>();
@@ -113,7 +114,12 @@ fn run(extra: Extra, threads: usize, steps: u64) -> (Vec<[u32; 6]>, u64, f32) {
             [x[0], x[1], x[2], v[0], v[1], v[2]].map(f32::to_bits)
         })
         .collect();
-    (bits, solver.fused_passes(), world.resource::<Seen>().0)
+    let budget = solver.energy_budget_ratio().to_bits();
+    (
+        (bits, budget),
+        solver.fused_passes(),
+        world.resource::<Seen>().0,
+    )
 }
 
 #[test]
@@ -167,14 +173,28 @@ fn a_pass_runs_fused_only_while_nothing_can_tell_with_the_same_bits() {
             "{threads} threads: drag fused and apart differ"
         );
         assert!(fused_drag != fused, "drag and the floor changed the motion");
-        // Wind on masses starts the forces with them, but the watch reads its work from
-        // those forces: the stages run apart, and the wind acts.
+        // Wind on masses starts the forces with them, and the fused step finds the work the
+        // watch reads from those forces: fused, the same bits as apart — the states and the
+        // watch's budget — and the wind acts.
         let windy = Extra {
             wind: true,
             ..dragged
         };
         let (blown, passes, _) = run(windy, threads, steps);
-        assert_eq!(passes, 0, "wind keeps the stages apart");
+        assert_eq!(passes, steps - 1, "wind runs fused");
+        let (blown_apart, passes, _) = run(
+            Extra {
+                probe: true,
+                ..windy
+            },
+            threads,
+            steps,
+        );
+        assert_eq!(passes, 0);
+        assert!(
+            blown_apart == blown,
+            "{threads} threads: wind fused and apart differ"
+        );
         assert!(blown != fused_drag, "the wind changed the motion");
         // Wind on surfaces acts between the start of the forces and the links: apart.
         let (_, passes, _) = run(

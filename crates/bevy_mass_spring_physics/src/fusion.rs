@@ -15,12 +15,12 @@
 //!
 //! The pass is fused only while every system of [`MassSpringSubstepSchedule`] is one of the
 //! plugin's own (checked by type when the schedule's system count changes), the integrator
-//! makes one pass a substep, [`StageTimes`](crate::StageTimes) is absent (it times each
-//! stage apart) and there is no [`Wind`](crate::Wind): the wind starts the forces with gravity,
-//! in the same pass, but the divergence watch then reads its work from those forces before
-//! the links add theirs. (Computing that work from the field in a pass of its own, so as to
-//! fuse, was measured slower than the stages apart: 1.27–1.35 against 1.20–1.26 naive steps
-//! on the 128² and 316² cloths, `benches/step.rs`.)
+//! makes one pass a substep and [`StageTimes`](crate::StageTimes) is absent (it times each
+//! stage apart). The [`Wind`](crate::Wind) on masses starts the forces with gravity, in the
+//! same pass; the divergence watch reads its work from those forces before the links add
+//! theirs, which the fused step finds as it starts them
+//! ([`Model::tally_external_work`](mass_spring_core::Model::tally_external_work)), as it sums
+//! the watch's energy of motion as it integrates.
 
 use core::any::TypeId;
 

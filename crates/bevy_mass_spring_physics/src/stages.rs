@@ -58,11 +58,8 @@ pub(crate) fn clear_forces<V: PhysicsVector>(
         };
         (law, ground.groups)
     });
-    // The watch reads the wind's work from the forces it started (`crate::fusion`).
-    let fusable = passes.is_some_and(|p| p.alone)
-        && times.is_none()
-        && solver.integrator.passes() == 1
-        && solver.mass_wind.is_none();
+    let fusable =
+        passes.is_some_and(|p| p.alone) && times.is_none() && solver.integrator.passes() == 1;
     solver.pending_clear = fusable;
     if !fusable {
         solver.start_forces_now();
@@ -105,24 +102,30 @@ pub(crate) fn distribute_link_forces<V: PhysicsVector>(
 ) {
     let solver = &mut *solver;
     let (h, integrator, gravity) = (solver.h, solver.integrator, solver.gravity);
-    if solver.driven && clock.pass().is_multiple_of(integrator.passes()) {
-        let work = solver.model.masses.external_work(h, gravity);
-        solver.watch.supply(work);
-    }
+    let counts_work = solver.driven && clock.pass().is_multiple_of(integrator.passes());
     if std::mem::take(&mut solver.pending_clear) {
         // Nothing but the starting forces acted: the whole pass in one call, or its start now.
-        // The step sums the watch's energy of motion as it integrates.
+        // The step sums the watch's energy of motion as it integrates, and the work of the
+        // forces it starts (the wind's) as it starts them.
         solver.model.tally_motion_energy(gravity);
+        solver.model.tally_external_work(counts_work);
         let fused =
             solver.with_field(|model, par, field| model.step_fused(h, integrator, par, field));
         match fused {
             Some(finite) => {
+                if let Some(work) = solver.model.take_step_external_work() {
+                    solver.watch.supply(work);
+                }
                 solver.fused_finite = Some(finite);
                 solver.fused_passes += 1;
                 return;
             }
             None => solver.start_forces_now(),
         }
+    }
+    if counts_work {
+        let work = solver.model.masses.external_work(h, gravity);
+        solver.watch.supply(work);
     }
     solver.model.distribute_link_forces(&solver.par);
 }

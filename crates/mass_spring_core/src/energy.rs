@@ -131,17 +131,13 @@ impl<V: Vector> MassTable<V> {
     /// pushed from rest is given, step by step, what it gains.
     pub fn external_work(&self, h: f32, gravity: Option<GravityField<V>>) -> f64 {
         let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
-        let mut sums = [0.0_f64; SUMS];
         let rows = self.state.iter().zip(&self.force).zip(&self.mass);
         let rows = rows.zip(&self.inv_mass).zip(&self.groups);
+        let mut sums = [0.0_f64; SUMS];
         for (i, ((((s, &f), &m), &w), &groups)) in rows.enumerate() {
-            if w <= 0.0 {
-                continue;
-            }
-            let f = if groups & mask != 0 { f - g * m } else { f };
-            let v = s.velocity + f * (0.5 * h * w);
-            sums[i % SUMS] += f64::from(f.dot(v));
+            sums[i % SUMS] += f64::from(work_of(s, f, m, w, groups, g, mask, h));
         }
+        // `work_sum`'s order.
         sums.iter().sum::<f64>() * f64::from(h)
     }
 }
@@ -254,6 +250,90 @@ pub(crate) struct MotionTally<V> {
     pub(crate) last: Option<MotionEnergy>,
     /// The region's sums, a block each.
     pub(crate) blocks: Vec<(f32, f32)>,
+    /// Whether the fused steps find the work of the forces that start them
+    /// ([`Model::tally_external_work`]).
+    pub(crate) work_wanted: bool,
+    /// Each mass's term of that work ([`work_of`]), found as its force is started.
+    pub(crate) works: Vec<f32>,
+    /// The work the last step found, until taken.
+    pub(crate) last_work: Option<f64>,
+}
+
+/// The work terms ([`work_of`]) of masses whose forces were just started: `out[j]` that of
+/// the masses' row `j` of `state`, `force`, `mass`, `inv_mass` and `groups` (as long as `out`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn find_works<V: Vector>(
+    out: &mut [f32],
+    state: &[State<V>],
+    force: &[V],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    gravity: Option<GravityField<V>>,
+    h: f32,
+) {
+    let wide = cfg!(target_arch = "x86_64") && crate::wide::available();
+    find_works_lanes(out, state, force, mass, inv_mass, groups, gravity, h, wide);
+}
+
+/// [`find_works`], eight lanes wide where `wide` (and `V` has a wide loop) or a mass at a
+/// time: the same bits.
+#[allow(clippy::too_many_arguments)]
+fn find_works_lanes<V: Vector>(
+    out: &mut [f32],
+    state: &[State<V>],
+    force: &[V],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    gravity: Option<GravityField<V>>,
+    h: f32,
+    wide: bool,
+) {
+    let (g, mask) = gravity.map_or((V::ZERO, 0), |g| (g.acceleration, g.groups));
+    let n = out.len();
+    let (state, force, mass) = (&state[..n], &force[..n], &mass[..n]);
+    let (inv_mass, groups) = (&inv_mass[..n], &groups[..n]);
+    let mut from = 0;
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::any::TypeId;
+        let v = TypeId::of::<V>();
+        if wide && crate::wide::available() {
+            // SAFETY: `V` is the type compared with (the rows and `g` reinterpreted as their
+            // own type); AVX runs; the rows are `n` long (sliced above).
+            unsafe {
+                if v == TypeId::of::<f32>() {
+                    let state = &*(core::ptr::from_ref(state) as *const [State<f32>]);
+                    let force = &*(core::ptr::from_ref(force) as *const [f32]);
+                    let g = (core::mem::transmute_copy::<V, f32>(&g), mask);
+                    from = crate::wide::works_1d(out, state, force, mass, inv_mass, groups, g, h);
+                } else if v == TypeId::of::<glam::Vec2>() {
+                    let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec2>]);
+                    let force = &*(core::ptr::from_ref(force) as *const [glam::Vec2]);
+                    let g = (core::mem::transmute_copy::<V, glam::Vec2>(&g), mask);
+                    from = crate::wide::works_2d(out, state, force, mass, inv_mass, groups, g, h);
+                } else if v == TypeId::of::<glam::Vec3A>() {
+                    let state = &*(core::ptr::from_ref(state) as *const [State<glam::Vec3A>]);
+                    let force = &*(core::ptr::from_ref(force) as *const [glam::Vec3A]);
+                    let g = (core::mem::transmute_copy::<V, glam::Vec3A>(&g), mask);
+                    from = crate::wide::works_3d(out, state, force, mass, inv_mass, groups, g, h);
+                }
+            }
+        }
+    }
+    for (j, out) in out.iter_mut().enumerate().skip(from) {
+        *out = work_of(
+            &state[j],
+            force[j],
+            mass[j],
+            inv_mass[j],
+            groups[j],
+            g,
+            mask,
+            h,
+        );
+    }
 }
 
 /// The energy of motion summed block by block while a step makes its masses final, each block
@@ -323,6 +403,45 @@ impl<'a, V: Vector> BlockTally<'a, V> {
     }
 }
 
+/// `F·(v + h F / 2m)` of the force `f` on a mass at `s` ([`MassTable::external_work`]'s term,
+/// before its factor `h`): gravity's part (`g m`, where its groups `mask` meet the mass's)
+/// left out; `+0` for a fixed point.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn work_of<V: Vector>(
+    s: &State<V>,
+    f: V,
+    m: f32,
+    w: f32,
+    groups: u32,
+    g: V,
+    mask: u32,
+    h: f32,
+) -> f32 {
+    if w <= 0.0 {
+        return 0.0;
+    }
+    let f = if groups & mask != 0 { f - g * m } else { f };
+    f.dot(s.velocity + f * (0.5 * h * w))
+}
+
+/// The masses' [`work_of`] in mass order, summed in f64 (interleaved sums, as they cost less
+/// than one chain), times `h`: one set of bits wherever the terms were found.
+pub(crate) fn work_sum(works: &[f32], h: f32) -> f64 {
+    let mut sums = [0.0_f64; SUMS];
+    // Term `i` to sum `i % SUMS`, the sums in registers.
+    let mut chunks = works.chunks_exact(SUMS);
+    for chunk in &mut chunks {
+        for (sum, &work) in sums.iter_mut().zip(chunk) {
+            *sum += f64::from(work);
+        }
+    }
+    for (sum, &work) in sums.iter_mut().zip(chunks.remainder()) {
+        *sum += f64::from(work);
+    }
+    sums.iter().sum::<f64>() * f64::from(h)
+}
+
 /// The blocks' f32 sums of the energy pass, added in f64 in their order.
 pub(crate) fn sum_blocks(blocks: impl Iterator<Item = (f32, f32)>) -> MotionEnergy {
     let mut e = MotionEnergy::default();
@@ -341,6 +460,20 @@ impl<V: Vector> Model<V> {
     pub fn tally_motion_energy(&mut self, gravity: Option<GravityField<V>>) {
         self.tally.wanted = true;
         self.tally.gravity = gravity;
+    }
+
+    /// Makes the fused steps, while `wanted`, find the work of the forces that start them —
+    /// the macro-links' and external forces' (wind, drag, the ground), gravity's left out:
+    /// [`MassTable::external_work`] before the links add theirs, with its bits — each mass's
+    /// term as its force is started, for [`Model::take_step_external_work`].
+    pub fn tally_external_work(&mut self, wanted: bool) {
+        self.tally.work_wanted = wanted;
+    }
+
+    /// The work [`Model::tally_external_work`] asked of the last step, under the gravity of
+    /// [`Model::tally_motion_energy`], when that step was fused; `None` otherwise, or once taken.
+    pub fn take_step_external_work(&mut self) -> Option<f64> {
+        self.tally.last_work.take()
     }
 
     /// Stops what [`Model::tally_motion_energy`] started.
@@ -403,7 +536,7 @@ impl<V: Vector> Model<V> {
 
 #[cfg(test)]
 mod tests {
-    use super::{GravityField, block_energy, block_energy_lanes};
+    use super::{GravityField, block_energy, block_energy_lanes, find_works_lanes};
     use crate::law::LinkLaw;
     use crate::model::Model;
     use crate::model::State;
@@ -484,7 +617,7 @@ mod tests {
     /// 3D.
     fn the_tally_gives_the_pass_bits<V: crate::vector::Vector>() {
         use crate::integrator::Integrator;
-        use crate::macro_links::MassField;
+        use crate::macro_links::{MassField, set_forces_to_field};
         use crate::parallel::Parallelism;
         use crate::team::Team;
         use glam::Vec3;
@@ -516,7 +649,11 @@ mod tests {
             acceleration: g,
             groups: 1,
         });
-        let field = MassField::gravity(Some((g, 1)));
+        // Drag too, whose work the steps find as they start the forces.
+        let field = MassField {
+            drag: Some((0.3, u32::MAX)),
+            ..MassField::gravity(Some((g, 1)))
+        };
         let bits = |e: super::MotionEnergy| (e.kinetic.to_bits(), e.gravity_potential.to_bits());
         let serial = Parallelism::Team(std::sync::Arc::new(Team::serial_reversed(2)));
         for par in [
@@ -528,6 +665,13 @@ mod tests {
             let mut m = build();
             m.tally_motion_energy(gravity);
             for step in 0..40 {
+                // Work asked of every other step; the pass's, from the forces drag and gravity
+                // start the step at.
+                let work = step % 2 == 0;
+                m.tally_external_work(work);
+                let mut started = m.masses.clone();
+                set_forces_to_field(&mut started, &field, &Parallelism::Sequential);
+                let expected = started.external_work(1e-3, gravity);
                 let fused = m.step_fused(1e-3, Integrator::LeapFrog, &par, &field);
                 assert_eq!(fused, Some(true), "{par:?}: the step was not fused");
                 let tallied = m.take_step_motion_energy().expect("tallied");
@@ -535,6 +679,20 @@ mod tests {
                 assert_eq!(bits(tallied), bits(pass), "{par:?}, step {step}");
                 assert!(pass.kinetic > 1_000.0 && pass.gravity_potential != 0.0);
                 assert_eq!(m.take_step_motion_energy(), None, "taken once");
+                let found = m.take_step_external_work();
+                if work {
+                    let found = found.expect("the work asked");
+                    assert_eq!(found.to_bits(), expected.to_bits(), "{par:?}, step {step}");
+                    // Drag takes about −h c Σ v² over the mobile masses (c = 0.3).
+                    let v2: f64 = (0..started.len())
+                        .filter(|&i| started.inv_mass[i] > 0.0)
+                        .map(|i| f64::from(started.state[i].velocity.length_squared()))
+                        .sum();
+                    let drag = -1e-3 * 0.3 * v2;
+                    assert!((found / drag - 1.0).abs() < 0.01, "{found} {drag}");
+                } else {
+                    assert_eq!(found, None);
+                }
             }
             // A step that is not fused tallies nothing.
             m.step_fused(1e-3, Integrator::Rk4, &par, &field);
@@ -598,6 +756,79 @@ mod tests {
             (f64::from(u) - potential).abs() < 1e-4 * potential.abs(),
             "{u} {potential}"
         );
+    }
+
+    /// The work terms eight lanes wide are those a mass at a time, bits and all, and each is
+    /// `F'·(v + h F' / 2m)` within f32's rounding (`F' = F − m g` where gravity acts, `0` for a
+    /// fixed point): masses outside gravity's groups, a length that is no multiple of a
+    /// register.
+    fn the_work_terms_have_one_bits_wide_or_not<V: crate::vector::Vector>() {
+        use glam::Vec3;
+        let n = 253;
+        let mut seed = 3_u32;
+        let mut r = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1 << 24) as f32 - 0.5
+        };
+        let mut pick = || V::from_vec3(Vec3::new(r(), r(), r()));
+        let state: Vec<State<V>> = (0..n)
+            .map(|_| State {
+                position: pick() * 10.0,
+                velocity: pick() * 3.0,
+            })
+            .collect();
+        let force: Vec<V> = (0..n).map(|_| pick() * 50.0).collect();
+        let mass: Vec<f32> = (0..n)
+            .map(|i| {
+                if i % 11 == 0 {
+                    f32::INFINITY
+                } else {
+                    0.5 + (i % 5) as f32
+                }
+            })
+            .collect();
+        let inv_mass: Vec<f32> = mass.iter().map(|m| 1.0 / m).collect();
+        let groups: Vec<u32> = (0..n).map(|i| if i % 3 == 0 { 2 } else { 1 }).collect();
+        let g = V::from_vec3(Vec3::new(-3.0, -9.81, 1.0));
+        let gravity = Some(GravityField {
+            acceleration: g,
+            groups: 1,
+        });
+        let h = 0.01;
+        let works = |wide| {
+            let mut out = vec![f32::NAN; n];
+            let rows = (&state, &force, &mass, &inv_mass, &groups);
+            find_works_lanes(
+                &mut out, rows.0, rows.1, rows.2, rows.3, rows.4, gravity, h, wide,
+            );
+            out
+        };
+        let (wide, one) = (works(true), works(false));
+        let bits = |w: &[f32]| w.iter().map(|w| w.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&wide), bits(&one));
+        for i in 0..n {
+            let expected = if inv_mass[i] > 0.0 {
+                let f = if groups[i] == 1 {
+                    force[i] - g * mass[i]
+                } else {
+                    force[i]
+                };
+                let v = state[i].velocity + f * (0.5 * h * inv_mass[i]);
+                f64::from(f.dot(v))
+            } else {
+                0.0
+            };
+            assert!((f64::from(one[i]) - expected).abs() <= 1e-4 * expected.abs().max(1.0));
+        }
+        assert!(one.iter().filter(|w| **w != 0.0).count() > n * 8 / 10);
+    }
+
+    #[test]
+    fn the_work_terms_have_one_bits_wide_or_not_in_every_dimension() {
+        the_work_terms_have_one_bits_wide_or_not::<f32>();
+        the_work_terms_have_one_bits_wide_or_not::<glam::Vec2>();
+        the_work_terms_have_one_bits_wide_or_not::<glam::Vec3>();
+        the_work_terms_have_one_bits_wide_or_not::<glam::Vec3A>();
     }
 
     #[test]

@@ -18,7 +18,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use crate::columns::copy_states;
-use crate::energy::{BLOCK, BlockTally, sum_blocks};
+use crate::energy::{BLOCK, BlockTally, find_works, sum_blocks, work_sum};
 use crate::integrator::{Integrator, kick_drift_all};
 use crate::macro_links::MassField;
 use crate::model::Model;
@@ -107,6 +107,13 @@ impl<V: Vector> Model<V> {
                 }
             })
         };
+        // The work of the starting forces: each member finds its masses' terms as it starts
+        // their forces.
+        let (work, gravity) = (tally.work_wanted, tally.gravity);
+        if work {
+            tally.works.resize(n, 0.0);
+        }
+        let works = Shared(tally.works.as_mut_ptr());
         let forces = |t: usize, threads: usize| {
             timed(t, &|| {
                 let mine = shares.masses(t);
@@ -121,13 +128,21 @@ impl<V: Vector> Model<V> {
                     };
                     let r = mine.clone();
                     field.set_forces(
-                        &state[mine],
+                        &state[mine.clone()],
                         force,
                         &mass[r.clone()],
                         &inv_mass[r.clone()],
                         &groups[r.clone()],
                         &radius[r],
                     );
+                    if work {
+                        // SAFETY: as the forces, this member's entries of `works` (room for
+                        // the `n` masses) are its own.
+                        let out = unsafe { works.slice(mine.clone()) };
+                        let r = mine.start;
+                        let (m, w, k) = (&mass[r..], &inv_mass[r..], &groups[r..]);
+                        find_works(out, &state[r..], force, m, w, k, gravity, h);
+                    }
                 }
                 let walk = OwnedLinks {
                     // SAFETY: no one writes a state before the barrier.
@@ -213,6 +228,9 @@ impl<V: Vector> Model<V> {
                 }
             }
             tally.last = Some(sum_blocks(tally.blocks.iter().copied()));
+        }
+        if work {
+            tally.last_work = Some(work_sum(&tally.works, h));
         }
         masses.fresh.fill(false);
         let shares = links.plan.shares.as_mut().expect("built above");

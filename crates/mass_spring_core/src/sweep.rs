@@ -18,13 +18,14 @@
 //! in `stages.rs` with the stages apart and together, and in `macro_links/field.rs`).
 
 use crate::columns::copy_states;
-use crate::energy::BlockTally;
+use crate::energy::{BlockTally, find_works, work_sum};
 use crate::integrator::{Integrator, kick_drift_all};
 use crate::kernel::LinkPlan;
 use crate::lanes::LANES;
 use crate::macro_links::MassField;
 use crate::model::{Model, State};
 use crate::parallel::Parallelism;
+use crate::parallel::Shared;
 use crate::stages::scatter_links;
 use crate::vector::Vector;
 
@@ -166,18 +167,31 @@ impl<V: Vector> Model<V> {
         let mut energy = tally
             .wanted
             .then(|| BlockTally::new(mass, inv_mass, groups, tally.gravity));
+        // The work of the starting forces, each mass's term as its force is started.
+        let (work, gravity) = (tally.work_wanted, tally.gravity);
+        if work {
+            tally.works.resize(n, 0.0);
+        }
+        let works = Shared(tally.works.as_mut_ptr());
         let (state, force) = (&mut masses.state[..], &mut masses.force[..]);
         // Zipped slices, no index: the loops carry no bounds check.
         let weigh = |state: &[State<V>], force: &mut [V], range: core::ops::Range<usize>| {
             let r = range.clone();
             field.set_forces(
-                &state[range],
+                &state[range.clone()],
                 &mut force[r.clone()],
                 &mass[r.clone()],
                 &inv_mass[r.clone()],
                 &groups[r.clone()],
                 &radius[r],
             );
+            if work {
+                // SAFETY: `works` holds the `n` masses; this loop alone writes it.
+                let out = unsafe { works.slice(range.clone()) };
+                let r = range.start;
+                let (m, w, k) = (&mass[r..], &inv_mass[r..], &groups[r..]);
+                find_works(out, &state[r..], &force[r..], m, w, k, gravity, h);
+            }
         };
         let settle = |state: &mut [State<V>], force: &[V], range: core::ops::Range<usize>| {
             let r = range.clone();
@@ -221,6 +235,9 @@ impl<V: Vector> Model<V> {
         if let Some(mut energy) = energy {
             energy.reach(state, n);
             tally.last = Some(energy.energy());
+        }
+        if work {
+            tally.last_work = Some(work_sum(&tally.works, h));
         }
         masses.fresh.fill(false);
         Some(finite)

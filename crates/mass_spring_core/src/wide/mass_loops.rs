@@ -486,6 +486,161 @@ pub(crate) unsafe fn energy_3d(
     (stored(sums), whole)
 }
 
+/// The work terms of eight lanes ([`crate::energy::work_of`], a coordinate's product each):
+/// `F' (v + F' (h / 2) w)` with `F' = F − g m` where gravity acts on the mass (not
+/// `outside`), `+0` where the mass is fixed.
+#[inline]
+#[target_feature(enable = "avx")]
+fn work_lanes([v, f, m, w, outside]: [__m256; 5], g: __m256, half_h: __m256) -> __m256 {
+    let mobile = _mm256_cmp_ps::<_CMP_GT_OQ>(w, _mm256_setzero_ps());
+    let f = _mm256_blendv_ps(_mm256_sub_ps(f, _mm256_mul_ps(g, m)), f, outside);
+    let v = _mm256_add_ps(v, _mm256_mul_ps(f, _mm256_mul_ps(half_h, w)));
+    _mm256_and_ps(mobile, _mm256_mul_ps(f, v))
+}
+
+/// [`crate::energy::find_works`] for an `f32` model, eight masses at a time: the masses done
+/// (the tail is the caller's).
+///
+/// # Safety
+/// AVX is available; `state`, `force`, `mass`, `inv_mass` and `groups` are at least as long as
+/// `out`.
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn works_1d(
+    out: &mut [f32],
+    state: &[State<f32>],
+    force: &[f32],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    (g, mask): (f32, u32),
+    h: f32,
+) -> usize {
+    let whole = out.len() / WIDTH * WIDTH;
+    let (g, half_h) = (_mm256_set1_ps(g), _mm256_set1_ps(0.5 * h));
+    let groups_mask = _mm_set1_epi32(mask as i32);
+    for i in (0..whole).step_by(WIDTH) {
+        // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
+        unsafe {
+            let [_, v] = eight_states(state, i);
+            let f = _mm256_loadu_ps(force.as_ptr().add(i));
+            let m = _mm256_loadu_ps(mass.as_ptr().add(i));
+            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
+            let outside = outside_eight(groups.as_ptr().add(i), groups_mask);
+            let work = work_lanes([v, f, m, w, outside], g, half_h);
+            _mm256_storeu_ps(out.as_mut_ptr().add(i), work);
+        }
+    }
+    whole
+}
+
+/// [`crate::energy::find_works`] for a `Vec2` model, four masses at a time (`x + y`, as
+/// `Vec2::dot`): the masses done (the tail is the caller's).
+///
+/// # Safety
+/// AVX is available; `state`, `force`, `mass`, `inv_mass` and `groups` are at least as long as
+/// `out`.
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn works_2d(
+    out: &mut [f32],
+    state: &[State<Vec2>],
+    force: &[Vec2],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    (g, mask): (Vec2, u32),
+    h: f32,
+) -> usize {
+    const MASSES: usize = WIDTH / 2;
+    let whole = out.len() / MASSES * MASSES;
+    let g = _mm256_setr_ps(g.x, g.y, g.x, g.y, g.x, g.y, g.x, g.y);
+    let (half_h, groups_mask) = (_mm256_set1_ps(0.5 * h), _mm_set1_epi32(mask as i32));
+    for i in (0..whole).step_by(MASSES) {
+        // SAFETY: masses `i .. i + 4` are in every table (the caller's contract).
+        unsafe {
+            let p = state.as_ptr().add(i).cast::<f32>();
+            // [v0 v1 | v2 v3], as the kick and drift load them.
+            let (s0, s1) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
+            let lo = _mm256_permute2f128_ps::<0x20>(s0, s1);
+            let hi = _mm256_permute2f128_ps::<0x31>(s0, s1);
+            let v = _mm256_shuffle_ps::<0b11_10_11_10>(lo, hi);
+            let f = _mm256_loadu_ps(force.as_ptr().add(i).cast::<f32>());
+            let m = doubled(_mm_loadu_ps(mass.as_ptr().add(i)));
+            let w = doubled(_mm_loadu_ps(inv_mass.as_ptr().add(i)));
+            let outside = doubled(outside(groups.as_ptr().add(i), groups_mask));
+            let products = work_lanes([v, f, m, w, outside], g, half_h);
+            // [x0+y0 x1+y1 . . | x2+y2 x3+y3 . .], then the four in order.
+            let sums = _mm256_hadd_ps(products, products);
+            let four = _mm_unpacklo_pd(
+                _mm_castps_pd(_mm256_castps256_ps128(sums)),
+                _mm_castps_pd(_mm256_extractf128_ps::<1>(sums)),
+            );
+            _mm_storeu_ps(out.as_mut_ptr().add(i), _mm_castpd_ps(four));
+        }
+    }
+    whole
+}
+
+/// [`crate::energy::find_works`] for a `Vec3A` model, two masses a register (`(x + y) + z`, as
+/// `Vec3A::dot`), their factors found eight masses at a time: the masses done (the tail is
+/// the caller's).
+///
+/// # Safety
+/// AVX is available; `state`, `force`, `mass`, `inv_mass` and `groups` are at least as long as
+/// `out`.
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn works_3d(
+    out: &mut [f32],
+    state: &[State<Vec3A>],
+    force: &[Vec3A],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    (g, mask): (Vec3A, u32),
+    h: f32,
+) -> usize {
+    let whole = out.len() / WIDTH * WIDTH;
+    let g = _mm_setr_ps(g.x, g.y, g.z, 0.0);
+    let (g, half_h) = (_mm256_set_m128(g, g), _mm256_set1_ps(0.5 * h));
+    let groups_mask = _mm_set1_epi32(mask as i32);
+    let (first, second) = (
+        _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
+        _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
+    );
+    for i in (0..whole).step_by(WIDTH) {
+        // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
+        unsafe {
+            let m = _mm256_loadu_ps(mass.as_ptr().add(i));
+            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
+            let outside = outside_eight(groups.as_ptr().add(i), groups_mask);
+            // Masses 0–3 of the eight, then 4–7, in both halves of a register.
+            let halves = [
+                [m, w, outside].map(|a| _mm256_permute2f128_ps::<0x00>(a, a)),
+                [m, w, outside].map(|a| _mm256_permute2f128_ps::<0x11>(a, a)),
+            ];
+            for (half, [m, w, outside]) in halves.into_iter().enumerate() {
+                for (q, pick) in [first, second].into_iter().enumerate() {
+                    let j = i + 4 * half + 2 * q;
+                    let s = state.as_ptr().add(j).cast::<f32>();
+                    let (s0, s1) = (_mm256_loadu_ps(s), _mm256_loadu_ps(s.add(8)));
+                    let v = _mm256_permute2f128_ps::<0x31>(s0, s1);
+                    let f = _mm256_loadu_ps(force.as_ptr().add(j).cast::<f32>());
+                    let [m, w, outside] = [m, w, outside].map(|a| _mm256_permutevar_ps(a, pick));
+                    let p = work_lanes([v, f, m, w, outside], g, half_h);
+                    // (x + y) + z in each mass's first lane.
+                    let xy = _mm256_add_ps(p, _mm256_permute_ps::<0b01_01_01_01>(p));
+                    let xyz = _mm256_add_ps(xy, _mm256_permute_ps::<0b10_10_10_10>(p));
+                    *out.get_unchecked_mut(j) = _mm256_cvtss_f32(xyz);
+                    *out.get_unchecked_mut(j + 1) = _mm_cvtss_f32(_mm256_extractf128_ps::<1>(xyz));
+                }
+            }
+        }
+    }
+    whole
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::tests::numbers;
