@@ -10,7 +10,11 @@
 //!   frame (sync-in and write-back once a frame; and, as a baseline in the same run, at every
 //!   step with `per_step_components`);
 //! - `in wind`: the cloth as a flag in a gusting wind, whose forces start each pass with the
-//!   weights (in the core's fused step; in the plugin's `ClearForces`, the stages then apart).
+//!   weights (in the core's fused step, the plugin's too);
+//! - `the watch's energy`: the core step with the divergence watch's energy of motion after it
+//!   (what the plugin adds), summed as the step integrates or in a pass of its own;
+//! - `graph colouring`: the cloth's links by colour, a barrier a colour, the naive loop's force
+//!   (`common/colouring.rs`): the other way to split the links over threads.
 //!
 //! The variants are timed in interleaved rounds (one batch each per round, nine rounds) and each
 //! ratio is the median of its per-round ratios: a shared host's drift over a run hits every
@@ -21,6 +25,8 @@
 //! the lattice's side, the rope's masses; `--only` keeps the variants whose name contains TEXT, or
 //! is TEXT without a final `$`; `--rounds`, nine by default, for a profile)
 
+#[path = "common/colouring.rs"]
+mod colouring;
 mod common;
 
 use std::hint::black_box;
@@ -851,6 +857,14 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
             ("core Vec3, 1 thread", core::<Vec3>(c, 1)),
             ("core Vec3, 2 threads", core::<Vec3>(c, 2)),
             (
+                "graph colouring (Box2D v3's way; the naive loop's force): links by colour, a barrier a colour, 1 thread",
+                colouring::coloured(c, 1),
+            ),
+            (
+                "graph colouring (Box2D v3's way; the naive loop's force): links by colour, a barrier a colour, 2 threads",
+                colouring::coloured(c, 2),
+            ),
+            (
                 "core Vec3A, 1 thread, four lanes only (the kernel before the eight-lane one)",
                 core_four_lanes(c),
             ),
@@ -984,6 +998,14 @@ fn main() {
             mass_bytes as f64 / c.positions.len() as f64,
             link_bytes as f64 / links,
         );
+        if scene == "cloth" {
+            println!(
+                "| {label} | {} | {} | graph colouring: {} colours (greedy, in link order) | – | – |",
+                c.positions.len(),
+                c.links.len(),
+                colouring::colour_count(c),
+            );
+        }
         let watch = watch_passes(c, steps);
         for (name, &(t, ratio)) in [
             "divergence watch: energy of motion, a step",
