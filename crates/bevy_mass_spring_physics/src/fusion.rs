@@ -13,7 +13,7 @@
 //! result to the divergence watch. The bits are the stages' either way (the core
 //! tests it; `tests/plugin` compares the plugin with the core step by step).
 //!
-//! The pass is fused only while every system of [`MassSpringSubstepSchedule`] is one of the
+//! The pass is fused only while every system of [`MassSpringSubstepSchedule`](crate::MassSpringSubstepSchedule) is one of the
 //! plugin's own (checked by type when the schedule's system count changes), the integrator
 //! makes one pass a substep and [`StageTimes`](crate::StageTimes) is absent (it times each
 //! stage apart). The [`Wind`](crate::Wind) on masses starts the forces with gravity, in the
@@ -34,10 +34,9 @@ use mass_spring_core::macro_links::{
 use mass_spring_core::{Model, Parallelism};
 
 use crate::dimension::PhysicsVector;
-use crate::schedule::MassSpringSubstepSchedule;
 use crate::solver::MassSpringSolver;
 
-/// The plugin's own systems in [`MassSpringSubstepSchedule`], by type, and whether they are
+/// The plugin's own systems in [`MassSpringSubstepSchedule`](crate::MassSpringSubstepSchedule), by type, and whether they are
 /// the only ones there.
 #[derive(Resource, Debug)]
 pub(crate) struct PassSystems {
@@ -69,15 +68,9 @@ impl PassSystems {
 }
 
 /// Decides, when the substep schedule's system count changed, whether the plugin's systems are
-/// alone in it (an uninitialised schedule — before its first run — is not: the next step asks
+/// alone in it (`schedule`, taken out of the world's [`Schedules`] to run) (an uninitialised schedule — before its first run — is not: the next step asks
 /// again).
-pub(crate) fn check_alone(world: &mut World) {
-    let Some(schedule) = world
-        .get_resource::<Schedules>()
-        .and_then(|s| s.get(MassSpringSubstepSchedule))
-    else {
-        return;
-    };
+pub(crate) fn check_alone(world: &mut World, schedule: &Schedule) {
     let count = schedule.systems_len();
     let Some(passes) = world.get_resource::<PassSystems>() else {
         return;

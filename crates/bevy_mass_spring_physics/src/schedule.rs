@@ -117,20 +117,23 @@ pub fn run_simulation(world: &mut World) {
 pub fn run_steps(world: &mut World, steps: u32) {
     let start = bevy::platform::time::Instant::now();
     let mut done = 0;
-    for k in 0..steps {
-        done += 1;
-        let was_paused = {
+    // The schedule taken out of the world's `Schedules` once for the run, not once a step.
+    world.schedule_scope(MassSpringSchedule, |world, schedule| {
+        for k in 0..steps {
+            done += 1;
+            let was_paused = {
+                let mut clock = world.resource_mut::<MassSpringClock>();
+                clock.begin_step(k, steps);
+                clock.paused
+            };
+            schedule.run(world);
             let mut clock = world.resource_mut::<MassSpringClock>();
-            clock.begin_step(k, steps);
-            clock.paused
-        };
-        world.run_schedule(MassSpringSchedule);
-        let mut clock = world.resource_mut::<MassSpringClock>();
-        clock.end_step();
-        if clock.paused && !was_paused {
-            break;
+            clock.end_step();
+            if clock.paused && !was_paused {
+                break;
+            }
         }
-    }
+    });
     let seconds = start.elapsed().as_secs_f64();
     world
         .resource_mut::<MassSpringClock>()
@@ -151,12 +154,15 @@ pub fn compile<V: PhysicsVector>(world: &mut World) {
 /// `Substeps`: runs [`MassSpringSubstepSchedule`] once per pass the worlds asked for at
 /// `SyncIn` (the largest number of passes any world needs this step).
 pub(crate) fn run_substeps(world: &mut World) {
-    crate::fusion::check_alone(world);
     let passes = world.resource::<MassSpringClock>().passes();
-    for pass in 0..passes {
-        world.resource_mut::<MassSpringClock>().set_pass(pass);
-        world.run_schedule(MassSpringSubstepSchedule);
-    }
+    // One look-up of the schedule a step, for the fusion's check and every pass.
+    world.schedule_scope(MassSpringSubstepSchedule, |world, schedule| {
+        crate::fusion::check_alone(world, schedule);
+        for pass in 0..passes {
+            world.resource_mut::<MassSpringClock>().set_pass(pass);
+            schedule.run(world);
+        }
+    });
 }
 
 /// Resets the per-frame step budget and logs when the simulation falls behind or catches up.
