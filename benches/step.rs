@@ -11,8 +11,8 @@
 //!   step with `per_step_components`);
 //! - `in wind`: the cloth as a flag in a gusting wind, whose forces start each pass with the
 //!   weights (in the core's fused step, the plugin's too);
-//! - `the watch's energy`: the core step with the divergence watch's energy of motion after it
-//!   (what the plugin adds), summed as the step integrates or in a pass of its own;
+//! - `+ the watch's energy`: the core step with the divergence watch's energy of motion after it
+//!   (what the plugin adds), summed as the step integrates (or, before, in a pass of its own);
 //! - `graph colouring`: the cloth's links by colour, a barrier a colour, the naive loop's force
 //!   (`common/colouring.rs`): the other way to split the links over threads.
 //!
@@ -812,19 +812,19 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
             core_apart(c, 2),
         ),
         (
-            "core Vec3A, 1 thread, the watch's energy summed as it integrates",
+            "core Vec3A + the watch's energy, 1 thread",
             core_watched(c, 1, true),
         ),
         (
-            "core Vec3A, 1 thread, the watch's energy in a pass after the step (before)",
+            "core Vec3A + the watch's energy, 1 thread, in a pass after the step (before)",
             core_watched(c, 1, false),
         ),
         (
-            "core Vec3A, 2 threads, the watch's energy summed as it integrates",
+            "core Vec3A + the watch's energy, 2 threads",
             core_watched(c, 2, true),
         ),
         (
-            "core Vec3A, 2 threads, the watch's energy in a pass after the step (before)",
+            "core Vec3A + the watch's energy, 2 threads, in a pass after the step (before)",
             core_watched(c, 2, false),
         ),
         ("plugin, 1 thread", plugin(c, 1, PluginRow::Default)),

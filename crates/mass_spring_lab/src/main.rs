@@ -169,6 +169,7 @@ fn charted(variant: &str) -> bool {
         "naive",
         "core Vec3A, 1 thread",
         "core Vec3A, 2 threads",
+        "core Vec3A + the watch's energy",
         "core f32 (the rope in 1D)",
         "plugin, 1 thread",
         "plugin, 2 threads",
