@@ -703,24 +703,30 @@ mod tests {
         }
     }
 
-    /// A block's sums eight lanes wide are those a mass at a time, bits and all, and the
-    /// energy `Σ m v² / 2`, `−Σ m g·x` within f32's rounding: fixed points, masses outside
-    /// gravity's groups, a block's length that is no multiple of a register.
-    fn a_block_sums_one_bits_wide_or_not<V: crate::vector::Vector>() {
-        use glam::Vec3;
+    /// 253 masses' rows (no multiple of a register) from a seeded source: states and forces
+    /// at random, every 11th a fixed point, every 3rd in group 2 (outside gravity's group 1).
+    struct Rows<V> {
+        state: Vec<State<V>>,
+        force: Vec<V>,
+        mass: Vec<f32>,
+        inv_mass: Vec<f32>,
+        groups: Vec<u32>,
+    }
+
+    fn rows<V: crate::vector::Vector>(mut seed: u32) -> Rows<V> {
         let n = 253;
-        let mut seed = 7_u32;
         let mut r = || {
             seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
             (seed >> 8) as f32 / (1 << 24) as f32 - 0.5
         };
-        let mut pick = || V::from_vec3(Vec3::new(r(), r(), r()));
-        let state: Vec<State<V>> = (0..n)
+        let mut pick = || V::from_vec3(glam::Vec3::new(r(), r(), r()));
+        let state = (0..n)
             .map(|_| State {
                 position: pick() * 10.0,
                 velocity: pick() * 3.0,
             })
             .collect();
+        let force = (0..n).map(|_| pick() * 50.0).collect();
         let mass: Vec<f32> = (0..n)
             .map(|i| {
                 if i % 11 == 0 {
@@ -730,8 +736,30 @@ mod tests {
                 }
             })
             .collect();
-        let inv_mass: Vec<f32> = mass.iter().map(|m| 1.0 / m).collect();
-        let groups: Vec<u32> = (0..n).map(|i| if i % 3 == 0 { 2 } else { 1 }).collect();
+        let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
+        let groups = (0..n).map(|i| if i % 3 == 0 { 2 } else { 1 }).collect();
+        Rows {
+            state,
+            force,
+            mass,
+            inv_mass,
+            groups,
+        }
+    }
+
+    /// A block's sums eight lanes wide are those a mass at a time, bits and all, and the
+    /// energy `Σ m v² / 2`, `−Σ m g·x` within f32's rounding: fixed points, masses outside
+    /// gravity's groups, a block's length that is no multiple of a register.
+    fn a_block_sums_one_bits_wide_or_not<V: crate::vector::Vector>() {
+        use glam::Vec3;
+        let Rows {
+            state,
+            mass,
+            inv_mass,
+            groups,
+            ..
+        } = rows::<V>(7);
+        let n = state.len();
         let g = V::from_vec3(Vec3::new(-3.0, -9.81, 1.0));
         let sums = |wide| {
             let (t, u) = block_energy_lanes(&state, &mass, &inv_mass, &groups, g, 1, wide);
@@ -764,31 +792,14 @@ mod tests {
     /// register.
     fn the_work_terms_have_one_bits_wide_or_not<V: crate::vector::Vector>() {
         use glam::Vec3;
-        let n = 253;
-        let mut seed = 3_u32;
-        let mut r = || {
-            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            (seed >> 8) as f32 / (1 << 24) as f32 - 0.5
-        };
-        let mut pick = || V::from_vec3(Vec3::new(r(), r(), r()));
-        let state: Vec<State<V>> = (0..n)
-            .map(|_| State {
-                position: pick() * 10.0,
-                velocity: pick() * 3.0,
-            })
-            .collect();
-        let force: Vec<V> = (0..n).map(|_| pick() * 50.0).collect();
-        let mass: Vec<f32> = (0..n)
-            .map(|i| {
-                if i % 11 == 0 {
-                    f32::INFINITY
-                } else {
-                    0.5 + (i % 5) as f32
-                }
-            })
-            .collect();
-        let inv_mass: Vec<f32> = mass.iter().map(|m| 1.0 / m).collect();
-        let groups: Vec<u32> = (0..n).map(|i| if i % 3 == 0 { 2 } else { 1 }).collect();
+        let Rows {
+            state,
+            force,
+            mass,
+            inv_mass,
+            groups,
+        } = rows::<V>(3);
+        let n = state.len();
         let g = V::from_vec3(Vec3::new(-3.0, -9.81, 1.0));
         let gravity = Some(GravityField {
             acceleration: g,
