@@ -694,9 +694,12 @@ mod tests {
                     assert_eq!(found, None);
                 }
             }
-            // A step that is not fused tallies nothing.
+            // A step that is not fused tallies nothing, and leaves nothing of the step before.
+            m.tally_external_work(true);
+            m.step_fused(1e-3, Integrator::LeapFrog, &par, &field);
             m.step_fused(1e-3, Integrator::Rk4, &par, &field);
             assert_eq!(m.take_step_motion_energy(), None);
+            assert_eq!(m.take_step_external_work(), None);
             m.stop_tallying_motion_energy();
             m.step_fused(1e-3, Integrator::LeapFrog, &par, &field);
             assert_eq!(m.take_step_motion_energy(), None);

@@ -235,7 +235,9 @@ impl<V: Vector> Model<V> {
         par: &Parallelism,
         field: &MassField<'_, V>,
     ) -> Option<bool> {
+        // What a step before summed, if no one took it, is not this step's.
         self.tally.last = None;
+        self.tally.last_work = None;
         self.step_in_one_region(h, integrator, par, field)
             .or_else(|| self.step_in_one_sweep(h, integrator, par, field))
     }
