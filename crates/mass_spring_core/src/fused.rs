@@ -13,6 +13,11 @@
 //! are those of one thread (tested in `stages.rs` with the stages apart and together), wherever
 //! the bounds between the members' shares fall — and they move, to follow the members' measured
 //! speeds ([`crate::shares`]).
+//!
+//! The divergence watch's sums ([`Model::tally_motion_energy`], [`Model::tally_external_work`])
+//! are each member's for its own masses: the work terms as it starts their forces, the energy
+//! of the whole blocks of its share as it integrates them; the blocks across a bound between
+//! two shares are summed after the region.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;

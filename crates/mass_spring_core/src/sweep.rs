@@ -16,6 +16,11 @@
 //! is `0 + m g` (then the drag and the ground's contacts), then its links in link order, before
 //! its mass is integrated from the state the links read. The bits are the passes' (tested here,
 //! in `stages.rs` with the stages apart and together, and in `macro_links/field.rs`).
+//!
+//! When the divergence watch asks ([`Model::tally_motion_energy`],
+//! [`Model::tally_external_work`]), the sweep also sums the energy of motion of each block of
+//! masses once its last mass is settled, and finds each mass's work term as its force is
+//! started: the passes' sums, with their bits, while the masses are in the cache.
 
 use crate::columns::copy_states;
 use crate::energy::{BlockTally, find_works, work_sum};
