@@ -428,6 +428,53 @@ pub(crate) unsafe fn energy_2d(
     (stored(sums), whole)
 }
 
+/// Eight masses' values (a lane each) as four registers of two masses, each value over its
+/// mass's four lanes: register `q` holds masses `2q` and `2q + 1`.
+#[inline]
+#[target_feature(enable = "avx")]
+fn pairs(a: __m256) -> [__m256; 4] {
+    let (low, high) = (
+        _mm256_permute2f128_ps::<0x00>(a, a),
+        _mm256_permute2f128_ps::<0x11>(a, a),
+    );
+    let first = _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1);
+    let second = _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3);
+    [
+        _mm256_permutevar_ps(low, first),
+        _mm256_permutevar_ps(low, second),
+        _mm256_permutevar_ps(high, first),
+        _mm256_permutevar_ps(high, second),
+    ]
+}
+
+/// The positions and the velocities of the two `Vec3A` masses from `j`: `[x_j | x_j+1]` and
+/// `[v_j | v_j+1]`.
+///
+/// # Safety
+/// `j + 2 <= state.len()`.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn pair_states(state: &[State<Vec3A>], j: usize) -> [__m256; 2] {
+    // SAFETY: the caller's contract.
+    unsafe {
+        let s = state.as_ptr().add(j).cast::<f32>();
+        let (s0, s1) = (_mm256_loadu_ps(s), _mm256_loadu_ps(s.add(8)));
+        [
+            _mm256_permute2f128_ps::<0x20>(s0, s1),
+            _mm256_permute2f128_ps::<0x31>(s0, s1),
+        ]
+    }
+}
+
+/// A `Vec3A` in both halves of a register, its padding lane 0 (summed as glam sums it, and
+/// left out with it).
+#[inline]
+#[target_feature(enable = "avx")]
+fn doubled_3d(v: Vec3A) -> __m256 {
+    let v = _mm_setr_ps(v.x, v.y, v.z, 0.0);
+    _mm256_set_m128(v, v)
+}
+
 /// The energy pass's sums of a block of a `Vec3A` model, two masses a register (their four
 /// lanes each): the lanes, and the masses summed (the tail is the caller's). The factors are
 /// found eight masses at a time, then spread over each pair's lanes.
@@ -444,14 +491,7 @@ pub(crate) unsafe fn energy_3d(
     mask: u32,
 ) -> ([[f32; WIDTH]; 2], usize) {
     let whole = state.len() / WIDTH * WIDTH;
-    // The padding lane is summed as glam sums it, and left out with it.
-    let g = _mm_setr_ps(g.x, g.y, g.z, 0.0);
-    let (g, groups_mask) = (_mm256_set_m128(g, g), _mm_set1_epi32(mask as i32));
-    // Masses 0 and 1 of four in a lane's half, then 2 and 3.
-    let (first, second) = (
-        _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
-        _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
-    );
+    let (g, groups_mask) = (doubled_3d(g), _mm_set1_epi32(mask as i32));
     let mut sums = [_mm256_setzero_ps(); 2];
     for i in (0..whole).step_by(WIDTH) {
         // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
@@ -460,26 +500,10 @@ pub(crate) unsafe fn energy_3d(
             let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
             let out = outside_eight(groups.as_ptr().add(i), groups_mask);
             let [k, p] = energy_factors(m, w, out);
-            let halves = [
-                (
-                    _mm256_permute2f128_ps::<0x00>(k, k),
-                    _mm256_permute2f128_ps::<0x00>(p, p),
-                ),
-                (
-                    _mm256_permute2f128_ps::<0x11>(k, k),
-                    _mm256_permute2f128_ps::<0x11>(p, p),
-                ),
-            ];
-            for (h, (k, p)) in halves.into_iter().enumerate() {
-                for (q, pick) in [first, second].into_iter().enumerate() {
-                    let j = i + 4 * h + 2 * q;
-                    let s = state.as_ptr().add(j).cast::<f32>();
-                    let (s0, s1) = (_mm256_loadu_ps(s), _mm256_loadu_ps(s.add(8)));
-                    let x = _mm256_permute2f128_ps::<0x20>(s0, s1);
-                    let v = _mm256_permute2f128_ps::<0x31>(s0, s1);
-                    let (k, p) = (_mm256_permutevar_ps(k, pick), _mm256_permutevar_ps(p, pick));
-                    sums = energy_lanes([x, v, k, p], g, sums);
-                }
+            let (k, p) = (pairs(k), pairs(p));
+            for q in 0..4 {
+                let [x, v] = pair_states(state, i + 2 * q);
+                sums = energy_lanes([x, v, k[q], p[q]], g, sums);
             }
         }
     }
@@ -602,39 +626,24 @@ pub(crate) unsafe fn works_3d(
     h: f32,
 ) -> usize {
     let whole = out.len() / WIDTH * WIDTH;
-    let g = _mm_setr_ps(g.x, g.y, g.z, 0.0);
-    let (g, half_h) = (_mm256_set_m128(g, g), _mm256_set1_ps(0.5 * h));
+    let (g, half_h) = (doubled_3d(g), _mm256_set1_ps(0.5 * h));
     let groups_mask = _mm_set1_epi32(mask as i32);
-    let (first, second) = (
-        _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1),
-        _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3),
-    );
     for i in (0..whole).step_by(WIDTH) {
         // SAFETY: masses `i .. i + 8` are in every table (the caller's contract).
         unsafe {
-            let m = _mm256_loadu_ps(mass.as_ptr().add(i));
-            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
-            let outside = outside_eight(groups.as_ptr().add(i), groups_mask);
-            // Masses 0–3 of the eight, then 4–7, in both halves of a register.
-            let halves = [
-                [m, w, outside].map(|a| _mm256_permute2f128_ps::<0x00>(a, a)),
-                [m, w, outside].map(|a| _mm256_permute2f128_ps::<0x11>(a, a)),
-            ];
-            for (half, [m, w, outside]) in halves.into_iter().enumerate() {
-                for (q, pick) in [first, second].into_iter().enumerate() {
-                    let j = i + 4 * half + 2 * q;
-                    let s = state.as_ptr().add(j).cast::<f32>();
-                    let (s0, s1) = (_mm256_loadu_ps(s), _mm256_loadu_ps(s.add(8)));
-                    let v = _mm256_permute2f128_ps::<0x31>(s0, s1);
-                    let f = _mm256_loadu_ps(force.as_ptr().add(j).cast::<f32>());
-                    let [m, w, outside] = [m, w, outside].map(|a| _mm256_permutevar_ps(a, pick));
-                    let p = work_lanes([v, f, m, w, outside], g, half_h);
-                    // (x + y) + z in each mass's first lane.
-                    let xy = _mm256_add_ps(p, _mm256_permute_ps::<0b01_01_01_01>(p));
-                    let xyz = _mm256_add_ps(xy, _mm256_permute_ps::<0b10_10_10_10>(p));
-                    *out.get_unchecked_mut(j) = _mm256_cvtss_f32(xyz);
-                    *out.get_unchecked_mut(j + 1) = _mm_cvtss_f32(_mm256_extractf128_ps::<1>(xyz));
-                }
+            let m = pairs(_mm256_loadu_ps(mass.as_ptr().add(i)));
+            let w = pairs(_mm256_loadu_ps(inv_mass.as_ptr().add(i)));
+            let outside = pairs(outside_eight(groups.as_ptr().add(i), groups_mask));
+            for q in 0..4 {
+                let j = i + 2 * q;
+                let [_, v] = pair_states(state, j);
+                let f = _mm256_loadu_ps(force.as_ptr().add(j).cast::<f32>());
+                let p = work_lanes([v, f, m[q], w[q], outside[q]], g, half_h);
+                // (x + y) + z in each mass's first lane.
+                let xy = _mm256_add_ps(p, _mm256_permute_ps::<0b01_01_01_01>(p));
+                let xyz = _mm256_add_ps(xy, _mm256_permute_ps::<0b10_10_10_10>(p));
+                *out.get_unchecked_mut(j) = _mm256_cvtss_f32(xyz);
+                *out.get_unchecked_mut(j + 1) = _mm_cvtss_f32(_mm256_extractf128_ps::<1>(xyz));
             }
         }
     }
