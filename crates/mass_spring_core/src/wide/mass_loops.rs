@@ -228,11 +228,7 @@ pub(crate) unsafe fn kick_drift_3d(
         2,
         0b1000_1000,
         |i| {
-            let p = state.as_ptr().add(i).cast::<f32>();
-            // [x_i | v_i] and [x_i+1 | v_i+1], then [x_i | x_i+1] and [v_i | v_i+1].
-            let (s0, s1) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
-            let x = _mm256_permute2f128_ps::<0x20>(s0, s1);
-            let v = _mm256_permute2f128_ps::<0x31>(s0, s1);
+            let [x, v] = pair_states(state, i);
             let f = _mm256_loadu_ps(force.as_ptr().add(i).cast::<f32>());
             let (w0, w1) = (*inv_mass.get_unchecked(i), *inv_mass.get_unchecked(i + 1));
             [x, v, f, _mm256_set_m128(_mm_set1_ps(w1), _mm_set1_ps(w0))]
