@@ -40,8 +40,9 @@ impl<V: Vector> Model<V> {
         self.stages_apart = true;
     }
 
-    /// The step in one region, when it applies: a one-pass scheme, a link stage split over
-    /// several threads, and a link table ordered enough for owned ranges. Returns whether the
+    /// The step in one region, when it applies: a one-pass scheme, a step large enough to
+    /// split over several threads ([`MIN_REGION_WORK`](crate::parallel::MIN_REGION_WORK)), and
+    /// a link table ordered enough for owned ranges. Returns whether the
     /// state stayed finite, or `None` when the separate stages must run instead.
     pub(crate) fn step_in_one_region(
         &mut self,
@@ -51,7 +52,8 @@ impl<V: Vector> Model<V> {
         field: &MassField<'_, V>,
     ) -> Option<bool> {
         let half_start = integrator.kick_drift_half_start()?;
-        if self.stages_apart || !par.splits_links(self.links.len()) {
+        let (links, masses) = (self.links.len(), self.masses.len());
+        if self.stages_apart || !par.splits_step(links, masses, V::DIM) {
             return None;
         }
         let threads = par.threads();

@@ -19,10 +19,20 @@ use crate::team::{Team, share};
 /// costs more than it saves (measured on the cloth of `benches/step.rs`).
 pub const MIN_PARALLEL_LEN: usize = 16_384;
 
-/// Links below which the link stage runs on one thread, measured with a team of two on the
-/// cloths of `benches/step.rs`: at 32,580 links two threads took 1.06–1.17× the one-thread
-/// time, at 43,472 they broke even (0.96), at 53,130 they took 0.87×.
+/// Links below which a link stage of its own runs on one thread (the stages apart: another
+/// scheme than LeapFrog or symplectic Euler, or links in no order), measured with a team of
+/// two on the cloths of `benches/step.rs`: at 32,580 links two threads took 1.06–1.17× the
+/// one-thread time, at 43,472 they broke even (0.96), at 53,130 they took 0.87×.
 pub const MIN_PARALLEL_LINKS: usize = 40_000;
+
+/// The work below which a step in one region ([`Model::step_fused`](crate::Model::step_fused)
+/// on a team) stays on one thread: `(links + masses) × dimension`, which costs about a
+/// nanosecond a unit on one thread in 1D, 2D and 3D alike. Measured with a team of two on
+/// the ropes and cloths of `benches/step.rs` (medians of five runs, one thread's time over
+/// two's): two threads broke even near 3,000 on the ropes in 1D, 2D and 3D and near 5,000 on
+/// the 2D cloth, and paid 1.07× (2D cloth 28², 7,508) to 1.19× (3D cloth 20², 5,646) and
+/// 1.3× (ropes of 6,000 to 12,000) past it.
+pub const MIN_REGION_WORK: usize = 8_000;
 
 /// The threads a solver may use.
 #[derive(Clone, Debug, Default)]
@@ -120,6 +130,14 @@ impl Parallelism {
     #[inline]
     pub fn splits_links(&self, links: usize) -> bool {
         !matches!(self, Parallelism::Sequential) && links >= MIN_PARALLEL_LINKS
+    }
+
+    /// True when a step in one region over `links` links and `masses` masses of `dim`
+    /// coordinates is split across threads ([`MIN_REGION_WORK`]).
+    #[inline]
+    pub fn splits_step(&self, links: usize, masses: usize, dim: usize) -> bool {
+        !matches!(self, Parallelism::Sequential)
+            && (links + masses).saturating_mul(dim) >= MIN_REGION_WORK
     }
 
     /// Runs `f(t, threads)` once for every worker `t` in `0..threads`, all at once (a stage

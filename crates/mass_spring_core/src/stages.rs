@@ -383,9 +383,9 @@ mod tests {
     use crate::Integrator;
     use crate::law::LinkLaw;
     use crate::model::{Activity, Model};
-    use crate::parallel::Parallelism;
+    use crate::parallel::{MIN_REGION_WORK, Parallelism};
     use crate::vector::Vector;
-    use glam::Vec3;
+    use glam::{Vec3, Vec3A};
 
     /// A 1D mass on a spring to a fixed point follows the course notes' recurrence
     /// `x(n+1) = (2 - Ka - Za) x(n) - (1 - Za) x(n-1)` (displacements from rest).
@@ -421,6 +421,74 @@ mod tests {
         // The eight-lane kernel's path (owned ranges inside the octets).
         same_bits_on_any_threads::<glam::Vec3A>();
         same_bits_on_any_threads::<glam::Vec2>();
+    }
+
+    /// A LeapFrog step on a team splits from [`MIN_REGION_WORK`] — `(links + masses)` times
+    /// the dimension — and stays on one thread below it, in 1D as in 3D; the same bits as one
+    /// thread either side, on a team of three too (shares of a few hundred masses).
+    #[test]
+    fn a_step_splits_from_the_measured_work() {
+        fn run<V: Vector>(n: usize, threads: usize) -> (bool, Vec<[u32; 3]>) {
+            let mut m = Model::<V>::new();
+            for i in 0..n {
+                let x = V::from_vec3(Vec3::new(i as f32 * 0.1, 0.0, 0.0));
+                let mass = 1.0 + (i % 3) as f32;
+                // A plucked string: its first mass held, a few displaced.
+                let v = V::from_vec3(Vec3::splat(if i % 97 == 5 { 0.3 } else { 0.0 }));
+                if i == 0 {
+                    m.add_fixed(x)
+                } else {
+                    m.add_particle(mass, x, v)
+                }
+                .unwrap();
+            }
+            for i in 0..n as u32 - 1 {
+                let law = LinkLaw::spring_damper(100.0, 0.1, 0.1);
+                m.add_link(i, i + 1, law).unwrap();
+            }
+            let par = Parallelism::with_threads(threads).unwrap();
+            for _ in 0..50 {
+                assert!(m.step(1e-3, Integrator::LeapFrog, &par, None));
+            }
+            let bits = |v: V| v.to_vec3().to_array().map(f32::to_bits);
+            let moved = m.masses.state.iter().map(|s| bits(s.position)).collect();
+            (m.links.plan.shares.is_some(), moved)
+        }
+        assert_eq!(
+            MIN_REGION_WORK, 8_000,
+            "the sizes below sit either side of it"
+        );
+        // 1D: 3,999 + 4,000 = 7,999 below; 4,000 + 4,001 = 8,001 at the cut.
+        // 3D: 3 × (1,332 + 1,333) = 7,995 below; 3 × (1,333 + 1,334) = 8,001 at the cut.
+        for (name, below, at) in [
+            ("1D", run::<f32>(4_000, 2), run::<f32>(4_001, 2)),
+            ("3D", run::<Vec3A>(1_333, 2), run::<Vec3A>(1_334, 2)),
+        ] {
+            assert!(
+                !below.0,
+                "{name}: below the cut the step stays on one thread"
+            );
+            assert!(at.0, "{name}: from the cut the step runs in one region");
+        }
+        for (name, two, one, three) in [
+            (
+                "1D",
+                run::<f32>(4_001, 2).1,
+                run::<f32>(4_001, 1).1,
+                run::<f32>(4_001, 3).1,
+            ),
+            (
+                "3D",
+                run::<Vec3A>(1_334, 2).1,
+                run::<Vec3A>(1_334, 1).1,
+                run::<Vec3A>(1_334, 3).1,
+            ),
+        ] {
+            assert!(
+                two == one && three == one,
+                "{name}: the threads changed the bits"
+            );
+        }
     }
 
     /// A chain with a second neighbour, one rupture link and a mass whose velocity is set
