@@ -697,7 +697,14 @@ enum PluginRow {
     StagesApart,
     /// A gusting [`Wind`] on the masses (a flag).
     Wind,
+    /// The default app with [`FRAME_GAP`] between two frames, untimed: the helper threads
+    /// park between frames, as in a game.
+    FramesApart,
 }
+
+/// What a game does between two frames in the `frames apart` rows (its render, the rest of
+/// its systems): long enough for the helpers to park.
+const FRAME_GAP: Duration = Duration::from_millis(1);
 
 /// A no-op system between the plugin's stages: it keeps the passes from being fused.
 fn between_stages() {}
@@ -761,6 +768,9 @@ fn plugin(c: &Net, threads: usize, row: PluginRow) -> Stepper<'static> {
     Box::new(move |n| {
         let before = app.world().resource::<MassSpringClock>().steps();
         for _ in 0..n / STEPS_PER_FRAME {
+            if row == PluginRow::FramesApart {
+                common::pause(FRAME_GAP);
+            }
             app.update();
         }
         let ran = app.world().resource::<MassSpringClock>().steps() - before;
@@ -836,6 +846,14 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         (
             "plugin, 2 threads, stages apart (a system of the game's in the pass)",
             plugin(c, 2, PluginRow::StagesApart),
+        ),
+        (
+            "plugin, 1 thread, frames apart (1 ms untimed between frames)",
+            plugin(c, 1, PluginRow::FramesApart),
+        ),
+        (
+            "plugin, 2 threads, frames apart (1 ms untimed between frames)",
+            plugin(c, 2, PluginRow::FramesApart),
         ),
     ];
     if scene == "rope" {

@@ -2,7 +2,8 @@
 //! shared host's drift over a run hits every variant of a round alike, and each ratio taken
 //! within its round against variant 0 (the baseline).
 
-use std::time::Instant;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 
 /// One call of a variant: a batch of work (a pass, a frame, a number of steps).
 pub type Pass<'a> = Box<dyn FnMut() + 'a>;
@@ -41,6 +42,18 @@ impl Args {
     }
 }
 
+/// Nanoseconds a variant spent in [`pause`]: taken out of its time.
+static UNTIMED: AtomicU64 = AtomicU64::new(0);
+
+/// Sleeps for `d` inside a variant's call, untimed: what a game does between two frames (the
+/// render, the rest of its systems), after which the physics' helper threads are parked.
+#[allow(dead_code)] // not every benchmark pauses
+pub fn pause(d: Duration) {
+    let start = Instant::now();
+    std::thread::sleep(d);
+    UNTIMED.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+}
+
 /// Times every variant in `rounds` interleaved rounds of `reps` calls each (after one warm-up
 /// call); returns, per variant, the median over rounds of its seconds per call and of its ratio
 /// to variant 0 within the same round.
@@ -51,11 +64,12 @@ pub fn interleaved(passes: &mut [Pass], reps: usize, rounds: usize) -> Vec<(f64,
     let mut times = vec![Vec::with_capacity(rounds); passes.len()];
     for _ in 0..rounds {
         for (v, pass) in passes.iter_mut().enumerate() {
-            let t = Instant::now();
+            let (t, paused) = (Instant::now(), UNTIMED.load(Ordering::Relaxed));
             for _ in 0..reps {
                 pass();
             }
-            times[v].push(t.elapsed().as_secs_f64() / reps as f64);
+            let paused = (UNTIMED.load(Ordering::Relaxed) - paused) as f64 * 1e-9;
+            times[v].push((t.elapsed().as_secs_f64() - paused) / reps as f64);
         }
     }
     let median = |mut v: Vec<f64>| {

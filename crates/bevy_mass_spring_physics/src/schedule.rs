@@ -116,6 +116,13 @@ pub fn run_simulation(world: &mut World) {
 /// `mass-spring` command). Stops early if a step diverges (the clock is then paused).
 pub fn run_steps(world: &mut World, steps: u32) {
     let start = bevy::platform::time::Instant::now();
+    if steps > 0 {
+        // Parked since the last frame, a world's helper threads take tens of microseconds to
+        // wake: they get up now, while the first step's sync-in runs.
+        wake_threads::<f32>(world);
+        wake_threads::<Vec2>(world);
+        wake_threads::<Vec3>(world);
+    }
     let mut done = 0;
     // The schedule taken out of the world's `Schedules` once for the run, not once a step.
     world.schedule_scope(MassSpringSchedule, |world, schedule| {
@@ -138,6 +145,13 @@ pub fn run_steps(world: &mut World, steps: u32) {
     world
         .resource_mut::<MassSpringClock>()
         .record_run(done, seconds);
+}
+
+/// Gets the helper threads of the world of dimension `V` up, if it has any and its steps split.
+fn wake_threads<V: PhysicsVector>(world: &World) {
+    if let Some(solver) = world.get_resource::<crate::MassSpringSolver<V>>() {
+        solver.wake_threads();
+    }
 }
 
 /// Compiles the components of the world of dimension `V` into its tables now, without stepping

@@ -173,6 +173,18 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.par.threads()
     }
 
+    /// Gets the helper threads up ahead of a run of steps, when the model's steps split over
+    /// them ([`Parallelism::wake`]).
+    pub(crate) fn wake_threads(&self) {
+        let (masses, links) = (self.model.masses.len(), self.model.links.len());
+        if self
+            .par
+            .splits_step(links, masses, <V::Dense as Vector>::DIM)
+        {
+            self.par.wake();
+        }
+    }
+
     /// The integration scheme.
     pub fn integrator(&self) -> Integrator {
         self.integrator

@@ -132,6 +132,14 @@ impl Parallelism {
         !matches!(self, Parallelism::Sequential) && links >= MIN_PARALLEL_LINKS
     }
 
+    /// Gets a team's parked helpers up ahead of work soon to come ([`Team::wake`]); nothing
+    /// on one thread or a rayon pool.
+    pub fn wake(&self) {
+        if let Parallelism::Team(team) = self {
+            team.wake();
+        }
+    }
+
     /// True when a step in one region over `links` links and `masses` masses of `dim`
     /// coordinates is split across threads ([`MIN_REGION_WORK`]).
     #[inline]

@@ -24,6 +24,11 @@ use std::time::{Duration, Instant};
 /// How long a helper spins for the next stage before it parks.
 pub const SPIN: Duration = Duration::from_micros(50);
 
+/// How long a helper woken by [`Team::wake`] spins for the stage announced: long enough to
+/// cover what a game does before its first step (the plugin's sync-in), short enough that a
+/// stage that never comes costs the core little.
+pub const WAKE_SPIN: Duration = Duration::from_micros(300);
+
 /// The stage being run: a closure called with the member's index, its lifetime erased (the
 /// caller of [`Team::run`] waits for every member before the closure goes out of scope).
 type Job = *const (dyn Fn(usize) + Sync);
@@ -39,6 +44,8 @@ struct Shared {
     panicked: AtomicBool,
     /// Helpers that may be parked (they set it before parking, and re-check `epoch`).
     sleepers: AtomicUsize,
+    /// Bumped by [`Team::wake`]: parked helpers get up and spin for [`WAKE_SPIN`].
+    nudges: AtomicUsize,
     /// Set when the team is dropped.
     stop: AtomicBool,
 }
@@ -78,6 +85,7 @@ impl Team {
             done: AtomicUsize::new(0),
             panicked: AtomicBool::new(false),
             sleepers: AtomicUsize::new(0),
+            nudges: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
         });
         // The team exists before its helpers: if a spawn fails, dropping it stops those
@@ -120,6 +128,20 @@ impl Team {
     fn in_turn(&self) -> impl Iterator<Item = usize> {
         let (n, reversed) = (self.members, self.reversed);
         (0..n).map(move |i| if reversed { n - 1 - i } else { i })
+    }
+
+    /// Gets parked helpers up ahead of a stage soon to come (a game's first step of a frame,
+    /// while its components reach the solver): they spin for [`WAKE_SPIN`], so the stage
+    /// does not wait for them to wake — tens of microseconds on these machines (measured in
+    /// `benches/step.rs`, the `frames apart` rows). Helpers already spinning spin on.
+    pub fn wake(&self) {
+        let shared = &*self.shared;
+        shared.nudges.fetch_add(1, Ordering::SeqCst);
+        if shared.sleepers.load(Ordering::SeqCst) > 0 {
+            for (thread, _) in &self.helpers {
+                thread.unpark();
+            }
+        }
     }
 
     /// Runs `f(t)` for every member `t` at once (`t = 0` on the calling thread) and returns
@@ -260,19 +282,33 @@ fn helper(shared: &Shared, member: usize) {
     // still seen as new.
     let mut seen = 0;
     loop {
-        let start = Instant::now();
+        let (mut start, mut window) = (Instant::now(), SPIN);
+        let mut nudged = shared.nudges.load(Ordering::SeqCst);
         let mut spins = 0_u32;
         while shared.epoch.load(Ordering::Acquire) == seen {
             core::hint::spin_loop();
             spins = spins.wrapping_add(1);
             // The clock is read now and then: it costs more than a spin.
-            if spins.is_multiple_of(1024) && start.elapsed() > SPIN {
+            if !spins.is_multiple_of(1024) {
+                continue;
+            }
+            if shared.nudges.load(Ordering::SeqCst) != nudged {
+                // Woken ahead of a stage while spinning: spin for it.
+                nudged = shared.nudges.load(Ordering::SeqCst);
+                (start, window) = (Instant::now(), WAKE_SPIN);
+            } else if start.elapsed() > window {
                 shared.sleepers.fetch_add(1, Ordering::SeqCst);
-                while shared.epoch.load(Ordering::SeqCst) == seen {
+                // A wake from here on changes `nudges` (seen below) or finds a sleeper to
+                // unpark: none is lost.
+                while shared.epoch.load(Ordering::SeqCst) == seen
+                    && shared.nudges.load(Ordering::SeqCst) == nudged
+                {
                     thread::park();
                 }
                 shared.sleepers.fetch_sub(1, Ordering::SeqCst);
-                break;
+                // Up for a stage, or woken ahead of one: spin for it.
+                nudged = shared.nudges.load(Ordering::SeqCst);
+                (start, window) = (Instant::now(), WAKE_SPIN);
             }
         }
         seen = shared.epoch.load(Ordering::Acquire);
@@ -317,6 +353,39 @@ mod tests {
             hits[t].fetch_add(1, Ordering::Relaxed);
         });
         assert!(hits.iter().all(|h| h.load(Ordering::Relaxed) == 1001));
+    }
+
+    /// A parked helper gets up at [`Team::wake`] and spins (no longer counted asleep), parks
+    /// again when no stage comes within [`WAKE_SPIN`], and is woken by the next stage.
+    #[test]
+    fn a_wake_gets_parked_helpers_up_ahead_of_a_stage() {
+        let team = Team::new(2).unwrap();
+        let hits = AtomicU32::new(0);
+        team.run(&|_| {
+            hits.fetch_add(1, Ordering::Relaxed);
+        });
+        let asleep = || team.shared.sleepers.load(Ordering::SeqCst);
+        // Polled without sleeping (the helper is up for a few hundred microseconds only), with a
+        // generous bound: a shared host may be slow to schedule the helper.
+        let within = |what: &str, cond: &dyn Fn() -> bool| {
+            let start = Instant::now();
+            while !cond() {
+                assert!(start.elapsed() < Duration::from_secs(5), "{what}");
+                core::hint::spin_loop();
+            }
+        };
+        within("parked after the stage", &|| asleep() == 1);
+        team.wake();
+        within("up at the wake", &|| asleep() == 0);
+        within("parked again, no stage coming", &|| asleep() == 1);
+        team.run(&|_| {
+            hits.fetch_add(1, Ordering::Relaxed);
+        });
+        assert_eq!(
+            hits.load(Ordering::Relaxed),
+            4,
+            "both members ran both stages"
+        );
     }
 
     /// Every member finishes a phase before any starts the next; run nested, the phases still
