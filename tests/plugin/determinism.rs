@@ -1,16 +1,23 @@
 //! Parallel and deterministic: the state after 500 steps has the same hash on 1 and 2 threads,
-//! on a model large enough that the stages really split across threads.
+//! on a model large enough that the stages really split across threads; a world below the
+//! plugin's cut-off steps on one thread, one past it on two, with the same bits.
 
 use crate::common::*;
 use bevy::prelude::*;
 use bevy_mass_spring::mass_spring_core::parallel::{MIN_PARALLEL_LEN, MIN_PARALLEL_LINKS};
 use bevy_mass_spring::prelude::*;
+use bevy_mass_spring::solver::MIN_FRAME_WORK;
 
 /// A 130 × 130 cloth pinned along its top edge, under gravity.
 fn cloth(threads: usize) -> App {
+    cloth_of(130, threads)
+}
+
+/// An `n` × `n` cloth pinned along its top edge, under gravity: `n²` masses and
+/// `2n(n − 1) + (n − 1)²` links (along, across, one diagonal).
+fn cloth_of(n: usize, threads: usize) -> App {
     let mut app = headless_app::<Vec3>(1000.0, threads);
     app.insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
-    let n = 130;
     let mut ids = Vec::new();
     for j in 0..n {
         for i in 0..n {
@@ -75,4 +82,24 @@ fn state_hash_is_the_same_for_1_and_2_threads() {
         .fold(0.0_f32, f32::min);
     assert!(moved < -0.01, "the cloth fell ({moved})");
     assert_eq!(state_hash::<Vec3>(&mut one), state_hash::<Vec3>(&mut two));
+}
+
+/// The plugin's cut-off: a 41 × 41 cloth (work 3 × 6,561 = 19,683, below
+/// [`MIN_FRAME_WORK`]) steps on one thread of its two, a 42 × 42 one (20,667) on both — with the
+/// bits of one thread.
+#[test]
+fn a_world_splits_from_the_plugins_cut_off() {
+    let work = |n: usize| 3 * (2 * n * (n - 1) + (n - 1) * (n - 1) + n * n);
+    assert!(work(41) < MIN_FRAME_WORK && work(42) >= MIN_FRAME_WORK);
+    for (n, threads) in [(41, 1), (42, 2)] {
+        let mut two = cloth_of(n, 2);
+        let mut one = cloth_of(n, 1);
+        run_until(&mut two, 100);
+        run_until(&mut one, 100);
+        let solver = two.world().resource::<MassSpringSolver<Vec3>>();
+        assert_eq!(solver.model().links.len() + n * n, work(n) / 3);
+        assert_eq!(solver.step_threads(), threads, "{n} × {n}");
+        assert_eq!(solver.model().fused_threads(), threads, "{n} × {n}, as run");
+        assert_eq!(state_hash::<Vec3>(&mut one), state_hash::<Vec3>(&mut two));
+    }
 }

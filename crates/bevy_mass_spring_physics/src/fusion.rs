@@ -159,6 +159,8 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
                 groups: wind.groups,
             });
         let field = self.starting.field(wind);
-        f(&mut self.model, &self.par, &field)
+        // A small world's step stays on this thread (`MIN_FRAME_WORK`).
+        let par = crate::solver::frame_parallelism(&self.par, &self.model);
+        f(&mut self.model, par, &field)
     }
 }

@@ -85,8 +85,9 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
     /// Threads pay only on large models: measure yours with `benches/step.rs`
     /// (`docs/benchmarks.md`) before raising it. Results are the same bits for any count. A
     /// LeapFrog or symplectic Euler step splits from
-    /// [`MIN_REGION_WORK`](mass_spring_core::parallel::MIN_REGION_WORK) (a rope of about 1,300
-    /// masses in 3D, a cloth of 24 × 24); the other schemes' stages from
+    /// [`MIN_FRAME_WORK`](crate::solver::MIN_FRAME_WORK) (a rope of about 3,300 masses in 3D,
+    /// a 38 × 38 cloth with both diagonals; [`MassSpringSolver::step_threads`] says which);
+    /// the other schemes' stages from
     /// [`MIN_PARALLEL_LINKS`](mass_spring_core::parallel::MIN_PARALLEL_LINKS) links and
     /// [`MIN_PARALLEL_LEN`](mass_spring_core::parallel::MIN_PARALLEL_LEN) masses.
     pub fn threads(mut self, threads: usize) -> Self {

@@ -39,6 +39,30 @@ impl Energies {
     }
 }
 
+/// The work, `(links + masses) × dimension`, from which a world's LeapFrog or symplectic Euler
+/// step runs on its threads; below it, on the calling thread. Higher than the core's
+/// [`MIN_REGION_WORK`](mass_spring_core::parallel::MIN_REGION_WORK) (steps back to back): a
+/// game's frame of 16 steps also pays for getting the helpers up after the rest of its frame.
+/// Measured with a team of two in `benches/step.rs`, the rows `plugin, 1/2 threads, frames
+/// apart` (1 ms between frames; medians of five runs, one thread's time over two's): 0.54 at
+/// 24² (work 8,214), 0.95 at 28², 0.82 at 32² (14,790), 1.18 at 36² (18,798), 1.7 at 40²,
+/// 1.25 at 45², 1.30 at 64².
+pub const MIN_FRAME_WORK: usize = 20_000;
+
+/// `par` for a step of `model` from [`MIN_FRAME_WORK`], one thread below it.
+pub(crate) fn frame_parallelism<'a, D: Vector>(
+    par: &'a Parallelism,
+    model: &Model<D>,
+) -> &'a Parallelism {
+    static SEQUENTIAL: Parallelism = Parallelism::Sequential;
+    let work = (model.links.len() + model.masses.len()).saturating_mul(D::DIM);
+    if work >= MIN_FRAME_WORK {
+        par
+    } else {
+        &SEQUENTIAL
+    }
+}
+
 /// The compiled model of one world (one per dimension `V`), read-only for users.
 #[derive(Resource)]
 pub struct MassSpringSolver<V: PhysicsVector> {
@@ -173,15 +197,27 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
         self.par.threads()
     }
 
+    /// The threads a LeapFrog or symplectic Euler step of this world runs on: 1 below
+    /// [`MIN_FRAME_WORK`], those of [`MassSpringPlugin::threads`](crate::MassSpringPlugin::threads)
+    /// from it. (The other schemes' stages split from
+    /// [`MIN_PARALLEL_LINKS`](mass_spring_core::parallel::MIN_PARALLEL_LINKS) links.)
+    pub fn step_threads(&self) -> usize {
+        self.step_parallelism().threads()
+    }
+
+    /// What the fused step runs on: the solver's threads from [`MIN_FRAME_WORK`], the calling
+    /// thread below it.
+    pub(crate) fn step_parallelism(&self) -> &Parallelism {
+        frame_parallelism(&self.par, &self.model)
+    }
+
     /// Gets the helper threads up ahead of a run of steps, when the model's steps split over
     /// them ([`Parallelism::wake`]).
     pub(crate) fn wake_threads(&self) {
+        let par = self.step_parallelism();
         let (masses, links) = (self.model.masses.len(), self.model.links.len());
-        if self
-            .par
-            .splits_step(links, masses, <V::Dense as Vector>::DIM)
-        {
-            self.par.wake();
+        if par.splits_step(links, masses, <V::Dense as Vector>::DIM) {
+            par.wake();
         }
     }
 

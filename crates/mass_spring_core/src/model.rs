@@ -378,6 +378,8 @@ pub struct Model<V> {
     pub(crate) whole_columns: bool,
     /// The energy of motion the fused steps sum ([`Model::tally_motion_energy`]).
     pub(crate) tally: crate::energy::MotionTally<V>,
+    /// The threads the last fused step ran on ([`Model::fused_threads`]).
+    pub(crate) fused_threads: usize,
 }
 
 impl<V: Vector> Model<V> {

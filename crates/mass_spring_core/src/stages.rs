@@ -238,8 +238,22 @@ impl<V: Vector> Model<V> {
         // What a step before summed, if no one took it, is not this step's.
         self.tally.last = None;
         self.tally.last_work = None;
-        self.step_in_one_region(h, integrator, par, field)
-            .or_else(|| self.step_in_one_sweep(h, integrator, par, field))
+        let region = self.step_in_one_region(h, integrator, par, field);
+        if region.is_some() {
+            self.fused_threads = par.threads();
+            return region;
+        }
+        let sweep = self.step_in_one_sweep(h, integrator, par, field);
+        if sweep.is_some() {
+            self.fused_threads = 1;
+        }
+        sweep
+    }
+
+    /// The threads the last fused step ([`Model::step_fused`]) ran on: those of its
+    /// [`Parallelism`] when it ran in one region, 1 in one sweep; 0 before any.
+    pub fn fused_threads(&self) -> usize {
+        self.fused_threads
     }
 }
 

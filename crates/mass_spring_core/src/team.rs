@@ -46,6 +46,8 @@ struct Shared {
     sleepers: AtomicUsize,
     /// Bumped by [`Team::wake`]: parked helpers get up and spin for [`WAKE_SPIN`].
     nudges: AtomicUsize,
+    /// Times a helper got up from parking (the tests' witness of a wake).
+    risen: AtomicUsize,
     /// Set when the team is dropped.
     stop: AtomicBool,
 }
@@ -86,6 +88,7 @@ impl Team {
             panicked: AtomicBool::new(false),
             sleepers: AtomicUsize::new(0),
             nudges: AtomicUsize::new(0),
+            risen: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
         });
         // The team exists before its helpers: if a spawn fails, dropping it stops those
@@ -306,6 +309,7 @@ fn helper(shared: &Shared, member: usize) {
                     thread::park();
                 }
                 shared.sleepers.fetch_sub(1, Ordering::SeqCst);
+                shared.risen.fetch_add(1, Ordering::Relaxed);
                 // Up for a stage, or woken ahead of one: spin for it.
                 nudged = shared.nudges.load(Ordering::SeqCst);
                 (start, window) = (Instant::now(), WAKE_SPIN);
@@ -365,19 +369,21 @@ mod tests {
             hits.fetch_add(1, Ordering::Relaxed);
         });
         let asleep = || team.shared.sleepers.load(Ordering::SeqCst);
-        // Polled without sleeping (the helper is up for a few hundred microseconds only), with a
-        // generous bound: a shared host may be slow to schedule the helper.
+        let risen = || team.shared.risen.load(Ordering::Relaxed);
+        // Polled, with a generous bound: a shared host may be slow to schedule the helper.
         let within = |what: &str, cond: &dyn Fn() -> bool| {
             let start = Instant::now();
             while !cond() {
                 assert!(start.elapsed() < Duration::from_secs(5), "{what}");
-                core::hint::spin_loop();
+                thread::sleep(Duration::from_micros(50));
             }
         };
         within("parked after the stage", &|| asleep() == 1);
+        let before = risen();
         team.wake();
-        within("up at the wake", &|| asleep() == 0);
+        within("up at the wake", &|| risen() > before);
         within("parked again, no stage coming", &|| asleep() == 1);
+        assert_eq!(risen(), before + 1, "up once, no stage having come");
         team.run(&|_| {
             hits.fetch_add(1, Ordering::Relaxed);
         });
