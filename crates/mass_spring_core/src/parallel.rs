@@ -126,6 +126,12 @@ impl Parallelism {
         !matches!(self, Parallelism::Sequential) && len >= MIN_PARALLEL_LEN
     }
 
+    /// True when a table of `len` elements is split across threads from `min` elements.
+    #[inline]
+    pub(crate) fn splits_from(&self, len: usize, min: usize) -> bool {
+        !matches!(self, Parallelism::Sequential) && len >= min
+    }
+
     /// True when a link stage over `links` links is split across threads.
     #[inline]
     pub fn splits_links(&self, links: usize) -> bool {

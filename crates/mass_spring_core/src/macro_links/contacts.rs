@@ -261,6 +261,12 @@ fn touching(k: usize, m: usize) -> Touching {
     k as u64 | (m as u64) << 32
 }
 
+/// Participants below which the contact pass runs on one thread. Measured with a team of two
+/// in `benches/contacts.rs` (the grid on one and two threads in one run, medians of five): at
+/// 2,000 participants two threads took 0.85× one's time, at 3,000 0.95×, at 5,000 and 7,000
+/// 0.69×, at 10,000 0.65× (the mass stages' 16,384 kept them on one thread before).
+pub const MIN_PARALLEL_CONTACTS: usize = 4_096;
+
 /// Touching pairs computed together.
 const BATCH: usize = 64;
 
@@ -405,7 +411,7 @@ impl ContactGrid {
                     let n = unsafe { this.pairs_once::<V>(stride, law, exclude, mine, &acc) };
                     tested.fetch_add(n, Ordering::Relaxed);
                 };
-                if par.splits(count) {
+                if par.splits_from(count, MIN_PARALLEL_CONTACTS) {
                     // Any split gives the same bits: pieces taken as the members finish, so
                     // that a slower core takes fewer (a piece's first row of pairs, with the
                     // range below it, is computed again: a few % more work).
@@ -425,7 +431,7 @@ impl ContactGrid {
                     }
                     tested.fetch_add(n, Ordering::Relaxed);
                 };
-                if par.splits(count) {
+                if par.splits_from(count, MIN_PARALLEL_CONTACTS) {
                     par.members(run);
                 } else {
                     run(0, 1);
@@ -445,7 +451,7 @@ impl ContactGrid {
                 }
             }
         };
-        if par.splits(count) {
+        if par.splits_from(count, MIN_PARALLEL_CONTACTS) {
             par.members(|t, n| add(share(count, n, t, 1)));
         } else {
             add(0..count);
@@ -481,7 +487,11 @@ impl ContactGrid {
             self.last_keys = None;
             return None;
         }
-        let threads = if par.splits(count) { par.threads() } else { 1 };
+        let threads = if par.splits_from(count, MIN_PARALLEL_CONTACTS) {
+            par.threads()
+        } else {
+            1
+        };
         // Any pair in contact is closer than 2 r_max: it lies in neighbouring cells.
         let inv_cell = 1.0 / (2.0 * r_max);
         let last_inv_cell = core::mem::replace(&mut self.inv_cell, inv_cell);
@@ -1404,7 +1414,10 @@ mod tests {
         assert_eq!(one.0, outlier, "the keys the test means");
         for threads in [2, 3] {
             let par = Parallelism::with_threads(threads).unwrap();
-            assert!(par.splits(n), "large enough to split");
+            assert!(
+                par.splits_from(n, MIN_PARALLEL_CONTACTS),
+                "large enough to split"
+            );
             assert!(tables(&par) == one, "{threads} threads, {n} participants");
         }
     }
@@ -1415,6 +1428,8 @@ mod tests {
         sorts_alike::<Vec2>(30_000, 4.0, true);
         sorts_alike::<Vec3>(20_000, 1.5, false);
         sorts_alike::<Vec3>(20_000, 1.5, true);
+        // Just past the cut-off: a few hundred participants a member.
+        sorts_alike::<Vec2>(MIN_PARALLEL_CONTACTS + 7, 4.0, false);
     }
 
     /// A grid that keeps the last step's order gives a fresh grid's bits: after the velocities
