@@ -212,12 +212,15 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     }
 
     /// Gets the helper threads up ahead of a run of steps, when the model's steps split over
-    /// them ([`Parallelism::wake`]).
+    /// them ([`Parallelism::wake`]): a fused step from [`MIN_FRAME_WORK`], the other schemes'
+    /// link stages from [`MIN_PARALLEL_LINKS`](mass_spring_core::parallel::MIN_PARALLEL_LINKS).
     pub(crate) fn wake_threads(&self) {
-        let par = self.step_parallelism();
         let (masses, links) = (self.model.masses.len(), self.model.links.len());
-        if par.splits_step(links, masses, <V::Dense as Vector>::DIM) {
-            par.wake();
+        let dim = <V::Dense as Vector>::DIM;
+        let fused =
+            self.integrator.fuses() && self.step_parallelism().splits_step(links, masses, dim);
+        if fused || self.par.splits_links(links) {
+            self.par.wake();
         }
     }
 

@@ -92,6 +92,12 @@ impl Integrator {
         }
     }
 
+    /// Whether a step of this scheme runs fused — one parallel region on several threads, one
+    /// sweep on one ([`crate::Model::step_fused`]): LeapFrog and symplectic Euler.
+    pub fn fuses(self) -> bool {
+        self.kick_drift_half_start().is_some()
+    }
+
     /// Order of accuracy.
     pub fn order(self) -> u32 {
         match self {
