@@ -55,7 +55,7 @@ pub(crate) fn frame_parallelism<'a, D: Vector>(
     model: &Model<D>,
 ) -> &'a Parallelism {
     static SEQUENTIAL: Parallelism = Parallelism::Sequential;
-    let work = (model.links.len() + model.masses.len()).saturating_mul(D::DIM);
+    let work = mass_spring_core::parallel::step_work(model.links.len(), model.masses.len(), D::DIM);
     if work >= MIN_FRAME_WORK {
         par
     } else {
@@ -215,11 +215,9 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// them ([`Parallelism::wake`]): a fused step from [`MIN_FRAME_WORK`], the other schemes'
     /// link stages from [`MIN_PARALLEL_LINKS`](mass_spring_core::parallel::MIN_PARALLEL_LINKS).
     pub(crate) fn wake_threads(&self) {
-        let (masses, links) = (self.model.masses.len(), self.model.links.len());
-        let dim = <V::Dense as Vector>::DIM;
-        let fused =
-            self.integrator.fuses() && self.step_parallelism().splits_step(links, masses, dim);
-        if fused || self.par.splits_links(links) {
+        // Past `MIN_FRAME_WORK`, the core's smaller `MIN_REGION_WORK` is passed too.
+        let fused = self.integrator.fuses() && self.step_threads() > 1;
+        if fused || self.par.splits_links(self.model.links.len()) {
             self.par.wake();
         }
     }

@@ -34,6 +34,12 @@ pub const MIN_PARALLEL_LINKS: usize = 40_000;
 /// 1.3× (ropes of 6,000 to 12,000) past it.
 pub const MIN_REGION_WORK: usize = 8_000;
 
+/// The work of a step over `links` links and `masses` masses of `dim` coordinates, what the
+/// cut-offs [`MIN_REGION_WORK`] (and the plugin's) are measured in: `(links + masses) × dim`.
+pub fn step_work(links: usize, masses: usize, dim: usize) -> usize {
+    (links + masses).saturating_mul(dim)
+}
+
 /// The threads a solver may use.
 #[derive(Clone, Debug, Default)]
 pub enum Parallelism {
@@ -123,7 +129,7 @@ impl Parallelism {
     /// True when a table of `len` elements is split across threads.
     #[inline]
     pub fn splits(&self, len: usize) -> bool {
-        !matches!(self, Parallelism::Sequential) && len >= MIN_PARALLEL_LEN
+        self.splits_from(len, MIN_PARALLEL_LEN)
     }
 
     /// True when a table of `len` elements is split across threads from `min` elements.
@@ -135,7 +141,7 @@ impl Parallelism {
     /// True when a link stage over `links` links is split across threads.
     #[inline]
     pub fn splits_links(&self, links: usize) -> bool {
-        !matches!(self, Parallelism::Sequential) && links >= MIN_PARALLEL_LINKS
+        self.splits_from(links, MIN_PARALLEL_LINKS)
     }
 
     /// Gets a team's parked helpers up ahead of work soon to come ([`Team::wake`]); nothing
@@ -150,8 +156,7 @@ impl Parallelism {
     /// coordinates is split across threads ([`MIN_REGION_WORK`]).
     #[inline]
     pub fn splits_step(&self, links: usize, masses: usize, dim: usize) -> bool {
-        !matches!(self, Parallelism::Sequential)
-            && (links + masses).saturating_mul(dim) >= MIN_REGION_WORK
+        self.splits_from(step_work(links, masses, dim), MIN_REGION_WORK)
     }
 
     /// Runs `f(t, threads)` once for every worker `t` in `0..threads`, all at once (a stage

@@ -295,9 +295,10 @@ fn helper(shared: &Shared, member: usize) {
             if !spins.is_multiple_of(1024) {
                 continue;
             }
-            if shared.nudges.load(Ordering::SeqCst) != nudged {
+            let nudges = shared.nudges.load(Ordering::SeqCst);
+            if nudges != nudged {
                 // Woken ahead of a stage while spinning: spin for it.
-                nudged = shared.nudges.load(Ordering::SeqCst);
+                nudged = nudges;
                 (start, window) = (Instant::now(), WAKE_SPIN);
             } else if start.elapsed() > window {
                 shared.sleepers.fetch_add(1, Ordering::SeqCst);
