@@ -511,6 +511,14 @@ fn core_chains_general(c: &Net) -> Stepper<'static> {
     core_stepper(m, 1)
 }
 
+/// The core with every link's `k` and `z` read by the eight-lane kernel (its baseline, the
+/// same bits).
+fn core_parameters_per_link(c: &Net) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.links.keep_parameters_per_link();
+    core_stepper(m, 1)
+}
+
 /// The core on a rayon pool, one job per stage: the baseline the team is measured against.
 fn core_rayon(c: &Net, threads: usize) -> Stepper<'static> {
     core_on(core_model::<Vec3A>(c), Parallelism::rayon(threads).unwrap())
@@ -800,6 +808,10 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         (
             "core Vec3A, 1 thread, chains through the general octet kernel (before the chain kernel)",
             core_chains_general(c),
+        ),
+        (
+            "core Vec3A, 1 thread, each link's k and z (before the octets' shared ones)",
+            core_parameters_per_link(c),
         ),
         (
             "core Vec3A, 1 thread, runs read from the state's rows (before the columns)",

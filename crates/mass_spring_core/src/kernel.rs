@@ -63,14 +63,11 @@ pub(crate) struct LinkPlan {
     /// True when pairs of plain groups run through the eight-lane kernel
     /// ([`scatter_octets`]: `Vec3A`, `Vec2` or `f32` states on a processor with AVX).
     pub(crate) octets: bool,
-    /// Per group `g`: whether links `4g .. 4g + 8` are a stretch of chain, link `j` joining
-    /// masses `a + j` and `a + j + 1` (a rope): its eight-lane kernel then loads nine states
-    /// instead of sixteen and writes each of nine forces once.
-    pub(crate) chain: Vec<bool>,
-    /// Per group `g`: whether links `4g .. 4g + 8` are a run, link `j` joining masses `a + j`
-    /// and `b + j`: from the state's columns ([`crate::columns`]), its kernel loads twelve
-    /// registers and transposes nothing.
-    pub(crate) runs: Vec<bool>,
+    /// Per group `g`: what the eight-lane kernel reads of links `4g .. 4g + 8` before their
+    /// states ([`OctetHead`]).
+    pub(crate) heads: Vec<OctetHead>,
+    /// The `[k, z]` that all eight links of an octet share, for the heads that name one.
+    pub(crate) shared_parameters: Vec<[f32; 2]>,
     /// How many octets are runs, counted as the eight-lane kernel takes them (an octet starts
     /// at every other group of a stretch).
     run_octets: usize,
@@ -106,8 +103,11 @@ impl LinkPlan {
 
     /// Bytes of the plan's own tables.
     pub(crate) fn bytes(&self) -> usize {
-        let groups = self.plain.len() + self.chain.len() + self.runs.len();
-        let parameters = self.stiffness.len() + self.rest_length.len() + self.damping.len();
+        let groups = self.plain.len() + core::mem::size_of_val(self.heads.as_slice());
+        let parameters = self.stiffness.len()
+            + self.rest_length.len()
+            + self.damping.len()
+            + 2 * self.shared_parameters.len();
         let ruptures = self.rupture_octet.len() + 4 * self.rupture_near.len();
         groups + 4 * (parameters + self.plain_from.len()) + ruptures
     }
@@ -116,6 +116,97 @@ impl LinkPlan {
     pub(crate) fn plain_links(&self) -> usize {
         self.plain.iter().filter(|&&p| p).count() * LANES
     }
+}
+
+/// What the eight-lane kernel reads of the links `4g .. 4g + 8` before their states, in 12
+/// bytes: the ends of the first, whether the eight are a run or a chain, and where their `k`
+/// and `z` are when all eight share them. A cloth's or a rope's octets are nearly all runs of
+/// one material, so that the kernel streams 7 bytes a link from memory (the head and `l0`)
+/// instead of 20 (ends, `k`, `l0`, `z`): ×0.9 on the 316² cloth (`docs/perf/`). Rest lengths
+/// are rarely the same to the bit (a cloth's are computed from its positions) and stay each
+/// link's; so do the ends of the octets that are not runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
+pub(crate) struct OctetHead {
+    /// The ends of link `4g`.
+    pub(crate) ends: [u32; 2],
+    /// [`OctetHead::RUN`], with [`OctetHead::CHAIN`] when the run is a chain.
+    shape: u16,
+    /// Index of the eight links' `[k, z]` in [`LinkPlan::shared_parameters`], or
+    /// [`OctetHead::OWN_PARAMETERS`].
+    pub(crate) parameters: u16,
+}
+
+impl OctetHead {
+    /// Link `j` joins masses `a + j` and `b + j`: from the state's columns
+    /// ([`crate::columns`]), the kernel loads twelve registers and transposes nothing, and it
+    /// writes the forces at addresses known without the ends.
+    const RUN: u16 = 1;
+    /// A run from mass `a` to mass `a + 1` (a rope): the kernel loads nine states instead of
+    /// sixteen and writes each of nine forces once.
+    const CHAIN: u16 = 2;
+    /// The eight links' parameters differ: the kernel reads each link's.
+    pub(crate) const OWN_PARAMETERS: u16 = u16::MAX;
+
+    /// Whether the eight links are a run.
+    #[inline(always)]
+    pub(crate) fn is_run(self) -> bool {
+        self.shape & Self::RUN != 0
+    }
+
+    /// Whether the eight links are a stretch of chain.
+    #[inline(always)]
+    pub(crate) fn is_chain(self) -> bool {
+        self.shape & Self::CHAIN != 0
+    }
+}
+
+/// The heads of the `n` links `ends` whose `[k, l0, z]` are `parameters(l)` (eight links from
+/// each group of four, while eight remain), and the parameters octets share.
+fn octet_heads(
+    ends: &[[u32; 2]],
+    parameters: impl Fn(usize) -> [f32; 2],
+) -> (Vec<OctetHead>, Vec<[f32; 2]>) {
+    let n = ends.len();
+    let mut shared: Vec<[f32; 2]> = Vec::new();
+    // Compared by their bits: the kernel broadcasts what each link would have loaded.
+    let mut index: std::collections::HashMap<[u32; 2], u16> = std::collections::HashMap::new();
+    let heads = (0..n / LANES)
+        .map(|g| {
+            let l = g * LANES;
+            let [a, b] = ends[l];
+            let whole = l + 2 * LANES <= n;
+            let run = whole
+                && (0..2 * LANES as u32)
+                    .all(|j| ends[l + j as usize] == [a.wrapping_add(j), b.wrapping_add(j)]);
+            let bits = |l: usize| parameters(l).map(f32::to_bits);
+            let first = bits(l);
+            let mut parameters = OctetHead::OWN_PARAMETERS;
+            if whole && (l + 1..l + 2 * LANES).all(|l| bits(l) == first) {
+                let next = shared.len();
+                if let Some(&i) = index.get(&first) {
+                    parameters = i;
+                } else if next < usize::from(OctetHead::OWN_PARAMETERS) {
+                    index.insert(first, next as u16);
+                    shared.push(first.map(f32::from_bits));
+                    parameters = next as u16;
+                }
+            }
+            let shape = if run && b == a.wrapping_add(1) {
+                OctetHead::RUN | OctetHead::CHAIN
+            } else if run {
+                OctetHead::RUN
+            } else {
+                0
+            };
+            OctetHead {
+                ends: [a, b],
+                shape,
+                parameters,
+            }
+        })
+        .collect();
+    (heads, shared)
 }
 
 /// Per group: how many plain groups follow each other from it on (itself included).
@@ -188,7 +279,19 @@ impl<V: Vector> LinkTable<V> {
     /// either way; the next change to the table restores the default.
     pub fn keep_chains_general(&mut self) {
         self.refresh_plan();
-        self.plan.chain.fill(false);
+        for head in &mut self.plan.heads {
+            head.shape &= !OctetHead::CHAIN;
+        }
+    }
+
+    /// Has the eight-lane kernel read every link's `k` and `z` instead of broadcasting those
+    /// an octet's links share (its head): the baseline of `benches/step.rs`. The same bits
+    /// either way; the next change to the table restores the default.
+    pub fn keep_parameters_per_link(&mut self) {
+        self.refresh_plan();
+        for head in &mut self.plan.heads {
+            head.parameters = OctetHead::OWN_PARAMETERS;
+        }
     }
 
     /// Reads the runs from the state's rows, as other octets, instead of from its columns
@@ -247,19 +350,10 @@ impl<V: Vector> LinkTable<V> {
         for (g, _) in plain.iter().enumerate().filter(|(_, p)| **p) {
             self.active[g * LANES..(g + 1) * LANES].fill(true);
         }
-        let runs: Vec<bool> = (0..n / LANES)
-            .map(|g| {
-                let l = g * LANES;
-                l + 2 * LANES <= n && {
-                    let [a, b] = self.ends[l];
-                    (0..2 * LANES as u32).all(|j| {
-                        self.ends[l + j as usize] == [a.wrapping_add(j), b.wrapping_add(j)]
-                    })
-                }
-            })
-            .collect();
+        let damping: Vec<f32> = self.law.iter().map(|law| law.damping).collect();
+        let (heads, shared_parameters) = octet_heads(&self.ends, |l| [stiffness[l], damping[l]]);
         // An octet starts at every other group of a stretch: about half the runs' groups.
-        let run_octets = runs.iter().filter(|&&r| r).count() / 2;
+        let run_octets = heads.iter().filter(|h| h.is_run()).count() / 2;
         let (rupture_octet, rupture_near) = rupture_octets(&self.ruptures, &self.activity);
         self.plan = LinkPlan {
             rupture_octet,
@@ -268,7 +362,7 @@ impl<V: Vector> LinkTable<V> {
             plain,
             stiffness,
             rest_length,
-            damping: self.law.iter().map(|law| law.damping).collect(),
+            damping,
             mass_bound: self
                 .ends
                 .iter()
@@ -282,16 +376,8 @@ impl<V: Vector> LinkTable<V> {
             frontiers: None,
             built: true,
             octets: octets_available::<V>(),
-            // A chain is a run from mass `a` to mass `a + 1`.
-            chain: runs
-                .iter()
-                .enumerate()
-                .map(|(g, &run)| {
-                    let [a, b] = self.ends[g * LANES];
-                    run && b == a.wrapping_add(1)
-                })
-                .collect(),
-            runs,
+            heads,
+            shared_parameters,
             run_octets,
         };
     }
@@ -394,8 +480,8 @@ pub(crate) unsafe fn scatter_octets<V: Vector>(
         debug_assert!(plan.octets);
         let tables = crate::wide::OctetTables {
             ends,
-            chain: &plan.chain,
-            runs: &plan.runs,
+            heads: &plan.heads,
+            shared: &plan.shared_parameters,
             k: &plan.stiffness,
             l0: &plan.rest_length,
             z: &plan.damping,
@@ -492,7 +578,14 @@ mod tests {
             };
             let (a, b) = if a == b { (a, (b + 1) % n) } else { (a, b) };
             let z = if l % 5 == 0 { 0.0 } else { r() };
-            let law = LinkLaw::spring_damper(10.0 + 100.0 * r(), z, r());
+            let law = if ordered && l / 32 % 3 == 0 {
+                // Every third block of 32 links shares one law (one of five): its octets'
+                // heads name shared parameters.
+                let i = (l / 96 % 5) as f32;
+                LinkLaw::spring_damper(20.0 + 7.0 * i, 0.1 * i, 0.4 + 0.05 * i)
+            } else {
+                LinkLaw::spring_damper(10.0 + 100.0 * r(), z, r())
+            };
             if mixed && l == 17 {
                 m.add_conditional_link(a, b, law, Activity::Below(1.0), None)
                     .unwrap();
@@ -557,8 +650,20 @@ mod tests {
                 }
             }
             // A chain's windows of eight links take the chain kernel (the ordered tables).
-            let chains = m.links.plan.chain.iter().filter(|&&c| c).count();
+            let chains = m.links.plan.heads.iter().filter(|h| h.is_chain()).count();
             assert_eq!(chains > 2_000, ordered, "{chains} stretches of chain");
+            // The 417 blocks of one law (table links 1 + 32 i .. 33 + 32 i, after the link
+            // between coincident masses): the six octets inside each name one of five shared
+            // parameters; every other octet's links differ.
+            let shared = (m.links.plan.heads.iter())
+                .filter(|h| h.parameters != super::OctetHead::OWN_PARAMETERS)
+                .count();
+            if ordered {
+                assert_eq!(m.links.plan.shared_parameters.len(), 5);
+                assert_eq!(shared, 6 * 417);
+            } else {
+                assert_eq!(shared, 0, "random laws");
+            }
             let plain = m.links.plain_links();
             // 40,003 links: 10,000 whole groups, one of them general when mixed (the
             // conditional link's; the rupture link's group stays plain until it breaks).

@@ -464,7 +464,7 @@ mod tests {
         };
         let (swept, m) = run(false, 1);
         if m.links.plan.octets {
-            let runs = m.links.plan.runs.iter().filter(|&&r| r).count();
+            let runs = m.links.plan.heads.iter().filter(|h| h.is_run()).count();
             let groups = m.links.len() / 4;
             assert!(runs * 10 > groups * 7, "{runs} runs of {groups} groups");
             assert!(m.links.plan.reads_columns::<Vec3A>(m.masses.len()));

@@ -23,6 +23,7 @@ use core::ops::{Add, AddAssign, Range, Sub, SubAssign};
 use glam::{Vec2, Vec3A};
 
 use crate::columns::{ColumnPointers, ColumnsRead, copy_each};
+use crate::kernel::OctetHead;
 use crate::model::State;
 
 // The kernel reads a state as eight floats: x y z _ (position), x y z _ (velocity).
@@ -117,10 +118,10 @@ pub(crate) use one_d::scatter_octets_1d;
 pub(crate) struct OctetTables<'a> {
     /// Every link's ends.
     pub(crate) ends: &'a [[u32; 2]],
-    /// Per group `g`: links `4g .. 4g + 8` are a stretch of chain.
-    pub(crate) chain: &'a [bool],
-    /// Per group `g`: links `4g .. 4g + 8` are a run.
-    pub(crate) runs: &'a [bool],
+    /// Per group `g`: the head of links `4g .. 4g + 8`.
+    pub(crate) heads: &'a [OctetHead],
+    /// The `[k, l0, z]` the heads name.
+    pub(crate) shared: &'a [[f32; 2]],
     /// Every link's stiffness, rest length and viscosity.
     pub(crate) k: &'a [f32],
     pub(crate) l0: &'a [f32],
@@ -128,20 +129,42 @@ pub(crate) struct OctetTables<'a> {
 }
 
 impl OctetTables<'_> {
-    /// `k`, `l0` and `z` of the eight links from `l`, a register each.
+    /// The head of the eight links from `l` (a multiple of four).
     ///
     /// # Safety
-    /// AVX is available; `l + 8 <= k.len()`, `l0.len()`, `z.len()`.
+    /// `l / 4 < heads.len()`.
+    #[inline(always)]
+    unsafe fn head(&self, l: usize) -> OctetHead {
+        // SAFETY: the caller's contract.
+        unsafe { *self.heads.get_unchecked(l / 4) }
+    }
+
+    /// `k`, `l0` and `z` of the eight links from `l`, a register each: broadcast from the
+    /// shared parameters their head names, or each link's.
+    ///
+    /// # Safety
+    /// AVX is available; `l / 4 < heads.len()`, the head's index is in `shared`, and
+    /// `l + 8 <= k.len()`, `l0.len()`, `z.len()`.
     #[inline]
     #[target_feature(enable = "avx")]
     unsafe fn parameters(&self, l: usize) -> [__m256; 3] {
         // SAFETY: the caller's contract.
         unsafe {
-            [
-                _mm256_loadu_ps(self.k.as_ptr().add(l)),
-                _mm256_loadu_ps(self.l0.as_ptr().add(l)),
-                _mm256_loadu_ps(self.z.as_ptr().add(l)),
-            ]
+            let i = self.head(l).parameters;
+            if i != OctetHead::OWN_PARAMETERS {
+                let [k, z] = self.shared.get_unchecked(usize::from(i));
+                [
+                    _mm256_broadcast_ss(k),
+                    _mm256_loadu_ps(self.l0.as_ptr().add(l)),
+                    _mm256_broadcast_ss(z),
+                ]
+            } else {
+                [
+                    _mm256_loadu_ps(self.k.as_ptr().add(l)),
+                    _mm256_loadu_ps(self.l0.as_ptr().add(l)),
+                    _mm256_loadu_ps(self.z.as_ptr().add(l)),
+                ]
+            }
         }
     }
 }
@@ -153,9 +176,10 @@ impl OctetTables<'_> {
 ///
 /// # Safety
 /// AVX is available ([`available`]); `links.end <= ends.len()`, `k.len()`, `l0.len()`,
-/// `z.len()`; every end of these
-/// links is below `state.len()` and the length of the table behind `force`; with `owned`, no
-/// other thread writes those masses' forces, and without it, none writes any.
+/// `z.len()`; the heads are those of these tables (a fresh plan: their ends, shapes and shared
+/// parameters tell the truth); every end of these links is below `state.len()` and the length
+/// of the table behind `force`; with `owned`, no other thread writes those masses' forces, and
+/// without it, none writes any.
 #[target_feature(enable = "avx")]
 pub(crate) unsafe fn scatter_octets_3d(
     state: &[State<Vec3A>],
@@ -174,11 +198,11 @@ pub(crate) unsafe fn scatter_octets_3d(
             // SAFETY: the caller's contract, for the eight links from `$l`; a chain's nine
             // masses are its links' ends, a run's sixteen too.
             unsafe {
-                let g = $l / 4;
-                let [a, b] = t.ends.get_unchecked($l).map(|e| e as usize);
+                let head = t.head($l);
+                let [a, b] = head.ends.map(|e| e as usize);
                 match columns {
-                    Some(columns) if *t.runs.get_unchecked(g) => run_lanes(columns, a, b),
-                    _ if *t.chain.get_unchecked(g) => transposed(chain_rows(state, a)),
+                    Some(columns) if head.is_run() => run_lanes(columns, a, b),
+                    _ if head.is_chain() => transposed(chain_rows(state, a)),
                     _ => transposed(octet_rows(state, t.ends, $l)),
                 }
             }
@@ -218,21 +242,17 @@ unsafe fn put<T: Force>(
 ) {
     // SAFETY: the caller's contract.
     unsafe {
-        let g = l / 4;
-        let [a, b] = t.ends.get_unchecked(l).map(|e| e as usize);
+        let head = t.head(l);
+        let [a, b] = head.ends.map(|e| e as usize);
         // Masses `from .. from + len` are all this member's (all are, on one thread).
         let mine = |from: usize, len: usize| {
             owned
                 .as_ref()
                 .is_none_or(|mine| mine.start <= from && from + len <= mine.end)
         };
-        if *t.chain.get_unchecked(g) && mine(a, 9) {
+        if head.is_chain() && mine(a, 9) {
             scatter_chain(force.add(a), f);
-        } else if *t.runs.get_unchecked(g)
-            && a.abs_diff(b) >= WIDTH
-            && mine(a, WIDTH)
-            && mine(b, WIDTH)
-        {
+        } else if head.is_run() && a.abs_diff(b) >= WIDTH && mine(a, WIDTH) && mine(b, WIDTH) {
             scatter_run(force.add(a), force.add(b), f);
         } else {
             scatter(force, t.ends, l, f, owned);
@@ -297,9 +317,10 @@ pub(crate) unsafe fn scatter_octets_2d(
             // SAFETY: the caller's contract, for the eight links from `$l`; a run's sixteen
             // masses are its links' ends.
             unsafe {
+                let head = t.head($l);
                 match columns {
-                    Some(columns) if *t.runs.get_unchecked($l / 4) => {
-                        let [a, b] = t.ends.get_unchecked($l).map(|e| e as usize);
+                    Some(columns) if head.is_run() => {
+                        let [a, b] = head.ends.map(|e| e as usize);
                         run_lanes_2d(columns, a, b)
                     }
                     _ => lanes_2d(state, t.ends, $l),

@@ -24,7 +24,7 @@ const _: () = assert!(core::mem::size_of::<State<f32>>() == 8);
 ///
 /// # Safety
 /// As [`super::scatter_octets_3d`]: AVX is available; `links.end <= ends.len()`, `k.len()`,
-/// `l0.len()`, `z.len()`; every end of these links is below `state.len()` and the length of
+/// `l0.len()`, `z.len()`; the heads are these tables'; every end of these links is below `state.len()` and the length of
 /// the table behind `force`; with `owned`, no other thread writes those masses' forces, and
 /// without it, none writes any.
 #[target_feature(enable = "avx")]
@@ -49,11 +49,11 @@ pub(crate) unsafe fn scatter_octets_1d(
             // SAFETY: the caller's contract, for the eight links from `$l`; a chain's nine
             // masses are its links' ends, a run's sixteen too.
             unsafe {
-                let g = $l / 4;
-                let [a, b] = t.ends.get_unchecked($l).map(|e| e as usize);
-                if *t.chain.get_unchecked(g) {
+                let head = t.head($l);
+                let [a, b] = head.ends.map(|e| e as usize);
+                if head.is_chain() {
                     difference(eight_states(state, a), eight_states(state, a + 1))
-                } else if *t.runs.get_unchecked(g) {
+                } else if head.is_run() {
                     difference(eight_states(state, a), eight_states(state, b))
                 } else {
                     octet_lanes(state, t.ends, $l)
@@ -74,10 +74,11 @@ pub(crate) unsafe fn scatter_octets_1d(
             // SAFETY: the caller's contract, for the eight links from `$l`.
             unsafe {
                 let (l, f) = ($l, forces($lanes, $tension));
-                let [a, b] = t.ends.get_unchecked(l).map(|e| e as usize);
-                if *t.chain.get_unchecked(l / 4) && mine(a, WIDTH + 1) {
+                let head = t.head(l);
+                let [a, b] = head.ends.map(|e| e as usize);
+                if head.is_chain() && mine(a, WIDTH + 1) {
                     add_chain(force.add(a), f);
-                } else if *t.runs.get_unchecked(l / 4)
+                } else if head.is_run()
                     && a.abs_diff(b) >= WIDTH
                     && mine(a, WIDTH)
                     && mine(b, WIDTH)
@@ -263,8 +264,8 @@ mod tests {
             m.masses.force.copy_from_slice(&start);
             m.distribute_link_forces(&par);
             assert!(m.links.plan.octets, "the eight-lane kernel runs");
-            let runs = m.links.plan.runs.iter().filter(|&&r| r).count();
-            let chains = m.links.plan.chain.iter().filter(|&&c| c).count();
+            let runs = m.links.plan.heads.iter().filter(|h| h.is_run()).count();
+            let chains = m.links.plan.heads.iter().filter(|h| h.is_chain()).count();
             assert!(
                 runs > 1_000 && chains > 1_000,
                 "{runs} runs, {chains} chains"
