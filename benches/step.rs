@@ -476,7 +476,17 @@ fn core_in_wind(c: &Net, fused: bool) -> Stepper<'static> {
 fn core_runs_in_rows(c: &Net, threads: usize) -> Stepper<'static> {
     let mut m = core_model::<Vec3A>(c);
     m.links.keep_runs_in_rows();
+    // A cloth's sweep reads its rows in one pass of links: in chunks, as the columns were.
+    m.keep_sweep_in_chunks();
     core_stepper(m, threads)
+}
+
+/// The `Vec3A` core on one thread with a dense net's sweep in chunks between the frontiers, the
+/// state's columns read by its runs, as a rope's (its baseline, the same bits).
+fn core_sweep_in_chunks(c: &Net) -> Stepper<'static> {
+    let mut m = core_model::<Vec3A>(c);
+    m.keep_sweep_in_chunks();
+    core_stepper(m, 1)
 }
 
 /// The `Vec3A` core on two threads with its region's runs read from a copy of the state's
@@ -808,6 +818,10 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         (
             "core Vec3A, 1 thread, chains through the general octet kernel (before the chain kernel)",
             core_chains_general(c),
+        ),
+        (
+            "core Vec3A, 1 thread, a dense net's sweep in chunks (before its links in one pass)",
+            core_sweep_in_chunks(c),
         ),
         (
             "core Vec3A, 1 thread, each link's k and z (before the octets' shared ones)",

@@ -376,6 +376,9 @@ pub struct Model<V> {
     pub(crate) columns: crate::columns::Columns,
     /// Set by [`Model::keep_columns_whole`]: the sweep's columns hold every mass, not a ring.
     pub(crate) whole_columns: bool,
+    /// Set by [`Model::keep_sweep_in_chunks`]: a dense net's sweep runs its links in chunks
+    /// between the frontiers too.
+    pub(crate) sweep_in_chunks: bool,
     /// The energy of motion the fused steps sum ([`Model::tally_motion_energy`]).
     pub(crate) tally: crate::energy::MotionTally<V>,
     /// The threads the last fused step ran on ([`Model::fused_threads`]).

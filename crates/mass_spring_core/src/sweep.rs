@@ -17,6 +17,14 @@
 //! its mass is integrated from the state the links read. The bits are the passes' (tested here,
 //! in `stages.rs` with the stages apart and together, and in `macro_links/field.rs`).
 //!
+//! A dense 3D net — two links a mass or more ([`DENSE_LINKS_PER_MASS`]: a cloth has four, a
+//! rope one) — runs its links in one pass instead, from the state's rows, between the masses'
+//! two passes: its link tables outweigh its masses, and the chunks' interleaved walks over five
+//! tables and the columns' copy cost more than a second pass over the masses saves once the
+//! tables come from memory (the 316² cloth 0.59 → 0.56 and 0.53 → 0.47 naive steps in two runs
+//! of `benches/step.rs`, the same at 128²; a rope of 10⁶ masses keeps its chunks: 0.70 against
+//! 0.77 in three passes). The watch's sums stay in the passes.
+//!
 //! When the divergence watch asks ([`Model::tally_motion_energy`],
 //! [`Model::tally_external_work`]), the sweep also sums the energy of motion of each block of
 //! masses once its last mass is settled, and finds each mass's work term as its force is
@@ -37,6 +45,9 @@ use crate::vector::Vector;
 /// Links a chunk of the sweep runs between two moves of the frontiers (a multiple of the
 /// eight-lane kernel's width): about two rows of a 128-wide cloth (256 measured the same).
 pub(crate) const CHUNK: usize = 1024;
+
+/// Links a mass from which the sweep runs its links in one pass, not in chunks.
+pub(crate) const DENSE_LINKS_PER_MASS: usize = 2;
 
 /// Where the frontiers stand after each chunk of links, derived from the link ends.
 #[derive(Clone, Debug, Default)]
@@ -111,6 +122,13 @@ impl<V: Vector> Model<V> {
         self.whole_columns = true;
     }
 
+    /// Runs a dense net's sweep ([`DENSE_LINKS_PER_MASS`]) in chunks between the frontiers,
+    /// as a rope's, instead of its links in one pass between the masses' two: the baseline of
+    /// `benches/step.rs` (the same bits either way).
+    pub fn keep_sweep_in_chunks(&mut self) {
+        self.sweep_in_chunks = true;
+    }
+
     /// The step in one sweep, when it applies: a one-pass scheme and a link stage on one
     /// thread. Returns whether the state stayed finite, or `None` when the separate stages
     /// must run instead.
@@ -130,6 +148,7 @@ impl<V: Vector> Model<V> {
             links,
             columns,
             whole_columns,
+            sweep_in_chunks,
             tally,
             ..
         } = self;
@@ -144,18 +163,29 @@ impl<V: Vector> Model<V> {
         // The rupture links' forces, recorded from the state before it moves.
         links.record_rupture_forces(&masses.state);
         let n_links = links.len();
-        links.plan.build_frontiers(&links.ends, n);
-        let frontiers = links.plan.frontiers.as_ref().expect("built above");
-        let (weighed, settled) = (&frontiers.weighed, &frontiers.settled);
+        // A dense 3D net: its links in one chunk, from the state's rows. (A 2D net's rows cost
+        // twice the loads of its columns, which keep paying: 0.375 against 0.39 naive steps
+        // on the 128² cloth in 2D, medians of eight alternated runs.)
+        let dense = V::DIM == 3 && n_links >= DENSE_LINKS_PER_MASS * n;
+        let in_chunks = *sweep_in_chunks || *whole_columns || !dense;
+        if in_chunks {
+            links.plan.build_frontiers(&links.ends, n);
+        }
+        // One chunk: every mass weighed before it, every mass settled after it.
+        let every_mass = [n as u32];
+        let (weighed, settled, span): (&[u32], &[u32], usize) = match &links.plan.frontiers {
+            Some(f) if in_chunks => (&f.weighed, &f.settled, f.span),
+            _ => (&every_mass, &every_mass, n),
+        };
         let (ends, law, activity, plan) = (&links.ends, &links.law, &links.activity, &links.plan);
         // The state's columns, for the link runs: copied with each mass's starting force, into
         // a ring of the masses needed at once.
-        let reads_columns = plan.reads_columns::<V>(n);
+        let reads_columns = in_chunks && plan.reads_columns::<V>(n);
         if reads_columns {
             if *whole_columns {
                 columns.resize(n);
             } else {
-                columns.ring(n, frontiers.span);
+                columns.ring(n, span);
             }
         }
         let columns = columns.pointers();
@@ -216,13 +246,17 @@ impl<V: Vector> Model<V> {
                 weigh(state, force, weighed_to..w);
                 if reads_columns {
                     // SAFETY: the columns have room for the `n` masses, or are a ring of
-                    // `frontiers.span` or more, which this copy's masses and those the links
+                    // `span` or more, which this copy's masses and those the links
                     // from this chunk on read fit in; only those links read them.
                     unsafe { copy_states(&columns, state, weighed_to..w) };
                 }
                 weighed_to = w;
             }
-            let chunk = c * CHUNK..((c + 1) * CHUNK).min(n_links);
+            let chunk = if in_chunks {
+                c * CHUNK..((c + 1) * CHUNK).min(n_links)
+            } else {
+                0..n_links
+            };
             debug_assert!(chunk.start.is_multiple_of(LANES));
             // SAFETY: the plan is fresh and fits the state and the forces (asserted above).
             unsafe { scatter_links(state, force, active, ends, law, activity, plan, chunk, read) };
@@ -325,8 +359,11 @@ mod tests {
             }
             m
         };
-        let run = |whole: bool, three_passes: bool, threads: usize| {
+        let run_in = |chunks: bool, whole: bool, three_passes: bool, threads: usize| {
             let mut m = build();
+            if chunks {
+                m.keep_sweep_in_chunks();
+            }
             if whole {
                 m.keep_columns_whole();
             }
@@ -350,7 +387,14 @@ mod tests {
                 .collect();
             (bits, m)
         };
+        let run = |whole: bool, three_passes: bool, threads: usize| {
+            run_in(true, whole, three_passes, threads)
+        };
         let (swept, m) = run(false, false, 1);
+        // In 2D a dense net keeps its chunks and columns (only a 3D one runs its links in
+        // one pass).
+        let (default, m_default) = run_in(false, false, false, 1);
+        assert!(swept == default && m_default.columns.bytes() == m.columns.bytes());
         if m.links.plan.octets {
             assert!(m.links.plan.reads_columns::<Vec2>(m.masses.len()));
             let ring = m
@@ -425,6 +469,14 @@ mod tests {
             }
             m
         };
+        // The sweep's columns and chunks are what this test checks: a dense net's sweep in
+        // chunks (its default, one pass of links, is compared below).
+        let build_dense = build;
+        let build = || {
+            let mut m = build_dense();
+            m.keep_sweep_in_chunks();
+            m
+        };
         // `bounds`: the split the region keeps from its second step on.
         let run_on = |three_passes: bool, par: &Parallelism, bounds: Option<&[usize]>| {
             let mut m = build();
@@ -470,6 +522,27 @@ mod tests {
             assert!(m.links.plan.reads_columns::<Vec3A>(m.masses.len()));
         }
         assert!(swept == run(true, 1).0, "the columns changed the bits");
+        // The default for a dense net: its links in one pass, from the state's rows, the
+        // same perturbations.
+        let mut one_pass = build_dense();
+        for step in 0..50 {
+            if step == 20 {
+                one_pass.masses.state[700].velocity = Vec3A::new(0.0, 3.0, 1.0);
+                one_pass.masses.fresh[700] = true;
+                one_pass.masses.state[1_000].position += Vec3A::new(0.0, 0.05, 0.0);
+            }
+            let g = Some(Vec3A::NEG_Y * 9.81);
+            assert!(one_pass.step(1e-3, Integrator::LeapFrog, &Parallelism::Sequential, g));
+        }
+        let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+        let one_pass_states: Vec<_> = (one_pass.masses.state.iter())
+            .map(|s| (bits(s.position), bits(s.velocity)))
+            .collect();
+        assert!(
+            swept == one_pass_states,
+            "the links in one pass changed the bits"
+        );
+        assert_eq!(one_pass.columns.bytes(), 0, "no columns");
         // The sweep's columns are a ring of a few rows' masses, which runs pass the end of
         // (eleven thousand masses through 512 or 1024 slots): the bits of columns for every
         // mass.
