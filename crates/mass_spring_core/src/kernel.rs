@@ -171,6 +171,7 @@ fn octet_heads(
     let mut shared: Vec<[f32; 2]> = Vec::new();
     // Compared by their bits: the kernel broadcasts what each link would have loaded.
     let mut index: std::collections::HashMap<[u32; 2], u16> = std::collections::HashMap::new();
+    let mut last_found: Option<([u32; 2], u16)> = None;
     let heads = (0..n / LANES)
         .map(|g| {
             let l = g * LANES;
@@ -184,12 +185,21 @@ fn octet_heads(
             let mut parameters = OctetHead::OWN_PARAMETERS;
             if whole && (l + 1..l + 2 * LANES).all(|l| bits(l) == first) {
                 let next = shared.len();
-                if let Some(&i) = index.get(&first) {
+                // Most octets share the last one's material: no lookup (a plan is rebuilt at
+                // each break of a fracture).
+                if let Some((last, i)) = last_found
+                    && last == first
+                {
+                    parameters = i;
+                } else if let Some(&i) = index.get(&first) {
                     parameters = i;
                 } else if next < usize::from(OctetHead::OWN_PARAMETERS) {
                     index.insert(first, next as u16);
                     shared.push(first.map(f32::from_bits));
                     parameters = next as u16;
+                }
+                if parameters != OctetHead::OWN_PARAMETERS {
+                    last_found = Some((first, parameters));
                 }
             }
             let shape = if run && b == a.wrapping_add(1) {
