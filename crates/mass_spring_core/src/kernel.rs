@@ -76,9 +76,10 @@ pub(crate) struct LinkPlan {
 impl LinkPlan {
     /// Whether the runs are worth the state's columns for `masses` masses (the eight-lane
     /// kernel runs for `Vec3A`, and there is a run of eight links for every four masses at
-    /// least): the sweep then keeps them, copying every state once a step. A cloth in runs has
-    /// one for every two masses and gains (×0.92 at 128², neutral at 316²); a rope, one for
-    /// every eight, loses what the copy costs (×1.03–1.3, `benches/step.rs`).
+    /// least): a sweep in chunks then keeps them, copying every state once a step. A cloth in
+    /// runs has one for every two masses; in 2D its columns pay, in 3D its sweep now runs its
+    /// links in one pass from the rows instead (`sweep::DENSE_LINKS_PER_MASS`); a rope, one
+    /// for every eight, loses what the copy costs (×1.03–1.3, `benches/step.rs`).
     pub(crate) fn reads_columns<V: Vector>(&self, masses: usize) -> bool {
         self.octets && V::DIM >= 2 && 4 * self.run_octets >= masses.max(1)
     }
