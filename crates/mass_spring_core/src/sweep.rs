@@ -122,7 +122,7 @@ impl<V: Vector> Model<V> {
         self.whole_columns = true;
     }
 
-    /// Runs a dense net's sweep ([`DENSE_LINKS_PER_MASS`]) in chunks between the frontiers,
+    /// Runs a dense 3D net's sweep (two links a mass or more) in chunks between the frontiers,
     /// as a rope's, instead of its links in one pass between the masses' two: the baseline of
     /// `benches/step.rs` (the same bits either way).
     pub fn keep_sweep_in_chunks(&mut self) {
