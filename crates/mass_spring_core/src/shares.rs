@@ -27,6 +27,10 @@ pub const BALANCE_STEPS: u32 = 16;
 /// table's end.
 const ALIGN: usize = 8;
 
+/// Masses a block of [`Shares::blocks`] sums up: a move of the bounds reads a few hundred rows
+/// of the incidence instead of every mass's.
+const SUMMARY: usize = 256;
+
 /// The smallest share a member keeps, as a fraction of an equal one: a member whose core was
 /// away for a whole measure still takes part, and its speed is measured again.
 const FLOOR: f64 = 0.125;
@@ -42,6 +46,11 @@ pub(crate) struct Shares {
     /// in no particular order (every member's masses touched from end to end) takes the
     /// per-mass gather instead.
     pub(crate) worth: bool,
+    /// Per block of [`SUMMARY`] masses, the first and one past the last link touching one of
+    /// them (`0..0` for none): each move of the bounds (every [`BALANCE_STEPS`] steps while
+    /// the speeds differ) finds the members' links from these, not from every mass's row —
+    /// which took 30–50 µs at 16,384 masses, the step's length on two threads.
+    blocks: Vec<Range<usize>>,
     /// Nanoseconds of work per member since the bounds last moved.
     busy: Vec<AtomicU64>,
     /// Steps measured since the bounds last moved.
@@ -56,6 +65,7 @@ impl Clone for Shares {
             bounds: self.bounds.clone(),
             links: self.links.clone(),
             worth: self.worth,
+            blocks: self.blocks.clone(),
             busy: (0..self.threads()).map(|_| AtomicU64::new(0)).collect(),
             steps: 0,
             follow: self.follow,
@@ -67,10 +77,15 @@ impl Shares {
     /// The split with the given bounds (`threads + 1` of them, from 0 to `masses`).
     fn with_bounds(bounds: Vec<usize>, links: usize, incidence: &Incidence) -> Shares {
         let threads = bounds.len() - 1;
+        let masses = bounds.last().copied().unwrap_or(0);
+        let blocks = (0..masses.div_ceil(SUMMARY))
+            .map(|b| touching(incidence, b * SUMMARY..((b + 1) * SUMMARY).min(masses)))
+            .collect();
         let mut shares = Shares {
             bounds: Vec::new(),
             links: Vec::new(),
             worth: false,
+            blocks,
             busy: (0..threads).map(|_| AtomicU64::new(0)).collect(),
             steps: 0,
             follow: true,
@@ -90,16 +105,19 @@ impl Shares {
         self.links = bounds
             .windows(2)
             .map(|w| {
-                let (mut first, mut last) = (usize::MAX, 0);
-                for i in w[0]..w[1] {
-                    // Rows are in link order: the first and last entries bound the row.
-                    let row = incidence.of(i);
-                    if let (Some(&lo), Some(&hi)) = (row.first(), row.last()) {
-                        first = first.min((lo >> 1) as usize);
-                        last = last.max((hi >> 1) as usize + 1);
-                    }
+                // The rows before the first whole block and after the last, the blocks' sums
+                // between.
+                let (lo, hi) = (w[0], w[1]);
+                let (whole_lo, whole_hi) = (lo.div_ceil(SUMMARY), hi / SUMMARY);
+                if whole_lo >= whole_hi {
+                    return touching(incidence, lo..hi);
                 }
-                if first > last { 0..0 } else { first..last }
+                let (head, tail) = (lo..whole_lo * SUMMARY, whole_hi * SUMMARY..hi);
+                let parts = self.blocks[whole_lo..whole_hi].iter().cloned();
+                [touching(incidence, head), touching(incidence, tail)]
+                    .into_iter()
+                    .chain(parts)
+                    .fold(0..0, union)
             })
             .collect();
         let walked: usize = self.links.iter().map(|r| r.len()).sum();
@@ -158,6 +176,29 @@ impl Shares {
                 }
             }
         }
+    }
+}
+
+/// The first and one past the last link touching one of the masses `range` (`0..0` for none).
+fn touching(incidence: &Incidence, range: Range<usize>) -> Range<usize> {
+    range
+        .map(|i| {
+            // Rows are in link order: the first and last entries bound the row.
+            let row = incidence.of(i);
+            match (row.first(), row.last()) {
+                (Some(&lo), Some(&hi)) => (lo >> 1) as usize..(hi >> 1) as usize + 1,
+                _ => 0..0,
+            }
+        })
+        .fold(0..0, union)
+}
+
+/// The smallest range holding both `a` and `b`, an empty one holding nothing.
+fn union(a: Range<usize>, b: Range<usize>) -> Range<usize> {
+    match (a.is_empty(), b.is_empty()) {
+        (true, _) => b,
+        (_, true) => a,
+        _ => a.start.min(b.start)..a.end.max(b.end),
     }
 }
 
@@ -284,6 +325,51 @@ mod tests {
         assert_eq!(s.links[0], 0..split);
         assert_eq!(s.links[1], split - 1..links);
         assert!(s.worth);
+    }
+
+    /// The links each member walks, found from the blocks' sums and the rows at either end,
+    /// are those of every one of its masses' rows: for bounds inside a block, on a block's
+    /// bound, within one block, and masses that no link touches.
+    #[test]
+    fn the_blocks_give_the_links_of_every_row() {
+        let masses = 3_000;
+        let mut seed = 7_u32;
+        let mut next = |n: u32| {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) % n
+        };
+        // Links near each other in mass, a few far apart; masses 1,000 to 1,300 untouched.
+        let ends: Vec<[u32; 2]> = (0..6_000)
+            .map(|l| {
+                let a = (l / 2) as u32 % masses as u32;
+                let b = if next(50) == 0 {
+                    next(masses as u32)
+                } else {
+                    (a + 1 + next(40)) % masses as u32
+                };
+                [a, b]
+            })
+            .filter(|&[a, b]| !(1_000..1_300).contains(&a) && !(1_000..1_300).contains(&b))
+            .collect();
+        let incidence = Incidence::new(masses, &ends);
+        let cases = [
+            vec![0, 1_500, 3_000],
+            vec![0, 256, 3_000],
+            vec![0, 100, 200, 3_000],
+            vec![0, 1_024, 1_280, 2_999, 3_000],
+            vec![0, 0, 3_000],
+        ];
+        for bounds in cases {
+            let shares = Shares::with_bounds(bounds.clone(), ends.len(), &incidence);
+            for (t, w) in bounds.windows(2).enumerate() {
+                assert_eq!(
+                    shares.links[t],
+                    touching(&incidence, w[0]..w[1]),
+                    "{bounds:?}"
+                );
+            }
+        }
+        assert_eq!(touching(&incidence, 1_000..1_300), 0..0);
     }
 
     /// A plan rebuilt (a link added, a rupture link broken) starts its split from the last
