@@ -377,16 +377,31 @@ fn core_three_passes(c: &Net) -> Stepper<'static> {
     core_stepper(m, 1)
 }
 
+/// How the forces of drag and a floor are set in [`core_with_drag_and_floor`].
+#[derive(Clone, Copy, PartialEq)]
+enum FieldRow {
+    /// In the sweep, with the weights, eight masses at a time.
+    Fused,
+    /// In the sweep, mass by mass (before the eight lanes).
+    FusedMassByMass,
+    /// A pass over the masses for each macro-link (before the fusion).
+    PassEach,
+}
+
 /// The `Vec3A` core on one thread with drag and a floor just under the cloth besides gravity:
-/// `fused`, their forces set with the weights in the sweep (a `MassField`); otherwise as before,
-/// a pass over the masses for each (the clear and gravity, the drag, the floor), then the links
-/// and the integration.
-fn core_with_drag_and_floor(c: &Net, fused: bool) -> Stepper<'static> {
+/// their forces set with the weights in the sweep (a `MassField`), eight masses at a time or
+/// mass by mass; or, as before, a pass over the masses for each (the clear and gravity, the
+/// drag, the floor), then the links and the integration.
+fn core_with_drag_and_floor(c: &Net, row: FieldRow) -> Stepper<'static> {
+    let fused = row != FieldRow::PassEach;
     use mass_spring_core::macro_links::{
         HalfSpace, MassField, PlaneContact, apply_drag, apply_plane_contacts,
         clear_forces_to_gravity,
     };
     let mut m = core_model::<Vec3A>(c);
+    if row == FieldRow::FusedMassByMass {
+        m.keep_field_mass_by_mass();
+    }
     let lowest = c
         .positions
         .iter()
@@ -932,11 +947,15 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
             ),
             (
                 "core Vec3A + drag and a floor, 1 thread",
-                core_with_drag_and_floor(c, true),
+                core_with_drag_and_floor(c, FieldRow::Fused),
+            ),
+            (
+                "core Vec3A + drag and a floor, 1 thread, mass by mass (before the eight lanes)",
+                core_with_drag_and_floor(c, FieldRow::FusedMassByMass),
             ),
             (
                 "core Vec3A + drag and a floor, 1 thread, a pass a macro-link (before)",
-                core_with_drag_and_floor(c, false),
+                core_with_drag_and_floor(c, FieldRow::PassEach),
             ),
             ("core Vec3A in wind, 1 thread", core_in_wind(c, true)),
             (

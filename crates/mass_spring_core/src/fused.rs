@@ -63,9 +63,11 @@ impl<V: Vector> Model<V> {
             links,
             incidence,
             columns,
+            field_mass_by_mass,
             tally,
             ..
         } = self;
+        let lanes = !*field_mass_by_mass;
         links.refresh_plan();
         let n = masses.len();
         if !links.plan.shares(threads, n, links.len(), incidence).worth {
@@ -141,6 +143,7 @@ impl<V: Vector> Model<V> {
                         &inv_mass[r.clone()],
                         &groups[r.clone()],
                         &radius[r],
+                        lanes,
                     );
                     if work {
                         // SAFETY: as the forces, this member's entries of `works` (room for

@@ -379,6 +379,9 @@ pub struct Model<V> {
     /// Set by [`Model::keep_sweep_in_chunks`]: a dense net's sweep runs its links in chunks
     /// between the frontiers too.
     pub(crate) sweep_in_chunks: bool,
+    /// Set by [`Model::keep_field_mass_by_mass`]: the fused step's field (drag, planes) sets
+    /// the forces of a 3D model mass by mass, not eight at a time.
+    pub(crate) field_mass_by_mass: bool,
     /// The energy of motion the fused steps sum ([`Model::tally_motion_energy`]).
     pub(crate) tally: crate::energy::MotionTally<V>,
     /// The threads the last fused step ran on ([`Model::fused_threads`]).

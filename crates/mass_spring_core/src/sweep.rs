@@ -149,9 +149,11 @@ impl<V: Vector> Model<V> {
             columns,
             whole_columns,
             sweep_in_chunks,
+            field_mass_by_mass,
             tally,
             ..
         } = self;
+        let lanes = !*field_mass_by_mass;
         links.refresh_plan();
         let n = masses.len();
         // The mass table is public: a caller who shrank it would leave links pointing past it.
@@ -219,6 +221,7 @@ impl<V: Vector> Model<V> {
                 &inv_mass[r.clone()],
                 &groups[r.clone()],
                 &radius[r],
+                lanes,
             );
             if work {
                 // SAFETY: `works` holds the `n` masses; this loop alone writes it.

@@ -105,8 +105,10 @@ macro_rules! in_pairs {
     }};
 }
 
+mod field;
 mod mass_loops;
 mod one_d;
+pub(crate) use field::field_3d;
 pub(crate) use mass_loops::{
     energy_1d, energy_2d, energy_3d, kick_drift_1d, kick_drift_2d, kick_drift_3d, weigh_1d,
     weigh_2d, works_1d, works_2d, works_3d,
@@ -658,9 +660,14 @@ fn lane_forces(lanes: &[__m256; 6], [t, apart, z]: [__m256; 3]) -> [Vec3A; WIDTH
             _mm256_blendv_ps(viscous, total, apart)
         }};
     }
-    let (fx, fy, fz) = (force!(dx, dvx), force!(dy, dvy), force!(dz, dvz));
+    vectors_3d(force!(dx, dvx), force!(dy, dvy), force!(dz, dvz))
+}
 
-    // Back to one vector a link: [fx fy fz 0].
+/// Eight 3D vectors from their coordinates, a register each: one vector a lane,
+/// `[fx fy fz 0]`.
+#[inline]
+#[target_feature(enable = "avx")]
+fn vectors_3d(fx: __m256, fy: __m256, fz: __m256) -> [Vec3A; WIDTH] {
     let zero = _mm256_setzero_ps();
     let xy_lo = _mm256_unpacklo_ps(fx, fy);
     let xy_hi = _mm256_unpackhi_ps(fx, fy);

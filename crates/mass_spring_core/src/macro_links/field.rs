@@ -152,8 +152,10 @@ impl<'a, V: Vector> MassField<'a, V> {
 impl<V: Vector> MassField<'_, V> {
     /// Sets each `force` to what the field puts on its mass: `state`, `mass`, `inv_mass`,
     /// `groups` and `radius` are the same masses' rows. Gravity alone, and gravity with a
-    /// uniform wind (a flag's), run loops of their own; any other field [`MassField::force`]
+    /// uniform wind (a flag's), run loops of their own; with `lanes`, a 3D field with drag or
+    /// planes sets eight masses at a time where AVX runs; any other field [`MassField::force`]
     /// a mass. The bits are [`MassField::force`]'s either way.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub(crate) fn set_forces(
         &self,
@@ -163,6 +165,7 @@ impl<V: Vector> MassField<'_, V> {
         inv_mass: &[f32],
         groups: &[u32],
         radius: &[f32],
+        lanes: bool,
     ) {
         // No macro-link at all (an instrument's string): the forces start at zero.
         if self.gravity.is_none() && self.gravity_alone() {
@@ -195,6 +198,33 @@ impl<V: Vector> MassField<'_, V> {
                 return;
             }
         }
+        // 3D drag and planes (a cloth or a rope on the ground, in the air) eight lanes at a
+        // time where AVX runs: ×0.8 a cloth's step (`docs/perf`).
+        #[cfg(target_arch = "x86_64")]
+        if lanes
+            && (self.drag.is_some() || self.planes.is_some())
+            && core::any::TypeId::of::<V>() == core::any::TypeId::of::<glam::Vec3A>()
+            && crate::wide::available()
+        {
+            let n = force.len();
+            assert!(
+                state.len() >= n
+                    && mass.len() >= n
+                    && inv_mass.len() >= n
+                    && groups.len() >= n
+                    && radius.len() >= n
+            );
+            use glam::Vec3A;
+            // SAFETY: `V` is `Vec3A` (compared above): each reference is reinterpreted as its
+            // own type. AVX runs; the rows are as long as the forces (checked).
+            unsafe {
+                let field = &*core::ptr::from_ref(self).cast::<MassField<'_, Vec3A>>();
+                let state = &*(core::ptr::from_ref(state) as *const [State<Vec3A>]);
+                let force = &mut *(core::ptr::from_mut(force) as *mut [Vec3A]);
+                crate::wide::field_3d(field, state, force, mass, inv_mass, groups, radius);
+            }
+            return;
+        }
         let rows = force.iter_mut().zip(mass.iter().zip(inv_mass).zip(groups));
         if let (Some((g, mask)), true) = (self.gravity, self.gravity_alone()) {
             for (f, ((&m, &w), &groups)) in rows {
@@ -213,6 +243,15 @@ impl<V: Vector> MassField<'_, V> {
                 *f = self.force(s, m, w, groups, r);
             }
         }
+    }
+}
+
+impl<V: Vector> crate::model::Model<V> {
+    /// Sets the forces a field with drag or planes starts a 3D model's masses at mass by mass
+    /// in the fused step, as before they were set eight at a time: the baseline of
+    /// `benches/step.rs` (the same bits either way).
+    pub fn keep_field_mass_by_mass(&mut self) {
+        self.field_mass_by_mass = true;
     }
 }
 

@@ -28,7 +28,7 @@ pub struct PlaneContact {
 
 /// Slip speed under which Coulomb friction is made proportional to the speed (so that a mass at
 /// rest feels no jitter from the sign of its velocity).
-const STICK_SPEED: f32 = 1e-3;
+pub(crate) const STICK_SPEED: f32 = 1e-3;
 
 /// Adds the contact force of every plane to every mobile mass in `mask` that penetrates it.
 pub fn apply_plane_contacts<V: Vector>(
@@ -65,7 +65,10 @@ pub fn apply_plane_contacts<V: Vector>(
 #[inline]
 pub(crate) fn contact_force<V: Vector>(normal: V, depth: f32, v_rel: V, law: PlaneContact) -> V {
     let vn = normal.dot(v_rel);
-    let normal_force = (law.stiffness * depth - law.damping * vn).max(0.0);
+    // Not `max(0.0)`, whose zero may keep either sign: `+0` where the spring-damper pulls
+    // (or is NaN), as the eight-lane field's comparison gives (`crate::wide`).
+    let push = law.stiffness * depth - law.damping * vn;
+    let normal_force = if push > 0.0 { push } else { 0.0 };
     let mut f = normal * normal_force;
     if law.friction > 0.0 {
         let slip = v_rel - normal * vn;

@@ -350,7 +350,7 @@ fn stored([t, u]: [__m256; 2]) -> [[f32; WIDTH]; 2] {
 /// `groups` points at eight groups.
 #[inline]
 #[target_feature(enable = "avx")]
-unsafe fn outside_eight(groups: *const u32, mask: __m128i) -> __m256 {
+pub(super) unsafe fn outside_eight(groups: *const u32, mask: __m128i) -> __m256 {
     // SAFETY: the caller's contract.
     unsafe { _mm256_set_m128(outside(groups.add(4), mask), outside(groups, mask)) }
 }
