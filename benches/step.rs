@@ -388,27 +388,33 @@ enum FieldRow {
     PassEach,
 }
 
-/// The `Vec3A` core on one thread with drag and a floor just under the cloth besides gravity:
-/// their forces set with the weights in the sweep (a `MassField`), eight masses at a time or
-/// mass by mass; or, as before, a pass over the masses for each (the clear and gravity, the
-/// drag, the floor), then the links and the integration.
-fn core_with_drag_and_floor(c: &Net, row: FieldRow) -> Stepper<'static> {
+/// The core on one thread with drag and a floor just under the cloth besides gravity (the
+/// cloth's positions mapped by `place`: in 2D, hanging in the x-y plane): their forces set with
+/// the weights in the sweep (a `MassField`), eight masses at a time or mass by mass; or, as
+/// before, a pass over the masses for each (the clear and gravity, the drag, the floor), then
+/// the links and the integration.
+fn core_with_drag_and_floor<V: Vector>(
+    c: &Net,
+    row: FieldRow,
+    place: impl Fn(Vec3) -> V,
+) -> Stepper<'static> {
     let fused = row != FieldRow::PassEach;
     use mass_spring_core::macro_links::{
         HalfSpace, MassField, PlaneContact, apply_drag, apply_plane_contacts,
         clear_forces_to_gravity,
     };
-    let mut m = core_model::<Vec3A>(c);
+    let mut m = core_model_placed(c, place);
     if row == FieldRow::FusedMassByMass {
         m.keep_field_mass_by_mass();
     }
-    let lowest = c
-        .positions
+    let lowest = m
+        .masses
+        .state
         .iter()
-        .map(|p| p.y)
+        .map(|s| s.position.coord(1))
         .fold(f32::INFINITY, f32::min);
     let planes = [HalfSpace {
-        normal: Vec3A::Y,
+        normal: V::from_vec3(Vec3::Y),
         offset: lowest - SPACING,
     }];
     let law = PlaneContact {
@@ -416,7 +422,7 @@ fn core_with_drag_and_floor(c: &Net, row: FieldRow) -> Stepper<'static> {
         damping: 1.0,
         friction: 0.3,
     };
-    let (g, drag, all) = (Vec3A::NEG_Y * 9.81, 0.01, u32::MAX);
+    let (g, drag, all) = (V::from_vec3(Vec3::NEG_Y * 9.81), 0.01, u32::MAX);
     let par = Parallelism::Sequential;
     Box::new(move |n| {
         for _ in 0..n {
@@ -947,15 +953,23 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
             ),
             (
                 "core Vec3A + drag and a floor, 1 thread",
-                core_with_drag_and_floor(c, FieldRow::Fused),
+                core_with_drag_and_floor(c, FieldRow::Fused, Vec3A::from),
             ),
             (
                 "core Vec3A + drag and a floor, 1 thread, mass by mass (before the eight lanes)",
-                core_with_drag_and_floor(c, FieldRow::FusedMassByMass),
+                core_with_drag_and_floor(c, FieldRow::FusedMassByMass, Vec3A::from),
             ),
             (
                 "core Vec3A + drag and a floor, 1 thread, a pass a macro-link (before)",
-                core_with_drag_and_floor(c, FieldRow::PassEach),
+                core_with_drag_and_floor(c, FieldRow::PassEach, Vec3A::from),
+            ),
+            (
+                "core Vec2 + drag and a floor, 1 thread",
+                core_with_drag_and_floor(c, FieldRow::Fused, |p| Vec2::new(p.x, p.z)),
+            ),
+            (
+                "core Vec2 + drag and a floor, 1 thread, mass by mass (before the eight lanes)",
+                core_with_drag_and_floor(c, FieldRow::FusedMassByMass, |p| Vec2::new(p.x, p.z)),
             ),
             ("core Vec3A in wind, 1 thread", core_in_wind(c, true)),
             (

@@ -108,7 +108,7 @@ macro_rules! in_pairs {
 mod field;
 mod mass_loops;
 mod one_d;
-pub(crate) use field::field_3d;
+pub(crate) use field::{field_2d, field_3d};
 pub(crate) use mass_loops::{
     energy_1d, energy_2d, energy_3d, kick_drift_1d, kick_drift_2d, kick_drift_3d, weigh_1d,
     weigh_2d, works_1d, works_2d, works_3d,
@@ -395,7 +395,13 @@ fn forces_2d([dx, dy, dvx, dvy]: &[__m256; 4], [t, apart, z]: [__m256; 3]) -> [V
             _mm256_blendv_ps(viscous, total, apart)
         }};
     }
-    let (fx, fy) = (force!(*dx, *dvx), force!(*dy, *dvy));
+    vectors_2d(force!(*dx, *dvx), force!(*dy, *dvy))
+}
+
+/// Eight 2D vectors from their coordinates, a register each: one vector a lane.
+#[inline]
+#[target_feature(enable = "avx")]
+fn vectors_2d(fx: __m256, fy: __m256) -> [Vec2; WIDTH] {
     // [fx fy] of links 0, 1 | 4, 5, and of links 2, 3 | 6, 7.
     let lo = _mm256_unpacklo_ps(fx, fy);
     let hi = _mm256_unpackhi_ps(fx, fy);

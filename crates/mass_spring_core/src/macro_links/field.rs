@@ -152,8 +152,8 @@ impl<'a, V: Vector> MassField<'a, V> {
 impl<V: Vector> MassField<'_, V> {
     /// Sets each `force` to what the field puts on its mass: `state`, `mass`, `inv_mass`,
     /// `groups` and `radius` are the same masses' rows. Gravity alone, and gravity with a
-    /// uniform wind (a flag's), run loops of their own; with `lanes`, a 3D field with drag or
-    /// planes sets eight masses at a time where AVX runs; any other field [`MassField::force`]
+    /// uniform wind (a flag's), run loops of their own; with `lanes`, a 2D or 3D field with
+    /// drag or planes sets eight masses at a time where AVX runs; any other field [`MassField::force`]
     /// a mass. The bits are [`MassField::force`]'s either way.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
@@ -198,14 +198,16 @@ impl<V: Vector> MassField<'_, V> {
                 return;
             }
         }
-        // 3D drag and planes (a cloth or a rope on the ground, in the air) eight lanes at a
-        // time where AVX runs: ×0.8 a cloth's step (`docs/perf`).
+        // 2D and 3D drag and planes (a cloth or a rope on the ground, in the air) eight lanes at
+        // a time where AVX runs: a 3D cloth's step ×0.7–0.8 (`docs/perf`).
         #[cfg(target_arch = "x86_64")]
         if lanes
             && (self.drag.is_some() || self.planes.is_some())
-            && core::any::TypeId::of::<V>() == core::any::TypeId::of::<glam::Vec3A>()
+            && (V::DIM == 2 || V::DIM == 3)
             && crate::wide::available()
         {
+            use core::any::TypeId;
+            use glam::{Vec2, Vec3A};
             let n = force.len();
             assert!(
                 state.len() >= n
@@ -214,16 +216,25 @@ impl<V: Vector> MassField<'_, V> {
                     && groups.len() >= n
                     && radius.len() >= n
             );
-            use glam::Vec3A;
-            // SAFETY: `V` is `Vec3A` (compared above): each reference is reinterpreted as its
-            // own type. AVX runs; the rows are as long as the forces (checked).
+            let v = TypeId::of::<V>();
+            // SAFETY: `V` is the type compared with: each reference is reinterpreted as its own
+            // type. AVX runs; the rows are as long as the forces (checked).
             unsafe {
-                let field = &*core::ptr::from_ref(self).cast::<MassField<'_, Vec3A>>();
-                let state = &*(core::ptr::from_ref(state) as *const [State<Vec3A>]);
-                let force = &mut *(core::ptr::from_mut(force) as *mut [Vec3A]);
-                crate::wide::field_3d(field, state, force, mass, inv_mass, groups, radius);
+                if v == TypeId::of::<Vec3A>() {
+                    let field = &*core::ptr::from_ref(self).cast::<MassField<'_, Vec3A>>();
+                    let state = &*(core::ptr::from_ref(state) as *const [State<Vec3A>]);
+                    let force = &mut *(core::ptr::from_mut(force) as *mut [Vec3A]);
+                    crate::wide::field_3d(field, state, force, mass, inv_mass, groups, radius);
+                    return;
+                }
+                if v == TypeId::of::<Vec2>() {
+                    let field = &*core::ptr::from_ref(self).cast::<MassField<'_, Vec2>>();
+                    let state = &*(core::ptr::from_ref(state) as *const [State<Vec2>]);
+                    let force = &mut *(core::ptr::from_mut(force) as *mut [Vec2]);
+                    crate::wide::field_2d(field, state, force, mass, inv_mass, groups, radius);
+                    return;
+                }
             }
-            return;
         }
         let rows = force.iter_mut().zip(mass.iter().zip(inv_mass).zip(groups));
         if let (Some((g, mask)), true) = (self.gravity, self.gravity_alone()) {

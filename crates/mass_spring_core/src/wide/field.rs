@@ -14,11 +14,11 @@
 
 use core::arch::x86_64::*;
 
-use glam::Vec3A;
+use glam::{Vec2, Vec3A};
 
 use super::mass_loops::outside_eight;
-use super::{WIDTH, transposed, vectors_3d};
-use crate::macro_links::{HalfSpace, MassField, MassWind, PlaneContact, STICK_SPEED, WindVelocity};
+use super::{WIDTH, transposed, transposed_2d, vectors_2d, vectors_3d};
+use crate::macro_links::{MassField, MassWind, PlaneContact, STICK_SPEED, WindVelocity};
 use crate::model::State;
 
 /// Sets each `force` to what `field` puts on its mass, eight masses at a time (the rest mass by
@@ -38,97 +38,185 @@ pub(crate) unsafe fn field_3d(
     groups: &[u32],
     radius: &[f32],
 ) {
-    let n = force.len();
-    let uniform_wind = match field.wind {
-        None => None,
-        Some(MassWind {
-            velocity: WindVelocity::Uniform(u),
-            coefficient,
-            groups,
-        }) => Some((u, coefficient, groups)),
-        Some(_) => None,
+    let rows = Rows {
+        mass,
+        inv_mass,
+        groups,
+        radius,
     };
-    let whole = if field.wind.is_some() && uniform_wind.is_none() {
-        0
-    } else {
-        n / WIDTH * WIDTH
-    };
-    let zero = _mm256_setzero_ps();
     let s = state.as_ptr().cast::<f32>();
+    let whole = whole_octets(field, force.len());
     for i in (0..whole).step_by(WIDTH) {
         // SAFETY: masses `i .. i + 8` are in every row (the caller's contract); a state is
         // eight floats.
-        let ([x, y, z, vx, vy, vz], w, g) = unsafe {
-            let rows = core::array::from_fn(|j| _mm256_loadu_ps(s.add(8 * (i + j))));
-            let w = _mm256_loadu_ps(inv_mass.as_ptr().add(i));
-            (transposed(rows), w, groups.as_ptr().add(i))
+        let [x, y, z, vx, vy, vz] = unsafe {
+            transposed(core::array::from_fn(|j| {
+                _mm256_loadu_ps(s.add(8 * (i + j)))
+            }))
         };
-        let mobile = _mm256_cmp_ps::<_CMP_GT_OQ>(w, zero);
-        // The lanes whose mass feels a term of these groups (`feels`).
-        // SAFETY: eight groups from `g`.
-        let feels = |mask: u32| unsafe {
-            _mm256_andnot_ps(outside_eight(g, _mm_set1_epi32(mask as i32)), mobile)
-        };
-        let mut f = [zero; 3];
-        if let Some((gravity, mask)) = field.gravity {
-            // SAFETY: as above.
-            let m = unsafe { _mm256_loadu_ps(mass.as_ptr().add(i)) };
-            let on = feels(mask);
-            f = lanes_of(gravity)
-                .map(|g| _mm256_and_ps(on, _mm256_add_ps(zero, _mm256_mul_ps(g, m))));
-        }
-        if let Some((c, mask)) = field.drag {
-            let (on, c) = (feels(mask), _mm256_set1_ps(c));
-            f = add_where(f, [vx, vy, vz].map(|v| _mm256_mul_ps(v, c)), on, true);
-        }
-        if let Some((planes, law, mask)) = field.planes {
-            let on = feels(mask);
-            // SAFETY: as above.
-            let r = unsafe { _mm256_loadu_ps(radius.as_ptr().add(i)) };
-            for plane in planes {
-                if let Some((contact, touches)) =
-                    contact_lanes(plane, law, r, [x, y, z], [vx, vy, vz], on)
-                {
-                    f = add_where(f, contact, touches, false);
-                }
-            }
-        }
-        if let Some((u, c, mask)) = uniform_wind {
-            let (on, c) = (feels(mask), _mm256_set1_ps(c));
-            let [ux, uy, uz] = lanes_of(u);
-            let pull =
-                [(ux, vx), (uy, vy), (uz, vz)].map(|(u, v)| _mm256_mul_ps(_mm256_sub_ps(u, v), c));
-            f = add_where(f, pull, on, false);
-        }
-        let [fx, fy, fz] = f;
+        // SAFETY: as above.
+        let [fx, fy, fz] =
+            unsafe { eight_forces(field, |v| v.to_array(), [x, y, z], [vx, vy, vz], &rows, i) };
         // SAFETY: masses `i .. i + 8` are in `force`.
         unsafe {
-            let out = force.as_mut_ptr().add(i);
-            for (j, v) in vectors_3d(fx, fy, fz).into_iter().enumerate() {
-                *out.add(j) = v;
-            }
-        }
+            force
+                .as_mut_ptr()
+                .add(i)
+                .cast::<[Vec3A; WIDTH]>()
+                .write_unaligned(vectors_3d(fx, fy, fz))
+        };
     }
-    for j in whole..n {
+    for j in whole..force.len() {
         force[j] = field.force(&state[j], mass[j], inv_mass[j], groups[j], radius[j]);
     }
 }
 
-/// A vector's three coordinates, each broadcast to a register.
+/// [`field_3d`] for a `Vec2` model.
+///
+/// # Safety
+/// As [`field_3d`].
+#[target_feature(enable = "avx")]
+pub(crate) unsafe fn field_2d(
+    field: &MassField<'_, Vec2>,
+    state: &[State<Vec2>],
+    force: &mut [Vec2],
+    mass: &[f32],
+    inv_mass: &[f32],
+    groups: &[u32],
+    radius: &[f32],
+) {
+    let rows = Rows {
+        mass,
+        inv_mass,
+        groups,
+        radius,
+    };
+    let s = state.as_ptr().cast::<f32>();
+    let whole = whole_octets(field, force.len());
+    for i in (0..whole).step_by(WIDTH) {
+        // SAFETY: masses `i .. i + 8` are in every row (the caller's contract); a state is
+        // four floats. Row `j`: mass `i + j` | mass `i + j + 4`.
+        let [x, y, vx, vy] = unsafe {
+            transposed_2d(core::array::from_fn(|j| {
+                _mm256_insertf128_ps::<1>(
+                    _mm256_castps128_ps256(_mm_loadu_ps(s.add(4 * (i + j)))),
+                    _mm_loadu_ps(s.add(4 * (i + j + 4))),
+                )
+            }))
+        };
+        // SAFETY: as above.
+        let [fx, fy] = unsafe { eight_forces(field, |v| v.to_array(), [x, y], [vx, vy], &rows, i) };
+        // SAFETY: masses `i .. i + 8` are in `force`.
+        unsafe {
+            force
+                .as_mut_ptr()
+                .add(i)
+                .cast::<[Vec2; WIDTH]>()
+                .write_unaligned(vectors_2d(fx, fy))
+        };
+    }
+    for j in whole..force.len() {
+        force[j] = field.force(&state[j], mass[j], inv_mass[j], groups[j], radius[j]);
+    }
+}
+
+/// The masses' rows the field reads besides their states.
+struct Rows<'a> {
+    mass: &'a [f32],
+    inv_mass: &'a [f32],
+    groups: &'a [u32],
+    radius: &'a [f32],
+}
+
+/// The masses, of `n`, that go eight at a time: none when the wind is a field of position
+/// (called at every mass), the whole octets otherwise.
+fn whole_octets<V>(field: &MassField<'_, V>, n: usize) -> usize {
+    match field.wind {
+        Some(MassWind {
+            velocity: WindVelocity::Field(_),
+            ..
+        }) => 0,
+        _ => n / WIDTH * WIDTH,
+    }
+}
+
+/// The forces `field` starts the masses `i .. i + 8` at, a coordinate a register, from their
+/// positions `x` and velocities `v` (`coords` gives a vector's coordinates): the terms of
+/// [`MassField::force`] in its order, each kept where its branch would have added it.
+///
+/// # Safety
+/// AVX is available; masses `i .. i + 8` are in every row; the wind, if any, is uniform.
 #[inline]
 #[target_feature(enable = "avx")]
-fn lanes_of(v: Vec3A) -> [__m256; 3] {
-    [
-        _mm256_set1_ps(v.x),
-        _mm256_set1_ps(v.y),
-        _mm256_set1_ps(v.z),
-    ]
+unsafe fn eight_forces<V: Copy, const D: usize>(
+    field: &MassField<'_, V>,
+    coords: impl Fn(V) -> [f32; D],
+    x: [__m256; D],
+    v: [__m256; D],
+    rows: &Rows<'_>,
+    i: usize,
+) -> [__m256; D] {
+    let zero = _mm256_setzero_ps();
+    let lanes_of = |c: V| coords(c).map(|c| _mm256_set1_ps(c));
+    // SAFETY: masses `i .. i + 8` are in every row (the caller's contract).
+    let (w, g) = unsafe {
+        (
+            _mm256_loadu_ps(rows.inv_mass.as_ptr().add(i)),
+            rows.groups.as_ptr().add(i),
+        )
+    };
+    let mobile = _mm256_cmp_ps::<_CMP_GT_OQ>(w, zero);
+    // The lanes whose mass feels a term of these groups (`feels`).
+    // SAFETY: eight groups from `g`.
+    let feels = |mask: u32| unsafe {
+        _mm256_andnot_ps(outside_eight(g, _mm_set1_epi32(mask as i32)), mobile)
+    };
+    let mut f = [zero; D];
+    if let Some((gravity, mask)) = field.gravity {
+        // SAFETY: as above.
+        let m = unsafe { _mm256_loadu_ps(rows.mass.as_ptr().add(i)) };
+        let on = feels(mask);
+        f = lanes_of(gravity).map(|g| _mm256_and_ps(on, _mm256_add_ps(zero, _mm256_mul_ps(g, m))));
+    }
+    if let Some((c, mask)) = field.drag {
+        let (on, c) = (feels(mask), _mm256_set1_ps(c));
+        f = add_where(f, v.map(|v| _mm256_mul_ps(v, c)), on, true);
+    }
+    if let Some((planes, law, mask)) = field.planes {
+        let on = feels(mask);
+        // SAFETY: as above.
+        let r = unsafe { _mm256_loadu_ps(rows.radius.as_ptr().add(i)) };
+        for plane in planes {
+            let normal = lanes_of(plane.normal);
+            if let Some((contact, touches)) = contact_lanes(normal, plane.offset, law, r, x, v, on)
+            {
+                f = add_where(f, contact, touches, false);
+            }
+        }
+    }
+    if let Some(MassWind {
+        velocity: WindVelocity::Uniform(u),
+        coefficient,
+        groups,
+    }) = field.wind
+    {
+        let (on, c) = (feels(groups), _mm256_set1_ps(coefficient));
+        let u = lanes_of(u);
+        let pull = core::array::from_fn(|d| _mm256_mul_ps(_mm256_sub_ps(u[d], v[d]), c));
+        f = add_where(f, pull, on, false);
+    }
+    f
 }
 
 /// `f + t` (or `f − t` with `subtract`) where `on`, `f` elsewhere, coordinate by coordinate.
 #[inline]
 #[target_feature(enable = "avx")]
-fn add_where(f: [__m256; 3], t: [__m256; 3], on: __m256, subtract: bool) -> [__m256; 3] {
+fn add_where<const D: usize>(
+    f: [__m256; D],
+    t: [__m256; D],
+    on: __m256,
+    subtract: bool,
+) -> [__m256; D] {
     core::array::from_fn(|c| {
         let sum = if subtract {
             _mm256_sub_ps(f[c], t[c])
@@ -139,50 +227,48 @@ fn add_where(f: [__m256; 3], t: [__m256; 3], on: __m256, subtract: bool) -> [__m
     })
 }
 
-/// The contact force of `plane` on eight masses at `x` moving at `v`, of radius `r`, and the
-/// lanes it acts on: those of `on` whose sphere reaches below the plane (`depth > 0`). `None`
-/// when no lane does. The operations of the planes' scalar `contact_force`, in its order.
+/// `a · b` as `glam` sums it: `(a_x b_x + a_y b_y) + a_z b_z`, coordinates in order.
 #[inline]
 #[target_feature(enable = "avx")]
-fn contact_lanes(
-    plane: &HalfSpace<Vec3A>,
+fn dot<const D: usize>(a: [__m256; D], b: [__m256; D]) -> __m256 {
+    (1..D).fold(_mm256_mul_ps(a[0], b[0]), |sum, c| {
+        _mm256_add_ps(sum, _mm256_mul_ps(a[c], b[c]))
+    })
+}
+
+/// The contact force of the plane `normal · x = offset` on eight masses at `x` moving at `v`,
+/// of radius `r`, and the lanes it acts on: those of `on` whose sphere reaches below the plane
+/// (`depth > 0`). `None` when no lane does. The operations of the planes' scalar
+/// `contact_force`, in its order.
+#[inline]
+#[target_feature(enable = "avx")]
+fn contact_lanes<const D: usize>(
+    normal: [__m256; D],
+    offset: f32,
     law: PlaneContact,
     r: __m256,
-    [x, y, z]: [__m256; 3],
-    [vx, vy, vz]: [__m256; 3],
+    x: [__m256; D],
+    v: [__m256; D],
     on: __m256,
-) -> Option<([__m256; 3], __m256)> {
+) -> Option<([__m256; D], __m256)> {
     let zero = _mm256_setzero_ps();
-    let [nx, ny, nz] = lanes_of(plane.normal);
-    // `n · a` as `Vec3A::dot` sums it: `(n_x a_x + n_y a_y) + n_z a_z`.
-    let dot = |[ax, ay, az]: [__m256; 3]| {
-        _mm256_add_ps(
-            _mm256_add_ps(_mm256_mul_ps(nx, ax), _mm256_mul_ps(ny, ay)),
-            _mm256_mul_ps(nz, az),
-        )
-    };
-    let height = _mm256_sub_ps(dot([x, y, z]), _mm256_set1_ps(plane.offset));
-    let depth = _mm256_sub_ps(r, height);
+    let depth = _mm256_sub_ps(r, _mm256_sub_ps(dot(normal, x), _mm256_set1_ps(offset)));
     let touches = _mm256_and_ps(on, _mm256_cmp_ps::<_CMP_GT_OQ>(depth, zero));
     if _mm256_movemask_ps(touches) == 0 {
         return None;
     }
-    let vn = dot([vx, vy, vz]);
+    let vn = dot(normal, v);
     let push = _mm256_sub_ps(
         _mm256_mul_ps(_mm256_set1_ps(law.stiffness), depth),
         _mm256_mul_ps(_mm256_set1_ps(law.damping), vn),
     );
     // `push` where it pushes, `+0` elsewhere (and for NaN), as the scalar comparison.
     let normal_force = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(push, zero), push);
-    let mut f = [nx, ny, nz].map(|n| _mm256_mul_ps(n, normal_force));
+    let mut f = normal.map(|n| _mm256_mul_ps(n, normal_force));
     if law.friction > 0.0 {
-        let slip =
-            [(vx, nx), (vy, ny), (vz, nz)].map(|(v, n)| _mm256_sub_ps(v, _mm256_mul_ps(n, vn)));
-        let [sx, sy, sz] = slip;
-        let speed = _mm256_sqrt_ps(_mm256_add_ps(
-            _mm256_add_ps(_mm256_mul_ps(sx, sx), _mm256_mul_ps(sy, sy)),
-            _mm256_mul_ps(sz, sz),
-        ));
+        let slip: [__m256; D] =
+            core::array::from_fn(|c| _mm256_sub_ps(v[c], _mm256_mul_ps(normal[c], vn)));
+        let speed = _mm256_sqrt_ps(dot(slip, slip));
         let slips = _mm256_cmp_ps::<_CMP_GT_OQ>(speed, zero);
         let resisted = _mm256_mul_ps(_mm256_set1_ps(law.friction), normal_force);
         let scale = _mm256_div_ps(resisted, _mm256_max_ps(speed, _mm256_set1_ps(STICK_SPEED)));
@@ -195,25 +281,40 @@ fn contact_lanes(
 mod tests {
     use super::super::tests::numbers;
     use super::*;
+    use crate::macro_links::HalfSpace;
+    use crate::vector::Vector;
 
     /// Every combination of gravity, drag, a floor and a tilted wall (with friction and
     /// without) and a uniform wind, on masses above, at and below the planes, sliding and
     /// barely, fixed ones and ones outside a term's groups (bit 31 among them), 203 of them (a
-    /// tail): the eight-lane
-    /// field gives [`MassField::force`]'s bits mass by mass.
+    /// tail): the eight-lane field gives [`MassField::force`]'s bits mass by mass, in 3D and
+    /// 2D.
     #[test]
     fn the_lanes_give_the_bits_of_the_field_mass_by_mass() {
         if !super::super::available() {
             return;
         }
+        // SAFETY: AVX runs (checked); every row has as many masses as the forces.
+        the_bits_of_the_field(|field, s, f, m, w, g, r| unsafe {
+            field_3d(field, s, f, m, w, g, r)
+        });
+        the_bits_of_the_field(|field, s, f, m, w, g, r| unsafe {
+            field_2d(field, s, f, m, w, g, r)
+        });
+    }
+
+    type Lanes<V> = fn(&MassField<'_, V>, &[State<V>], &mut [V], &[f32], &[f32], &[u32], &[f32]);
+
+    fn the_bits_of_the_field<V: Vector>(lanes: Lanes<V>) {
         let n = 203;
+        let vector = |c: [f32; 3]| V::from_vec3(c.into());
         let mut r = numbers(17);
-        let mut v3 = |scale: f32| Vec3A::new(r() - 0.5, r() - 0.5, r() - 0.5) * scale;
+        let mut random = |scale: f32| vector([r() - 0.5, r() - 0.5, r() - 0.5].map(|c| c * scale));
         // Every seventh mass barely slides: its slip is under the stick speed.
-        let state: Vec<State<Vec3A>> = (0..n)
+        let state: Vec<State<V>> = (0..n)
             .map(|i| State {
-                position: v3(0.2),
-                velocity: v3(if i % 7 == 3 { 1e-3 } else { 2.0 }),
+                position: random(0.2),
+                velocity: random(if i % 7 == 3 { 1e-3 } else { 2.0 }),
             })
             .collect();
         let mut r = numbers(29);
@@ -223,14 +324,19 @@ mod tests {
             .collect();
         let groups: Vec<u32> = (0..n).map(|i| [1, 2, 1 << 31, 3][i % 4]).collect();
         let radius: Vec<f32> = (0..n).map(|_| 0.05 * r()).collect();
+        // No coordinate of the wall's normal is zero: the order of the dot products shows.
+        let wall = if V::DIM == 3 {
+            [0.48, 0.6, 0.64]
+        } else {
+            [0.6, 0.8, 0.0]
+        };
         let planes = [
             HalfSpace {
-                normal: Vec3A::Y,
+                normal: vector([0.0, 1.0, 0.0]),
                 offset: 0.0,
             },
-            // No coordinate of its normal is zero: the order of the dot products shows.
             HalfSpace {
-                normal: Vec3A::new(0.48, 0.6, 0.64),
+                normal: vector(wall),
                 offset: -0.02,
             },
         ];
@@ -248,31 +354,27 @@ mod tests {
             let on = |bit: u32| case & (1 << bit) != 0;
             let law = if on(4) { sticky } else { smooth };
             let field = MassField {
-                gravity: on(0).then_some((Vec3A::new(0.1, -9.81, 0.2), 1 | (1 << 31))),
+                gravity: on(0).then_some((vector([0.1, -9.81, 0.2]), 1 | (1 << 31))),
                 drag: on(1).then_some((0.03, 2 | 1)),
                 planes: on(2).then_some((&planes[..], law, u32::MAX)),
                 wind: on(3).then_some(MassWind {
-                    velocity: WindVelocity::Uniform(Vec3A::new(1.0, 0.2, -0.5)),
+                    velocity: WindVelocity::Uniform(vector([1.0, 0.2, -0.5])),
                     coefficient: 0.02,
                     groups: 1 << 31,
                 }),
             };
-            if field.drag.is_none() && field.planes.is_none() && field.wind.is_none() {
-                continue;
-            }
-            let mut force = vec![Vec3A::splat(7.0); n];
-            // SAFETY: AVX runs (checked); every row has `n` masses.
-            unsafe {
-                field_3d(
-                    &field, &state, &mut force, &mass, &inv_mass, &groups, &radius,
-                );
-            }
+            let mut force = vec![vector([7.0; 3]); n];
+            lanes(
+                &field, &state, &mut force, &mass, &inv_mass, &groups, &radius,
+            );
             for i in 0..n {
                 let want = field.force(&state[i], mass[i], inv_mass[i], groups[i], radius[i]);
+                let bits = |v: V| v.to_vec3().to_array().map(f32::to_bits);
                 assert_eq!(
-                    force[i].to_array().map(f32::to_bits),
-                    want.to_array().map(f32::to_bits),
-                    "case {case}, mass {i}"
+                    bits(force[i]),
+                    bits(want),
+                    "{}D, case {case}, mass {i}",
+                    V::DIM
                 );
             }
             if on(2) {
