@@ -12,7 +12,7 @@ mod grid;
 mod shape;
 mod trimesh;
 
-use glam::{Mat3, Quat, Vec3};
+use glam::{Mat3, Quat, Vec3, Vec3A};
 
 use crate::macro_links::plane::{PlaneContact, contact_force};
 use crate::model::MassTable;
@@ -134,10 +134,13 @@ impl Placed {
     /// nearest surface point, if it touches.
     #[inline]
     pub(crate) fn contact(&self, p: Vec3, r: f32) -> Option<(Vec3, f32, Vec3)> {
-        if let Some((lo, hi)) = self.bounds
-            && (p.cmplt(lo).any() || p.cmpgt(hi).any())
-        {
-            return None;
+        // The six comparisons at once, one branch (which way it goes is the mass's position:
+        // unpredictable where masses are scattered among obstacles).
+        if let Some((lo, hi)) = self.bounds {
+            let p = Vec3A::from(p);
+            if (p.cmplt(lo.into()) | p.cmpgt(hi.into())).any() {
+                return None;
+            }
         }
         let q = self.inverse * (p - self.position);
         let s = self.shape.surface(q, r)?;
