@@ -198,6 +198,8 @@ impl<V: Vector> MassField<'_, V> {
                 return;
             }
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = lanes;
         // 2D and 3D drag and planes (a cloth or a rope on the ground, in the air) eight lanes at
         // a time where AVX runs: a 3D cloth's step ×0.7–0.8 (`docs/perf`).
         #[cfg(target_arch = "x86_64")]

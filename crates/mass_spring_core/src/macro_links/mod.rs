@@ -22,6 +22,7 @@ pub use obstacles::{
     MeshError, Obstacle, ObstacleGrid, ObstacleLaw, Reaction, Shape, Surface, TriMesh,
     apply_obstacles,
 };
+#[cfg(target_arch = "x86_64")]
 pub(crate) use plane::STICK_SPEED;
 pub use plane::{HalfSpace, PlaneContact, apply_plane_contacts};
 pub use wind::{apply_surface_wind, apply_wind, triangle_normal};

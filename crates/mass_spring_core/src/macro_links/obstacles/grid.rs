@@ -5,7 +5,7 @@
 //! cells per obstacle), each obstacle is listed in every cell its box overlaps, in obstacle
 //! order (a counting sort), and a mass outside the grid tests only the unbounded obstacles.
 
-use glam::{Mat3, Quat, Vec3};
+use glam::{Mat3, Quat, Vec3, Vec3A};
 
 use super::{Obstacle, Placed};
 
@@ -26,6 +26,8 @@ pub struct ObstacleGrid {
     origin: Vec3,
     inv_cell: f32,
     dims: [usize; 3],
+    /// `dims` as floats: the grid's extent in cells.
+    extent: Vec3A,
     /// Cell `c` lists `listed[start[c]..start[c + 1]]`.
     start: Vec<u32>,
     listed: Vec<u32>,
@@ -103,6 +105,7 @@ impl ObstacleGrid {
         self.origin = lo;
         self.inv_cell = 1.0 / cell;
         self.dims = dims;
+        self.extent = Vec3A::new(dims[0] as f32, dims[1] as f32, dims[2] as f32);
         let cells = dims[0] * dims[1] * dims[2];
         self.start.resize(cells + 1, 0);
         // Count, then fill in obstacle order (a counting sort: stable).
@@ -158,9 +161,11 @@ impl ObstacleGrid {
     pub(crate) fn near(&self, p: Vec3) -> impl Iterator<Item = u32> + '_ {
         let mut cell: &[u32] = &[];
         if !self.start.is_empty() {
-            let c = (p - self.origin) * self.inv_cell;
-            let inside = (0..self.dim).all(|d| c[d] >= 0.0 && c[d] < self.dims[d] as f32);
-            if inside {
+            // The six comparisons at once, one branch (unpredictable for masses scattered
+            // around the obstacles). Coordinates the model lacks are 0 in `p` and the origin,
+            // and 1 cell wide.
+            let c = Vec3A::from((p - self.origin) * self.inv_cell);
+            if (c.cmpge(Vec3A::ZERO) & c.cmplt(self.extent)).all() {
                 let [x, y, z] = self.cell_of(p);
                 let k = (z * self.dims[1] + y) * self.dims[0] + x;
                 cell = &self.listed[self.start[k] as usize..self.start[k + 1] as usize];
