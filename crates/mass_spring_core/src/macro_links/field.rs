@@ -260,8 +260,8 @@ impl<V: Vector> MassField<'_, V> {
 }
 
 impl<V: Vector> crate::model::Model<V> {
-    /// Sets the forces a field with drag or planes starts a 3D model's masses at mass by mass
-    /// in the fused step, as before they were set eight at a time: the baseline of
+    /// Sets the forces a field with drag or planes starts a 2D or 3D model's masses at mass by
+    /// mass in the fused step, as before they were set eight at a time: the baseline of
     /// `benches/step.rs` (the same bits either way).
     pub fn keep_field_mass_by_mass(&mut self) {
         self.field_mass_by_mass = true;
