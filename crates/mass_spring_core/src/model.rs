@@ -380,7 +380,7 @@ pub struct Model<V> {
     /// between the frontiers too.
     pub(crate) sweep_in_chunks: bool,
     /// Set by [`Model::keep_field_mass_by_mass`]: the fused step's field (drag, planes) sets
-    /// the forces of a 3D model mass by mass, not eight at a time.
+    /// the forces of a 2D or 3D model mass by mass, not eight at a time.
     pub(crate) field_mass_by_mass: bool,
     /// The energy of motion the fused steps sum ([`Model::tally_motion_energy`]).
     pub(crate) tally: crate::energy::MotionTally<V>,

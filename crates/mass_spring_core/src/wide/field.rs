@@ -1,16 +1,16 @@
-//! The forces a field of macro-links starts eight `Vec3A` masses at — gravity, drag, ground
-//! planes with friction, a uniform wind — a coordinate of the eight a register, with the bits of
-//! [`MassField::force`] mass by mass.
+//! The forces a field of macro-links starts eight masses at — gravity, drag, ground planes with
+//! friction, a uniform wind — a coordinate of the eight a register, with the bits of
+//! [`MassField::force`] mass by mass: `Vec3A` models and `Vec2` ones.
 //!
-//! The eight states are loaded and transposed as the link kernel's differences are; each term
+//! The eight states are loaded and transposed as the link kernels' differences are; each term
 //! is computed on every lane, in the scalar code's order (`0 + g m`, `− v c`, each plane's
 //! `n N − slip (μ N / max(|slip|, v_stick))`, `+ (u − v) c`), and a blend keeps it where the
 //! scalar code's branch would have added it: a mobile mass in the term's groups, a plane the
 //! mass's sphere reaches, a slip that is not zero. A plane no lane touches is skipped. The
 //! eight forces are transposed back to one vector a mass. The tail takes the scalar code.
 //!
-//! A cloth on a floor in drag (`benches/step.rs`) spends a fifth of its step here mass by mass:
-//! the contact's square root and division, and the branches around them.
+//! Mass by mass, a cloth on a floor in drag (`benches/step.rs`) spent a quarter to a third of
+//! its step here: the contact's square root and division, and the branches around them.
 
 use core::arch::x86_64::*;
 
