@@ -166,7 +166,8 @@ impl ObstacleGrid {
             // and 1 cell wide.
             let c = Vec3A::from((p - self.origin) * self.inv_cell);
             if (c.cmpge(Vec3A::ZERO) & c.cmplt(self.extent)).all() {
-                let [x, y, z] = self.cell_of(p);
+                // Inside, each coordinate's floor is its cell (what `cell_of` would clamp to).
+                let [x, y, z] = c.to_array().map(|c| c as usize);
                 let k = (z * self.dims[1] + y) * self.dims[0] + x;
                 cell = &self.listed[self.start[k] as usize..self.start[k + 1] as usize];
             }
