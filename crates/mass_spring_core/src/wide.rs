@@ -108,7 +108,7 @@ macro_rules! in_pairs {
 mod field;
 mod mass_loops;
 mod one_d;
-pub(crate) use field::{field_2d, field_3d};
+pub(crate) use field::{Rows, field_2d, field_3d};
 pub(crate) use mass_loops::{
     energy_1d, energy_2d, energy_3d, kick_drift_1d, kick_drift_2d, kick_drift_3d, weigh_1d,
     weigh_2d, works_1d, works_2d, works_3d,

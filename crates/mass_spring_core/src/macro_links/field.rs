@@ -218,6 +218,12 @@ impl<V: Vector> MassField<'_, V> {
                     && groups.len() >= n
                     && radius.len() >= n
             );
+            let rows = crate::wide::Rows {
+                mass,
+                inv_mass,
+                groups,
+                radius,
+            };
             let v = TypeId::of::<V>();
             // SAFETY: `V` is the type compared with: each reference is reinterpreted as its own
             // type. AVX runs; the rows are as long as the forces (checked).
@@ -226,14 +232,14 @@ impl<V: Vector> MassField<'_, V> {
                     let field = &*core::ptr::from_ref(self).cast::<MassField<'_, Vec3A>>();
                     let state = &*(core::ptr::from_ref(state) as *const [State<Vec3A>]);
                     let force = &mut *(core::ptr::from_mut(force) as *mut [Vec3A]);
-                    crate::wide::field_3d(field, state, force, mass, inv_mass, groups, radius);
+                    crate::wide::field_3d(field, state, force, rows);
                     return;
                 }
                 if v == TypeId::of::<Vec2>() {
                     let field = &*core::ptr::from_ref(self).cast::<MassField<'_, Vec2>>();
                     let state = &*(core::ptr::from_ref(state) as *const [State<Vec2>]);
                     let force = &mut *(core::ptr::from_mut(force) as *mut [Vec2]);
-                    crate::wide::field_2d(field, state, force, mass, inv_mass, groups, radius);
+                    crate::wide::field_2d(field, state, force, rows);
                     return;
                 }
             }

@@ -20,6 +20,7 @@ use super::mass_loops::outside_eight;
 use super::{WIDTH, transposed, transposed_2d, vectors_2d, vectors_3d};
 use crate::macro_links::{MassField, MassWind, PlaneContact, STICK_SPEED, WindVelocity};
 use crate::model::State;
+use crate::vector::Vector;
 
 /// Sets each `force` to what `field` puts on its mass, eight masses at a time (the rest mass by
 /// mass): the bits of [`MassField::force`]. The other rows are the same masses'. A wind that is
@@ -33,41 +34,26 @@ pub(crate) unsafe fn field_3d(
     field: &MassField<'_, Vec3A>,
     state: &[State<Vec3A>],
     force: &mut [Vec3A],
-    mass: &[f32],
-    inv_mass: &[f32],
-    groups: &[u32],
-    radius: &[f32],
+    rows: Rows<'_>,
 ) {
-    let rows = Rows {
-        mass,
-        inv_mass,
-        groups,
-        radius,
-    };
-    let s = state.as_ptr().cast::<f32>();
-    let whole = whole_octets(field, force.len());
-    for i in (0..whole).step_by(WIDTH) {
-        // SAFETY: masses `i .. i + 8` are in every row (the caller's contract); a state is
-        // eight floats.
-        let [x, y, z, vx, vy, vz] = unsafe {
-            transposed(core::array::from_fn(|j| {
-                _mm256_loadu_ps(s.add(8 * (i + j)))
-            }))
-        };
-        // SAFETY: as above.
-        let [fx, fy, fz] =
-            unsafe { eight_forces(field, |v| v.to_array(), [x, y, z], [vx, vy, vz], &rows, i) };
-        // SAFETY: masses `i .. i + 8` are in `force`.
-        unsafe {
-            force
-                .as_mut_ptr()
-                .add(i)
-                .cast::<[Vec3A; WIDTH]>()
-                .write_unaligned(vectors_3d(fx, fy, fz))
-        };
-    }
-    for j in whole..force.len() {
-        force[j] = field.force(&state[j], mass[j], inv_mass[j], groups[j], radius[j]);
+    // SAFETY: the caller's contract; a state is eight floats, a force four.
+    unsafe {
+        field_octets(
+            field,
+            state,
+            force,
+            rows,
+            |v| v.to_array(),
+            |s| {
+                let [x, y, z, vx, vy, vz] =
+                    transposed(core::array::from_fn(|j| _mm256_loadu_ps(s.add(8 * j))));
+                ([x, y, z], [vx, vy, vz])
+            },
+            |out, [fx, fy, fz]| {
+                out.cast::<[Vec3A; WIDTH]>()
+                    .write_unaligned(vectors_3d(fx, fy, fz))
+            },
+        )
     }
 }
 
@@ -80,52 +66,79 @@ pub(crate) unsafe fn field_2d(
     field: &MassField<'_, Vec2>,
     state: &[State<Vec2>],
     force: &mut [Vec2],
-    mass: &[f32],
-    inv_mass: &[f32],
-    groups: &[u32],
-    radius: &[f32],
+    rows: Rows<'_>,
 ) {
-    let rows = Rows {
+    // SAFETY: the caller's contract; a state is four floats, a force two. Row `j`: mass `j` |
+    // mass `j + 4`.
+    unsafe {
+        field_octets(
+            field,
+            state,
+            force,
+            rows,
+            |v| v.to_array(),
+            |s| {
+                let [x, y, vx, vy] = transposed_2d(core::array::from_fn(|j| {
+                    _mm256_insertf128_ps::<1>(
+                        _mm256_castps128_ps256(_mm_loadu_ps(s.add(4 * j))),
+                        _mm_loadu_ps(s.add(4 * (j + 4))),
+                    )
+                }));
+                ([x, y], [vx, vy])
+            },
+            |out, [fx, fy]| {
+                out.cast::<[Vec2; WIDTH]>()
+                    .write_unaligned(vectors_2d(fx, fy))
+            },
+        )
+    }
+}
+
+/// The loop of [`field_3d`] and [`field_2d`]: `eight(s)` the positions and velocities of the
+/// eight states from `s`, a coordinate a register; `put(out, f)` the eight forces from `out`.
+///
+/// # Safety
+/// As [`field_3d`]; `eight` reads eight states from its pointer, `put` writes eight forces.
+#[inline]
+#[target_feature(enable = "avx")]
+unsafe fn field_octets<V: Vector, const D: usize>(
+    field: &MassField<'_, V>,
+    state: &[State<V>],
+    force: &mut [V],
+    rows: Rows<'_>,
+    coords: impl Fn(V) -> [f32; D],
+    eight: impl Fn(*const f32) -> ([__m256; D], [__m256; D]),
+    put: impl Fn(*mut V, [__m256; D]),
+) {
+    let whole = whole_octets(field, force.len());
+    for i in (0..whole).step_by(WIDTH) {
+        // SAFETY: masses `i .. i + 8` are in every row and in `force` (the caller's contract).
+        unsafe {
+            let (x, v) = eight(state.as_ptr().add(i).cast::<f32>());
+            put(
+                force.as_mut_ptr().add(i),
+                eight_forces(field, &coords, x, v, &rows, i),
+            );
+        }
+    }
+    let Rows {
         mass,
         inv_mass,
         groups,
         radius,
-    };
-    let s = state.as_ptr().cast::<f32>();
-    let whole = whole_octets(field, force.len());
-    for i in (0..whole).step_by(WIDTH) {
-        // SAFETY: masses `i .. i + 8` are in every row (the caller's contract); a state is
-        // four floats. Row `j`: mass `i + j` | mass `i + j + 4`.
-        let [x, y, vx, vy] = unsafe {
-            transposed_2d(core::array::from_fn(|j| {
-                _mm256_insertf128_ps::<1>(
-                    _mm256_castps128_ps256(_mm_loadu_ps(s.add(4 * (i + j)))),
-                    _mm_loadu_ps(s.add(4 * (i + j + 4))),
-                )
-            }))
-        };
-        // SAFETY: as above.
-        let [fx, fy] = unsafe { eight_forces(field, |v| v.to_array(), [x, y], [vx, vy], &rows, i) };
-        // SAFETY: masses `i .. i + 8` are in `force`.
-        unsafe {
-            force
-                .as_mut_ptr()
-                .add(i)
-                .cast::<[Vec2; WIDTH]>()
-                .write_unaligned(vectors_2d(fx, fy))
-        };
-    }
+    } = rows;
     for j in whole..force.len() {
         force[j] = field.force(&state[j], mass[j], inv_mass[j], groups[j], radius[j]);
     }
 }
 
 /// The masses' rows the field reads besides their states.
-struct Rows<'a> {
-    mass: &'a [f32],
-    inv_mass: &'a [f32],
-    groups: &'a [u32],
-    radius: &'a [f32],
+#[derive(Clone, Copy)]
+pub(crate) struct Rows<'a> {
+    pub(crate) mass: &'a [f32],
+    pub(crate) inv_mass: &'a [f32],
+    pub(crate) groups: &'a [u32],
+    pub(crate) radius: &'a [f32],
 }
 
 /// The masses, of `n`, that go eight at a time: none when the wind is a field of position
@@ -150,7 +163,7 @@ fn whole_octets<V>(field: &MassField<'_, V>, n: usize) -> usize {
 #[target_feature(enable = "avx")]
 unsafe fn eight_forces<V: Copy, const D: usize>(
     field: &MassField<'_, V>,
-    coords: impl Fn(V) -> [f32; D],
+    coords: &impl Fn(V) -> [f32; D],
     x: [__m256; D],
     v: [__m256; D],
     rows: &Rows<'_>,
@@ -282,7 +295,6 @@ mod tests {
     use super::super::tests::numbers;
     use super::*;
     use crate::macro_links::HalfSpace;
-    use crate::vector::Vector;
 
     /// Every combination of gravity, drag, a floor and a tilted wall (with friction and
     /// without) and a uniform wind, on masses above, at and below the planes, sliding and
@@ -295,15 +307,11 @@ mod tests {
             return;
         }
         // SAFETY: AVX runs (checked); every row has as many masses as the forces.
-        the_bits_of_the_field(|field, s, f, m, w, g, r| unsafe {
-            field_3d(field, s, f, m, w, g, r)
-        });
-        the_bits_of_the_field(|field, s, f, m, w, g, r| unsafe {
-            field_2d(field, s, f, m, w, g, r)
-        });
+        the_bits_of_the_field(|field, s, f, rows| unsafe { field_3d(field, s, f, rows) });
+        the_bits_of_the_field(|field, s, f, rows| unsafe { field_2d(field, s, f, rows) });
     }
 
-    type Lanes<V> = fn(&MassField<'_, V>, &[State<V>], &mut [V], &[f32], &[f32], &[u32], &[f32]);
+    type Lanes<V> = fn(&MassField<'_, V>, &[State<V>], &mut [V], Rows<'_>);
 
     fn the_bits_of_the_field<V: Vector>(lanes: Lanes<V>) {
         let n = 203;
@@ -364,9 +372,13 @@ mod tests {
                 }),
             };
             let mut force = vec![vector([7.0; 3]); n];
-            lanes(
-                &field, &state, &mut force, &mass, &inv_mass, &groups, &radius,
-            );
+            let rows = Rows {
+                mass: &mass,
+                inv_mass: &inv_mass,
+                groups: &groups,
+                radius: &radius,
+            };
+            lanes(&field, &state, &mut force, rows);
             for i in 0..n {
                 let want = field.force(&state[i], mass[i], inv_mass[i], groups[i], radius[i]);
                 let bits = |v: V| v.to_vec3().to_array().map(f32::to_bits);
