@@ -13,6 +13,8 @@
 //!   weights (in the core's fused step, the plugin's too);
 //! - `+ the watch's energy`: the core step with the divergence watch's energy of motion after it
 //!   (what the plugin adds), summed as the step integrates (or, before, in a pass of its own);
+//! - `2 threads' ceiling`: the net's two halves as two models stepped at once, one a thread,
+//!   sharing nothing — what the host's two cores give, against which the two-thread rows read;
 //! - `graph colouring`: the cloth's links by colour, a barrier a colour, the naive loop's force
 //!   (`common/colouring.rs`): the other way to split the links over threads.
 //!
@@ -573,6 +575,41 @@ fn core_on<V: Vector>(mut m: Model<V>, par: Parallelism) -> Stepper<'static> {
     })
 }
 
+/// What two threads of this host give a net split in two that shares nothing: the net's first
+/// and second halves of masses as two models (the links between the halves left out, 0.6 % of
+/// a 128² cloth's), each stepped on one thread by a member of a team of two, the batch's steps
+/// each: the two-thread row's work and wake-ups without its barrier, its bounds' links and its
+/// split. Where the host's second core is its own, the batch takes about half the one-thread
+/// time; where the two virtual cores share a physical one, or the memory, both halves slow
+/// down. The two-thread rows are read against this one.
+fn core_halves_at_once(c: &Net) -> Stepper<'static> {
+    let n = c.positions.len();
+    let half = |range: core::ops::Range<usize>| {
+        let links = c
+            .links
+            .iter()
+            .filter(|l| l.iter().all(|&e| range.contains(&(e as usize))));
+        let start = range.start as u32;
+        Net {
+            positions: c.positions[range.clone()].to_vec(),
+            fixed: c.fixed[range.clone()].to_vec(),
+            links: links.map(|&[a, b]| [a - start, b - start]).collect(),
+            break_distance: c.break_distance,
+        }
+    };
+    let models = [half(0..n / 2), half(n / 2..n)].map(|h| std::sync::Mutex::new(core_model(&h)));
+    let team = Parallelism::with_threads(2).unwrap();
+    let g = Some(Vec3A::NEG_Y * 9.81);
+    Box::new(move |steps| {
+        team.members(|t, _| {
+            let mut m: std::sync::MutexGuard<'_, Model<Vec3A>> = models[t].lock().unwrap();
+            for _ in 0..steps {
+                m.step(H, Integrator::LeapFrog, &Parallelism::Sequential, g);
+            }
+        })
+    })
+}
+
 /// The core step with the divergence watch's energy of motion after it: summed by the fused
 /// step as it integrates (`tallied`), or by a pass of its own after it (before).
 fn core_watched(c: &Net, threads: usize, tallied: bool) -> Stepper<'static> {
@@ -828,6 +865,10 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         ("naive dense, 1 thread", naive(c)),
         ("core Vec3A, 1 thread", core::<Vec3A>(c, 1)),
         ("core Vec3A, 2 threads", core::<Vec3A>(c, 2)),
+        (
+            "core Vec3A, 2 threads' ceiling (the net's two halves at once, one a thread, sharing nothing: the host's)",
+            core_halves_at_once(c),
+        ),
         (
             "core Vec3A, 2 threads, equal shares (before they followed the members' speeds)",
             core_equal_shares(c),
