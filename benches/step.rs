@@ -603,8 +603,13 @@ fn core_halves_at_once(c: &Net) -> Stepper<'static> {
     Box::new(move |steps| {
         team.members(|t, _| {
             let mut m: std::sync::MutexGuard<'_, Model<Vec3A>> = models[t].lock().unwrap();
+            let mut broken = Vec::new();
             for _ in 0..steps {
                 m.step(H, Integrator::LeapFrog, &Parallelism::Sequential, g);
+                // The rupture links' decision, as `core_on`'s.
+                if !m.links.ruptures().is_empty() {
+                    m.break_links_on(&mut broken, &Parallelism::Sequential);
+                }
             }
         })
     })

@@ -35,6 +35,9 @@ pub(crate) struct LinkPlan {
     pub(crate) rupture_octet: Vec<bool>,
     /// Per rupture entry: its prefilter's squared length (`model::near_limit_squared`).
     pub(crate) rupture_near: Vec<f32>,
+    /// The rupture links that may break by force (a finite force limit), in link order: the
+    /// only links whose forces are recorded apart.
+    pub(crate) force_limited: Vec<u32>,
     /// Per group `g`: how many plain groups follow each other from `g` on (`g` itself
     /// included), so that a stretch of octets is found without walking its flags.
     plain_from: Vec<u32>,
@@ -109,7 +112,8 @@ impl LinkPlan {
             + self.rest_length.len()
             + self.damping.len()
             + 2 * self.shared_parameters.len();
-        let ruptures = self.rupture_octet.len() + 4 * self.rupture_near.len();
+        let ruptures =
+            self.rupture_octet.len() + 4 * (self.rupture_near.len() + self.force_limited.len());
         groups + 4 * (parameters + self.plain_from.len()) + ruptures
     }
 
@@ -366,9 +370,16 @@ impl<V: Vector> LinkTable<V> {
         // An octet starts at every other group of a stretch: about half the runs' groups.
         let run_octets = heads.iter().filter(|h| h.is_run()).count() / 2;
         let (rupture_octet, rupture_near) = rupture_octets(&self.ruptures, &self.activity);
+        let force_limited = self
+            .ruptures
+            .iter()
+            .filter(|(_, limits)| limits.break_force.is_finite())
+            .map(|&(l, _)| l)
+            .collect();
         self.plan = LinkPlan {
             rupture_octet,
             rupture_near,
+            force_limited,
             plain_from: plain_from(&plain),
             plain,
             stiffness,

@@ -286,14 +286,16 @@ impl<V: Vector> LinkTable<V> {
     /// Records the forces of the rupture links that may break by force, from `state` (the
     /// state the link stage reads): the only link forces read again after the stage (a break
     /// by force), recorded for them alone instead of 16 bytes for every link.
+    ///
+    /// Reads the plan's list of them (`LinkPlan::force_limited`, refreshed before every link
+    /// stage and step that calls this): a lattice of 150,000 rupture links that break by
+    /// distance alone scanned all their thresholds serially at every step, 1.8 MB read while
+    /// the other members waited.
     pub(crate) fn record_rupture_forces(&mut self, state: &[State<V>]) {
-        for &(l, limits) in &self.ruptures {
-            if limits.break_force.is_finite() {
-                let l = l as usize;
-                let mut active = false;
-                self.force[l] =
-                    force_of(state, &self.ends, &self.law, &self.activity, l, &mut active);
-            }
+        for &l in &self.plan.force_limited {
+            let l = l as usize;
+            let mut active = false;
+            self.force[l] = force_of(state, &self.ends, &self.law, &self.activity, l, &mut active);
         }
     }
 }
