@@ -604,11 +604,33 @@ impl<V: Vector> Model<V> {
         let n = ruptures.len();
         if par.splits(n) && sift.fits {
             // Each member sifts its range (an octet whole, where it starts), and the entries
-            // none could clear are decided here, in order.
-            let mut left: Vec<Vec<Range<usize>>> = vec![Vec::new(); par.threads()];
+            // none could clear are decided here, in order. Where the step ran in one region,
+            // a member's range starts at the first link its share walked, so that it sifts
+            // the links it has just walked, in as much time as its share took (the split
+            // follows the members' speeds); equal ranges otherwise.
+            let threads = par.threads();
+            let firsts: Option<Vec<usize>> =
+                plan.shares
+                    .as_ref()
+                    .filter(|s| s.links.len() == threads)
+                    .map(|s| {
+                        (0..=threads)
+                            .map(|t| match t {
+                                0 => 0,
+                                t if t == threads => n,
+                                t => ruptures
+                                    .partition_point(|&(l, _)| (l as usize) < s.links[t].start),
+                            })
+                            .collect()
+                    })
+                    .filter(|f: &Vec<usize>| f.windows(2).all(|w| w[0] <= w[1]));
+            let mut left: Vec<Vec<Range<usize>>> = vec![Vec::new(); threads];
             let out = Shared(left.as_mut_ptr());
             par.members(|t, threads| {
-                let mine = share(n, threads, t, 1);
+                let mine = match &firsts {
+                    Some(firsts) => firsts[t]..firsts[t + 1],
+                    None => share(n, threads, t, 1),
+                };
                 // An octet that starts in the range before and reaches into this one is that
                 // range's.
                 let start = (1..8)
@@ -752,13 +774,27 @@ mod tests {
         }
         assert!(expected.len() > 3_000, "{} breaks", expected.len());
         // One thread, two, and a team that runs its two members one after the other, the
-        // second first.
-        for par in [
-            Parallelism::Sequential,
-            Parallelism::with_threads(2).unwrap(),
-            Parallelism::Team(std::sync::Arc::new(crate::team::Team::serial_reversed(2))),
+        // second first; each team with equal ranges of entries, and with ranges that start at
+        // the first link of a region's uneven shares.
+        let serial =
+            || Parallelism::Team(std::sync::Arc::new(crate::team::Team::serial_reversed(2)));
+        for (par, uneven) in [
+            (Parallelism::Sequential, false),
+            (Parallelism::with_threads(2).unwrap(), false),
+            (serial(), false),
+            (Parallelism::with_threads(2).unwrap(), true),
+            (serial(), true),
         ] {
             let mut m = m.clone();
+            if uneven {
+                m.links.refresh_plan();
+                let (masses, links, incidence) = m.parts_mut();
+                let (count, n) = (masses.len(), links.len());
+                links.plan.shares(2, count, n, incidence);
+                links
+                    .plan
+                    .fix_shares_at(vec![0, 6_008, count], n, incidence);
+            }
             let mut broken = Vec::new();
             m.break_links_on(&mut broken, &par);
             let octets = m.links.plan.rupture_octet.iter().filter(|&&o| o).count();
