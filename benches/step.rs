@@ -356,6 +356,13 @@ fn core_2d(c: &Net, threads: usize) -> Stepper<'static> {
     core_stepper(m, threads)
 }
 
+/// The core on two threads with each member making three passes over its share instead of
+/// sweeping it (`Model::keep_region_in_passes`, the same bits).
+fn core_region_in_passes<V: Vector>(mut m: Model<V>) -> Stepper<'static> {
+    m.keep_region_in_passes();
+    core_stepper(m, 2)
+}
+
 /// The 2D cloth with the plain groups kept to the four-lane kernel (the same bits).
 fn core_2d_four_lanes(c: &Net) -> Stepper<'static> {
     let mut m = core_model_placed(c, |p| Vec2::new(p.x, p.z));
@@ -953,6 +960,10 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         v.extend([
             ("core Vec2 (the rope in 2D), 1 thread", core_2d(c, 1)),
             ("core Vec2 (the rope in 2D), 2 threads", core_2d(c, 2)),
+            (
+                "core Vec3A, 2 threads, each member's share in three passes (before it swept them)",
+                core_region_in_passes(core_model::<Vec3A>(c)),
+            ),
         ]);
     }
     if scene == "cloth" {

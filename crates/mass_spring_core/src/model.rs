@@ -382,6 +382,13 @@ pub struct Model<V> {
     /// Set by [`Model::keep_field_mass_by_mass`]: the fused step's field (drag, planes) sets
     /// the forces of a 2D or 3D model mass by mass, not eight at a time.
     pub(crate) field_mass_by_mass: bool,
+    /// Set by [`Model::keep_region_in_passes`]: each member of a one-region step makes its
+    /// three passes, not a sweep.
+    pub(crate) region_passes: bool,
+    /// Set by the tests: the members of a one-region step sweep their shares of a 3D rope
+    /// whatever its size (not from `MIN_SWEPT_REGION_BYTES` only).
+    #[cfg(test)]
+    pub(crate) region_swept: bool,
     /// The energy of motion the fused steps sum ([`Model::tally_motion_energy`]).
     pub(crate) tally: crate::energy::MotionTally<V>,
     /// The threads the last fused step ran on ([`Model::fused_threads`]).

@@ -34,6 +34,15 @@ pub const MIN_PARALLEL_LINKS: usize = 40_000;
 /// 1.3× (ropes of 6,000 to 12,000) past it.
 pub const MIN_REGION_WORK: usize = 8_000;
 
+/// The states and forces (bytes) from which the members of a one-region step sweep their
+/// shares of a 3D rope instead of making three passes over them (`crate::fused`): where the
+/// tables come from memory, past the 32 MB of these machines' last cache. Measured on ropes
+/// of `benches/step.rs`, two threads, the sweep's time over the passes' in the same runs:
+/// ×1.00–1.11 at 10⁴ masses, ×0.96–1.10 at 10⁵, ×1.05–1.10 at 3·10⁵ (14 MB), ×1.02–1.09 at
+/// 5·10⁵ (23 MB), ×0.91–1.11 at 7.5·10⁵ (34 MB), ×0.90–0.94 in seven runs of eight at 10⁶
+/// (46 MB), ×0.85 at 1.5·10⁶, ×0.76–0.85 at 2.5·10⁶.
+pub const MIN_SWEPT_REGION_BYTES: usize = 40 << 20;
+
 /// The work of a step over `links` links and `masses` masses of `dim` coordinates, what the
 /// cut-offs [`MIN_REGION_WORK`] (and the plugin's) are measured in: `(links + masses) × dim`.
 pub fn step_work(links: usize, masses: usize, dim: usize) -> usize {

@@ -17,6 +17,7 @@ use core::ops::Range;
 use core::sync::atomic::{AtomicU64, Ordering};
 
 use crate::kernel::LinkPlan;
+use crate::lanes::LANES;
 use crate::model::Incidence;
 
 /// Steps between two moves of the bounds: the work measured over them is summed, so that one
@@ -51,6 +52,10 @@ pub(crate) struct Shares {
     /// the speeds differ) finds the members' links from these, not from every mass's row —
     /// which took 30–50 µs at 16,384 masses, the step's length on two threads.
     blocks: Vec<Range<usize>>,
+    /// Per member, the masses of its share that no other member's walk reads (whole blocks
+    /// of [`SUMMARY`], or the parts of them the share holds, between those others read): a
+    /// member that sweeps may integrate them before the barrier (`crate::fused`).
+    pub(crate) early: Vec<Range<usize>>,
     /// Nanoseconds of work per member since the bounds last moved.
     busy: Vec<AtomicU64>,
     /// Steps measured since the bounds last moved.
@@ -66,6 +71,7 @@ impl Clone for Shares {
             links: self.links.clone(),
             worth: self.worth,
             blocks: self.blocks.clone(),
+            early: self.early.clone(),
             busy: (0..self.threads()).map(|_| AtomicU64::new(0)).collect(),
             steps: 0,
             follow: self.follow,
@@ -86,6 +92,7 @@ impl Shares {
             links: Vec::new(),
             worth: false,
             blocks,
+            early: Vec::new(),
             busy: (0..threads).map(|_| AtomicU64::new(0)).collect(),
             steps: 0,
             follow: true,
@@ -122,7 +129,64 @@ impl Shares {
             .collect();
         let walked: usize = self.links.iter().map(|r| r.len()).sum();
         self.worth = walked * 4 <= links * 5;
+        let masses = bounds.last().copied().unwrap_or(0);
+        self.early = (0..bounds.len() - 1)
+            .map(|t| self.read_by_none_but(t, bounds[t]..bounds[t + 1], masses, incidence))
+            .collect();
         self.bounds = bounds;
+    }
+
+    /// The longest stretch of masses of `share` (member `t`'s) that no other member's walk
+    /// reads, in whole blocks of [`SUMMARY`] (or the parts of them the share holds) whose links
+    /// no other walk reaches. A walk reads whole groups of links, from the group of its first
+    /// link to the group of its last.
+    fn read_by_none_but(
+        &self,
+        t: usize,
+        share: Range<usize>,
+        masses: usize,
+        incidence: &Incidence,
+    ) -> Range<usize> {
+        let walks: Vec<Range<usize>> = (0..self.links.len())
+            .filter(|&u| u != t && !self.links[u].is_empty())
+            .map(|u| {
+                let w = &self.links[u];
+                w.start / LANES * LANES..w.end.div_ceil(LANES) * LANES
+            })
+            .collect();
+        let mut parts = Vec::new();
+        let mut start = share.start;
+        while start < share.end {
+            let block = start / SUMMARY;
+            let whole = block * SUMMARY..((block + 1) * SUMMARY).min(masses);
+            let end = whole.end.min(share.end);
+            let whole = start == whole.start && end == whole.end;
+            let links = if whole {
+                self.blocks[block].clone()
+            } else {
+                touching(incidence, start..end)
+            };
+            let read = !links.is_empty()
+                && walks
+                    .iter()
+                    .any(|w| w.start < links.end && links.start < w.end);
+            parts.push((start..end, read));
+            start = end;
+        }
+        // The longest stretch of parts no other walk reads (the others' are integrated after
+        // the barrier with those read).
+        let (mut best, mut run) = (share.start..share.start, share.start..share.start);
+        for (part, read) in parts {
+            if read {
+                run = part.end..part.end;
+                continue;
+            }
+            run.end = part.end;
+            if run.len() > best.len() {
+                best = run.clone();
+            }
+        }
+        best
     }
 
     /// Number of members.

@@ -8,6 +8,8 @@
 //! every mass gathers its own). No element is written by two threads, so the bits do not
 //! depend on the thread count.
 
+use core::ops::Range;
+
 use crate::integrator::Integrator;
 use crate::kernel::{LinkPlan, plain_group, scatter_octets};
 use crate::lanes::LANES;
@@ -333,12 +335,30 @@ impl<V: Vector> OwnedLinks<'_, V> {
     /// `distribute_link_forces` checks); while this runs no other thread writes this member's
     /// masses' forces or those flags, nor any state.
     pub(crate) unsafe fn walk(&self, t: usize, threads: usize) {
+        let shares = self
+            .plan
+            .shares
+            .as_ref()
+            .expect("shares built for the walk");
+        debug_assert_eq!(shares.links.len(), threads);
+        let range = shares.links[t].clone();
+        // SAFETY: as this function's.
+        unsafe { self.walk_links(range.start / LANES, range.end, shares.masses(t)) };
+    }
+
+    /// Walks, in link order, the groups of [`LANES`] links from group `from` to the one holding
+    /// link `to - 1`, adding each force to the ends in `mine` only (and setting a link's
+    /// activity flag when `mine` holds its end `a`); returns the group it stopped at, where a
+    /// walk over more of the table goes on (the links of a group are walked once).
+    ///
+    /// # Safety
+    /// The plan fits the state (as `distribute_link_forces` checks); while this runs no other
+    /// thread writes the forces of `mine`, the flags of the links whose end `a` it holds, nor
+    /// any state this walk reads.
+    pub(crate) unsafe fn walk_links(&self, from: usize, to: usize, mine: Range<usize>) -> usize {
         let (state, force, active, ends, plan) =
             (self.state, &self.force, &self.active, self.ends, self.plan);
-        let shares = plan.shares.as_ref().expect("shares built for the walk");
         let n_links = ends.len();
-        debug_assert_eq!(shares.links.len(), threads);
-        let mine = shares.masses(t);
         let owns = |i: u32| mine.contains(&(i as usize));
         // SAFETY: a thread writes only the masses of its own share, and a link's flag only
         // when it owns the link's end `a`: no element has two writers.
@@ -350,12 +370,12 @@ impl<V: Vector> OwnedLinks<'_, V> {
                 *force.at(b as usize) -= f;
             }
         };
-        let range = shares.links[t].clone();
-        let mut g = range.start / LANES;
-        while g * LANES < range.end {
+        let to = to.min(n_links);
+        let mut g = from;
+        while g * LANES < to {
             let l = g * LANES;
             // Whole pairs of plain groups, up to the end of this member's links.
-            let run = plan.octet_run(g, range.end.div_ceil(LANES).min(n_links / LANES));
+            let run = plan.octet_run(g, to.div_ceil(LANES).min(n_links / LANES));
             if run > g {
                 // SAFETY: as in the one-thread loop; only this member's masses are written.
                 unsafe {
@@ -391,6 +411,7 @@ impl<V: Vector> OwnedLinks<'_, V> {
             }
             g += 1;
         }
+        g
     }
 }
 

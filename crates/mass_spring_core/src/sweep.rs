@@ -54,10 +54,10 @@ pub(crate) const DENSE_LINKS_PER_MASS: usize = 2;
 pub(crate) struct Frontiers {
     /// Per chunk `c`: one past the largest end of the links up to the end of chunk `c` (the
     /// masses that must have their weight before it runs).
-    weighed: Vec<u32>,
+    pub(crate) weighed: Vec<u32>,
     /// Per chunk `c`: the smallest end of the links after chunk `c` (every mass below it is
     /// final once chunk `c` has run; the mass count after the last chunk).
-    settled: Vec<u32>,
+    pub(crate) settled: Vec<u32>,
     /// The most masses whose columns are needed at once ([`crate::columns`]): before chunk
     /// `c`, those from the smallest end of the links from chunk `c` on to one past the largest
     /// end up to its end (`weighed[c] − settled[c − 1]`).

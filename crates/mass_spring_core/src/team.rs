@@ -116,9 +116,19 @@ impl Team {
     /// could hide it): the tests' check of the owned ranges.
     #[cfg(test)]
     pub(crate) fn serial_reversed(threads: usize) -> Team {
+        let mut team = Team::serial_in_order(threads);
+        team.reversed = true;
+        team
+    }
+
+    /// A team of `threads` members and no helper whose stages run their members' shares one
+    /// after another on the caller, from the first to the last: with
+    /// [`Team::serial_reversed`], a member that reads what another writes in the same stage
+    /// is caught whichever of the two writes first.
+    #[cfg(test)]
+    pub(crate) fn serial_in_order(threads: usize) -> Team {
         let mut team = Team::new(1).expect("no helper to spawn");
         team.members = threads.max(1);
-        team.reversed = true;
         team
     }
 
