@@ -160,6 +160,22 @@ impl<V: Vector> Model<V> {
             tally.works.resize(n, 0.0);
         }
         let works = Shared(tally.works.as_mut_ptr());
+        // The whole state table, read by the links: in the passes no one writes a state before
+        // the barrier; while members sweep, the states one writes are those no other reads
+        // (`Shares::early`), and its own it writes between its walks.
+        let rows = || unsafe { core::slice::from_raw_parts(state.ptr(), n) };
+        // A member's walk over the links (`OwnedLinks::walk_links`), reading `columns` too
+        // where they hold the runs' ends.
+        let walker = |columns: Option<crate::columns::ColumnsRead>| OwnedLinks {
+            state: rows(),
+            force: Shared(force.ptr()),
+            active: Shared(active.ptr()),
+            ends,
+            law,
+            activity,
+            plan,
+            columns,
+        };
         let forces = |t: usize, threads: usize| {
             timed(t, &|| {
                 let mine = shares.masses(t);
@@ -191,18 +207,8 @@ impl<V: Vector> Model<V> {
                         find_works(out, &state[r..], force, m, w, k, gravity, h);
                     }
                 }
-                let walk = OwnedLinks {
-                    // SAFETY: no one writes a state before the barrier.
-                    state: unsafe { core::slice::from_raw_parts(state.ptr(), n) },
-                    force: Shared(force.ptr()),
-                    active: Shared(active.ptr()),
-                    ends,
-                    law,
-                    activity,
-                    plan,
-                    // The columns were written before the barrier, and are only read now.
-                    columns: reads_columns.then(|| columns.read()),
-                };
+                // The columns were written before the barrier, and are only read now.
+                let walk = walker(reads_columns.then(|| columns.read()));
                 // SAFETY: this member writes its own masses' forces and flags only.
                 unsafe { walk.walk(t, threads) };
             })
@@ -262,11 +268,6 @@ impl<V: Vector> Model<V> {
         };
         // The sweeping members' phases: the forces of their shares and the integration of
         // the masses no other member reads, then, after the barrier, those others read.
-        let rows = || {
-            // SAFETY: while a member sweeps, the states others write are those no one else
-            // reads (`Shares::early`), and its own it writes between its walks.
-            unsafe { core::slice::from_raw_parts(state.ptr(), n) }
-        };
         let start = |r: Range<usize>| {
             // SAFETY: the forces (and works) of a member's share are its own.
             let out = unsafe { force.slice(r.clone()) };
@@ -323,16 +324,7 @@ impl<V: Vector> Model<V> {
                         start(weighed_to..w);
                         weighed_to = w;
                     }
-                    let walk = OwnedLinks {
-                        state: rows(),
-                        force: Shared(force.ptr()),
-                        active: Shared(active.ptr()),
-                        ends,
-                        law,
-                        activity,
-                        plan,
-                        columns: None,
-                    };
+                    let walk = walker(None);
                     let to = ((c + 1) * CHUNK).min(walked.end);
                     // SAFETY: this member writes its own masses' forces and flags only.
                     group = unsafe { walk.walk_links(group, to, own.clone()) };
