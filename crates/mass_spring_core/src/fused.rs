@@ -38,7 +38,7 @@ use crate::model::Model;
 use crate::parallel::{MIN_SWEPT_REGION_BYTES, Parallelism, Shared};
 use crate::shares::Shares;
 use crate::stages::OwnedLinks;
-use crate::sweep::{CHUNK, DENSE_LINKS_PER_MASS};
+use crate::sweep::{CHUNK, dense_3d};
 use crate::vector::Vector;
 
 impl<V: Vector> Model<V> {
@@ -110,14 +110,13 @@ impl<V: Vector> Model<V> {
         // chunks, each mass integrated once no later link touches it), but for the masses
         // another member's walk reads, integrated after the barrier: where that saves trips to
         // memory (`MIN_SWEPT_REGION_BYTES`), in 3D, for a net that is not dense (a rope).
-        let dense = links.len() >= DENSE_LINKS_PER_MASS * n;
         let bytes =
             n * (core::mem::size_of::<crate::model::State<V>>() + core::mem::size_of::<V>());
         #[cfg(test)]
         let bytes = if self_swept { usize::MAX } else { bytes };
         let sweeps = V::DIM == 3
             && bytes >= MIN_SWEPT_REGION_BYTES
-            && !dense
+            && !dense_3d::<V>(links.len(), n)
             && !reads_columns
             && !*region_passes;
         if sweeps {

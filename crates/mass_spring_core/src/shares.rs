@@ -154,14 +154,15 @@ impl Shares {
                 w.start / LANES * LANES..w.end.div_ceil(LANES) * LANES
             })
             .collect();
-        let mut parts = Vec::new();
+        // The longest stretch of parts no other walk reads (the others' are integrated after
+        // the barrier with those read).
+        let (mut best, mut run) = (share.start..share.start, share.start..share.start);
         let mut start = share.start;
         while start < share.end {
             let block = start / SUMMARY;
             let whole = block * SUMMARY..((block + 1) * SUMMARY).min(masses);
             let end = whole.end.min(share.end);
-            let whole = start == whole.start && end == whole.end;
-            let links = if whole {
+            let links = if start == whole.start && end == whole.end {
                 self.blocks[block].clone()
             } else {
                 touching(incidence, start..end)
@@ -170,21 +171,15 @@ impl Shares {
                 && walks
                     .iter()
                     .any(|w| w.start < links.end && links.start < w.end);
-            parts.push((start..end, read));
-            start = end;
-        }
-        // The longest stretch of parts no other walk reads (the others' are integrated after
-        // the barrier with those read).
-        let (mut best, mut run) = (share.start..share.start, share.start..share.start);
-        for (part, read) in parts {
             if read {
-                run = part.end..part.end;
-                continue;
+                run = end..end;
+            } else {
+                run.end = end;
+                if run.len() > best.len() {
+                    best = run.clone();
+                }
             }
-            run.end = part.end;
-            if run.len() > best.len() {
-                best = run.clone();
-            }
+            start = end;
         }
         best
     }

@@ -49,6 +49,12 @@ pub(crate) const CHUNK: usize = 1024;
 /// Links a mass from which the sweep runs its links in one pass, not in chunks.
 pub(crate) const DENSE_LINKS_PER_MASS: usize = 2;
 
+/// Whether `links` links over `masses` masses of `V` make a dense 3D net, whose sweep runs its
+/// links in one pass between the masses' two instead of in chunks.
+pub(crate) fn dense_3d<V: Vector>(links: usize, masses: usize) -> bool {
+    V::DIM == 3 && links >= DENSE_LINKS_PER_MASS * masses
+}
+
 /// Where the frontiers stand after each chunk of links, derived from the link ends.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Frontiers {
@@ -168,7 +174,7 @@ impl<V: Vector> Model<V> {
         // A dense 3D net: its links in one chunk, from the state's rows. (A 2D net's rows cost
         // twice the loads of its columns, which keep paying: 0.375 against 0.39 naive steps
         // on the 128² cloth in 2D, medians of eight alternated runs.)
-        let dense = V::DIM == 3 && n_links >= DENSE_LINKS_PER_MASS * n;
+        let dense = dense_3d::<V>(n_links, n);
         let in_chunks = *sweep_in_chunks || *whole_columns || !dense;
         if in_chunks {
             links.plan.build_frontiers(&links.ends, n);
