@@ -106,3 +106,12 @@ pub fn headless_app<V: bevy_mass_spring::prelude::PhysicsVector>(
     app.update();
     app
 }
+
+/// Runs `f` inside a variant's call, untimed: work that sets the scene for what is timed.
+#[allow(dead_code)] // not every benchmark needs one
+pub fn untimed<R>(f: impl FnOnce() -> R) -> R {
+    let start = Instant::now();
+    let r = f();
+    UNTIMED.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    r
+}

@@ -13,14 +13,18 @@ pub const FRAME: Duration = Duration::from_micros(15_625);
 
 /// A headless app at `sample_rate` Hz on `threads` threads, stepping from `FixedUpdate`.
 pub fn headless_app<V: PhysicsVector>(sample_rate: f32, threads: usize) -> App {
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
+    headless_app_of(
         MassSpringPlugin::<V>::default()
             .sample_rate(sample_rate)
             .threads(threads),
-    ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(FRAME));
+    )
+}
+
+/// A headless App with `plugin`, its clock advanced by hand as [`headless_app`]'s.
+pub fn headless_app_of<V: PhysicsVector>(plugin: MassSpringPlugin<V>) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, plugin))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(FRAME));
     app
 }
 

@@ -16,7 +16,11 @@ fn cloth(threads: usize) -> App {
 /// An `n` × `n` cloth pinned along its top edge, under gravity: `n²` masses and
 /// `2n(n − 1) + (n − 1)²` links (along, across, one diagonal).
 fn cloth_of(n: usize, threads: usize) -> App {
-    let mut app = headless_app::<Vec3>(1000.0, threads);
+    cloth_in(headless_app::<Vec3>(1000.0, threads), n)
+}
+
+/// The `n` × `n` cloth of [`cloth_of`] in `app`.
+fn cloth_in(mut app: App, n: usize) -> App {
     app.insert_resource(Gravity::new(Vec3::NEG_Y * 9.81));
     let mut ids = Vec::new();
     for j in 0..n {
@@ -102,4 +106,24 @@ fn a_world_splits_from_the_plugins_cut_off() {
         assert_eq!(solver.model().fused_threads(), threads, "{n} × {n}, as run");
         assert_eq!(state_hash::<Vec3>(&mut one), state_hash::<Vec3>(&mut two));
     }
+}
+
+/// A world whose helpers spin through the gaps between frames
+/// ([`MassSpringPlugin::helper_spin`]): its team spins what it was given, and its cloth,
+/// stepped on both threads, has the bits of one thread.
+#[test]
+fn helpers_spinning_through_the_frames_give_one_threads_bits() {
+    let spin = std::time::Duration::from_millis(30);
+    let plugin = MassSpringPlugin3d::default()
+        .sample_rate(1000.0)
+        .threads(2)
+        .helper_spin(spin);
+    let mut two = cloth_in(headless_app_of(plugin), 42);
+    let mut one = cloth_of(42, 1);
+    run_until(&mut two, 100);
+    run_until(&mut one, 100);
+    let solver = two.world().resource::<MassSpringSolver<Vec3>>();
+    assert_eq!(solver.helper_spin(), Some(spin));
+    assert_eq!(solver.model().fused_threads(), 2);
+    assert_eq!(state_hash::<Vec3>(&mut one), state_hash::<Vec3>(&mut two));
 }

@@ -2,11 +2,13 @@
 //! one world's dimension.
 
 use core::marker::PhantomData;
+use core::time::Duration;
 
 use bevy::app::FixedUpdate;
 use bevy::ecs::schedule::{InternedScheduleLabel, ScheduleLabel, SingleThreadedExecutor};
 use bevy::prelude::*;
 use mass_spring_core::Integrator;
+use mass_spring_core::team::SPIN;
 
 use crate::clock::{MassSpringClock, SimulationBehind, StepMode};
 use crate::dimension::PhysicsVector;
@@ -44,6 +46,7 @@ pub struct MassSpringPlugin<V: PhysicsVector> {
     schedule: InternedScheduleLabel,
     sample_rate: f32,
     threads: usize,
+    helper_spin: Duration,
     mode: StepMode,
     max_steps_per_frame: Option<u32>,
     integrator: Integrator,
@@ -66,6 +69,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             schedule: schedule.intern(),
             sample_rate: 1000.0,
             threads: 1,
+            helper_spin: SPIN,
             mode: StepMode::RealTime,
             max_steps_per_frame: None,
             integrator: Integrator::LeapFrog,
@@ -92,6 +96,18 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
     /// [`MIN_PARALLEL_LEN`](mass_spring_core::parallel::MIN_PARALLEL_LEN) masses.
     pub fn threads(mut self, threads: usize) -> Self {
         self.threads = threads;
+        self
+    }
+
+    /// How long the helper threads spin for the next step before they park (default
+    /// [`SPIN`], 50 µs: between two frames they park, and a paused game burns no core). A
+    /// spin longer than the gap between frames keeps them up through it, a core kept busy,
+    /// for a host where a parked thread comes back slowly: on the virtual machines
+    /// `docs/perf` was measured on, a 128² cloth's two-thread step took 1.4–1.6× less time
+    /// than one thread's with the helpers parking between batches of steps, 1.6–1.9× with the
+    /// host's second core kept up (`benches/step.rs`).
+    pub fn helper_spin(mut self, spin: Duration) -> Self {
+        self.helper_spin = spin;
         self
     }
 
@@ -242,7 +258,7 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
             own.own(integrate::<V>);
             own.own(break_links::<V>);
         }
-        let mut solver = MassSpringSolver::<V>::new(self.threads);
+        let mut solver = MassSpringSolver::<V>::with_helper_spin(self.threads, self.helper_spin);
         solver.set_integrator(self.integrator);
         solver.set_substeps(self.substeps);
         app.insert_resource(solver)

@@ -5,11 +5,14 @@
 //! which `compile.rs` builds from the components, `sync.rs` keeps in step with them, the stage
 //! systems (`stages.rs`, `topology.rs`, `watch.rs`) advance, and `writeback.rs` copies back.
 
+use core::time::Duration;
+
 use bevy::ecs::entity::EntityHashMap;
 use bevy::prelude::*;
 use mass_spring_core::divergence::DivergenceWatch;
 use mass_spring_core::energy::GravityField;
 use mass_spring_core::stability::ContactSpring;
+use mass_spring_core::team::SPIN;
 use mass_spring_core::{Integrator, Model, Parallelism, StabilityReport, State, Vector};
 
 use crate::dimension::PhysicsVector;
@@ -125,7 +128,13 @@ pub struct MassSpringSolver<V: PhysicsVector> {
 impl<V: PhysicsVector> MassSpringSolver<V> {
     /// An empty solver using `threads` worker threads (1: sequential, 0: one per core).
     pub fn new(threads: usize) -> Self {
-        let par = Parallelism::with_threads(threads).unwrap_or_else(|err| {
+        MassSpringSolver::with_helper_spin(threads, SPIN)
+    }
+
+    /// An empty solver using `threads` worker threads whose helpers spin `spin` for the next
+    /// step before they park ([`MassSpringPlugin::helper_spin`](crate::MassSpringPlugin::helper_spin)).
+    pub fn with_helper_spin(threads: usize, spin: Duration) -> Self {
+        let par = Parallelism::with_threads_and_spin(threads, spin).unwrap_or_else(|err| {
             warn!("mass-spring: cannot start {threads} threads ({err}); running sequentially");
             Parallelism::Sequential
         });
@@ -195,6 +204,15 @@ impl<V: PhysicsVector> MassSpringSolver<V> {
     /// Worker threads in use.
     pub fn threads(&self) -> usize {
         self.par.threads()
+    }
+
+    /// How long the helper threads spin for the next step before they park; `None` without
+    /// helpers.
+    pub fn helper_spin(&self) -> Option<Duration> {
+        match &self.par {
+            Parallelism::Team(team) if team.threads() > 1 => Some(team.spin()),
+            _ => None,
+        }
     }
 
     /// The threads a LeapFrog or symplectic Euler step of this world runs on: 1 below

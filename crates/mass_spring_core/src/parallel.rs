@@ -105,6 +105,20 @@ impl Parallelism {
         Ok(Parallelism::Team(Arc::new(Team::new(threads)?)))
     }
 
+    /// `threads` workers in a [`Team`] whose helpers spin `spin` for the next stage before
+    /// they park ([`Team::with_spin`]; [`Parallelism::with_threads`] spins
+    /// [`SPIN`](crate::team::SPIN)).
+    pub fn with_threads_and_spin(
+        threads: usize,
+        spin: std::time::Duration,
+    ) -> std::io::Result<Self> {
+        let threads = Self::resolve(threads);
+        if threads <= 1 {
+            return Ok(Parallelism::Sequential);
+        }
+        Ok(Parallelism::Team(Arc::new(Team::with_spin(threads, spin)?)))
+    }
+
     /// `threads` workers in a rayon pool, one job per stage (for comparison).
     pub fn rayon(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
         let threads = Self::resolve(threads);

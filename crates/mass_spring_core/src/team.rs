@@ -21,7 +21,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::thread::{self, JoinHandle, Thread};
 use std::time::{Duration, Instant};
 
-/// How long a helper spins for the next stage before it parks.
+/// How long a helper spins for the next stage before it parks, by default
+/// ([`Team::with_spin`] sets it).
 pub const SPIN: Duration = Duration::from_micros(50);
 
 /// How long a helper woken by [`Team::wake`] spins for the stage announced: long enough to
@@ -50,6 +51,8 @@ struct Shared {
     risen: AtomicUsize,
     /// Set when the team is dropped.
     stop: AtomicBool,
+    /// How long a helper spins for the next stage before it parks.
+    spin: Duration,
 }
 
 // SAFETY: `job` is written only by the thread in `Team::run` while no helper reads it (all are
@@ -80,7 +83,19 @@ impl core::fmt::Debug for Team {
 
 impl Team {
     /// A team of `threads` members (at least 1); `threads - 1` helper threads are spawned.
+    /// They spin [`SPIN`] for the next stage before they park.
     pub fn new(threads: usize) -> std::io::Result<Team> {
+        Team::with_spin(threads, SPIN)
+    }
+
+    /// A team whose helpers spin `spin` for the next stage before they park. A spin longer
+    /// than the gaps between a program's runs of steps (a game's frames, a benchmark's
+    /// batches) keeps them awake — a core kept busy — where a parked thread comes back slowly:
+    /// on the virtual machines `docs/perf` was measured on, a helper woken after a pause ran
+    /// its steps ≈ 1.4× slower than the caller for milliseconds, and the two-thread step of a
+    /// 128² cloth took 1.5× less time than one thread's in 16-step batches with the default
+    /// spin, 1.8× less with the helper kept awake.
+    pub fn with_spin(threads: usize, spin: Duration) -> std::io::Result<Team> {
         let shared = Arc::new(Shared {
             epoch: AtomicU64::new(0),
             job: UnsafeCell::new(None),
@@ -90,6 +105,7 @@ impl Team {
             nudges: AtomicUsize::new(0),
             risen: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
+            spin,
         });
         // The team exists before its helpers: if a spawn fails, dropping it stops those
         // already started.
@@ -130,6 +146,11 @@ impl Team {
         let mut team = Team::new(1).expect("no helper to spawn");
         team.members = threads.max(1);
         team
+    }
+
+    /// How long a helper spins for the next stage before it parks.
+    pub fn spin(&self) -> Duration {
+        self.shared.spin
     }
 
     /// Number of members, the caller included.
@@ -295,7 +316,7 @@ fn helper(shared: &Shared, member: usize) {
     // still seen as new.
     let mut seen = 0;
     loop {
-        let (mut start, mut window) = (Instant::now(), SPIN);
+        let (mut start, mut window) = (Instant::now(), shared.spin);
         let mut nudged = shared.nudges.load(Ordering::SeqCst);
         let mut spins = 0_u32;
         while shared.epoch.load(Ordering::Acquire) == seen {
@@ -309,7 +330,7 @@ fn helper(shared: &Shared, member: usize) {
             if nudges != nudged {
                 // Woken ahead of a stage while spinning: spin for it.
                 nudged = nudges;
-                (start, window) = (Instant::now(), WAKE_SPIN);
+                (start, window) = (Instant::now(), WAKE_SPIN.max(shared.spin));
             } else if start.elapsed() > window {
                 shared.sleepers.fetch_add(1, Ordering::SeqCst);
                 // A wake from here on changes `nudges` (seen below) or finds a sleeper to
@@ -323,7 +344,7 @@ fn helper(shared: &Shared, member: usize) {
                 shared.risen.fetch_add(1, Ordering::Relaxed);
                 // Up for a stage, or woken ahead of one: spin for it.
                 nudged = shared.nudges.load(Ordering::SeqCst);
-                (start, window) = (Instant::now(), WAKE_SPIN);
+                (start, window) = (Instant::now(), WAKE_SPIN.max(shared.spin));
             }
         }
         seen = shared.epoch.load(Ordering::Acquire);
@@ -402,6 +423,40 @@ mod tests {
             hits.load(Ordering::Relaxed),
             4,
             "both members ran both stages"
+        );
+    }
+
+    /// A team's helpers spin the team's spin for the next stage before they park: one that
+    /// spins a minute is still up long after the default's [`SPIN`] (and a wake's
+    /// [`WAKE_SPIN`]), and the default's is parked by then.
+    #[test]
+    fn helpers_spin_the_teams_spin_before_they_park() {
+        let awake = Team::with_spin(2, Duration::from_secs(60)).unwrap();
+        let default = Team::new(2).unwrap();
+        for team in [&awake, &default] {
+            team.run(&|_| {});
+        }
+        let asleep = |team: &Team| team.shared.sleepers.load(Ordering::SeqCst);
+        let start = Instant::now();
+        while asleep(&default) == 0 {
+            assert!(
+                start.elapsed() < Duration::from_secs(5),
+                "the default parks"
+            );
+            thread::sleep(Duration::from_micros(50));
+        }
+        // Well past both spins of the default (a slow host's scheduling delays included).
+        thread::sleep((SPIN + WAKE_SPIN) * 20);
+        assert_eq!(asleep(&awake), 0, "the long spin's helper is still up");
+        assert_eq!(awake.shared.risen.load(Ordering::Relaxed), 0);
+        let hits = AtomicU32::new(0);
+        awake.run(&|_| {
+            hits.fetch_add(1, Ordering::Relaxed);
+        });
+        assert_eq!(
+            hits.load(Ordering::Relaxed),
+            2,
+            "its next stage ran on both"
         );
     }
 
