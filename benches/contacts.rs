@@ -195,6 +195,14 @@ fn main() {
                 "grid, 2 threads, moving pile (sorted again)",
                 Box::new(moving_pass(two)),
             ),
+            // Last: its warm-up and cool-down between the round's other rows.
+            (
+                "grid, 2 threads, the host's second core up to speed (20 ms of passes untimed before: as a team whose helpers spin through the gaps)",
+                {
+                    let mut pass = grid_pass(two, false);
+                    Box::new(move || common::second_core_up(&mut pass))
+                },
+            ),
         ];
         // `--only TEXT`: the naive baseline and the variants whose name contains TEXT.
         let (labels, mut passes): (Vec<&str>, Vec<Pass>) = variants

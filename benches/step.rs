@@ -583,39 +583,14 @@ fn core_on<V: Vector>(mut m: Model<V>, par: Parallelism) -> Stepper<'static> {
     })
 }
 
-/// The two-thread step with the host's second core up to speed when the batch starts: steps
-/// for [`WARM_UP`] untimed before the batch, and after it [`COOL_DOWN`] untimed with the
-/// caller spinning and the helper parked, so that the next round's rows start as they would
-/// without this one. Elsewhere the helper parks between two batches (other variants run in
-/// between), and on the virtual machines measured a parked helper's core comes back slow for
-/// milliseconds — the helpers of every team alike, the ceiling's too: this row is what a team
-/// whose helpers spin through the gaps (`Team::with_spin`), keeping a core busy, gives.
+/// The two-thread step with the host's second core up to speed when the batch starts
+/// ([`common::second_core_up`]): elsewhere the helper parks between two batches (other variants
+/// run in between), and on the virtual machines measured a parked helper's core comes back slow
+/// for milliseconds — the helpers of every team alike, the ceiling's too.
 fn core_helper_up(c: &Net) -> Stepper<'static> {
     let mut step = core_stepper(core_model::<Vec3A>(c), 2);
-    Box::new(move |n| {
-        common::untimed(|| {
-            let start = Instant::now();
-            step(n);
-            while start.elapsed() < WARM_UP {
-                step(1);
-            }
-        });
-        step(n);
-        common::untimed(|| {
-            let start = Instant::now();
-            while start.elapsed() < COOL_DOWN {
-                std::hint::spin_loop();
-            }
-        });
-    })
+    Box::new(move |n| common::second_core_up(|| step(n)))
 }
-
-/// How long [`core_helper_up`] steps before its batch: its host's second core reached its
-/// speed within 5–20 ms (0.31 and 0.27 naive steps against 0.34 without, at 128²).
-const WARM_UP: Duration = Duration::from_millis(20);
-
-/// How long [`core_helper_up`] leaves the helpers parked after its batch, the caller busy.
-const COOL_DOWN: Duration = Duration::from_millis(50);
 
 /// What two threads of this host give a net split in two that shares nothing: the net's first
 /// and second halves of masses as two models (the links between the halves left out, 0.6 % of

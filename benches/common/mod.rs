@@ -115,3 +115,37 @@ pub fn untimed<R>(f: impl FnOnce() -> R) -> R {
     UNTIMED.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
     r
 }
+
+/// How long [`second_core_up`] runs a variant untimed before its timed call: on the virtual
+/// machines measured, a core whose helper parked reached its speed again within 5–20 ms of
+/// steps (`benches/step.rs`, 128²: 0.31 and 0.27 naive steps against 0.34 without).
+#[allow(dead_code)]
+pub const WARM_UP: Duration = Duration::from_millis(20);
+
+/// How long [`second_core_up`] leaves the helpers parked after its timed call, the caller busy.
+#[allow(dead_code)]
+pub const COOL_DOWN: Duration = Duration::from_millis(50);
+
+/// Runs `work` untimed for [`WARM_UP`] (once at least), then once timed, then spins
+/// [`COOL_DOWN`] untimed on the caller while the helpers park: a two-thread variant timed with
+/// the host's second core up to speed, and the next variant's call starting as it would
+/// without this one. A parked helper comes back slowly on a virtual machine; this is what a
+/// team whose helpers spin through the gaps (`Team::with_spin`) gives, without its helper
+/// spinning through the other variants' calls (it would take the second core from theirs).
+#[allow(dead_code)]
+pub fn second_core_up(mut work: impl FnMut()) {
+    untimed(|| {
+        let start = Instant::now();
+        work();
+        while start.elapsed() < WARM_UP {
+            work();
+        }
+    });
+    work();
+    untimed(|| {
+        let start = Instant::now();
+        while start.elapsed() < COOL_DOWN {
+            std::hint::spin_loop();
+        }
+    });
+}
