@@ -93,7 +93,8 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
     /// a 38 × 38 cloth with both diagonals; [`MassSpringSolver::step_threads`] says which);
     /// the other schemes' stages from
     /// [`MIN_PARALLEL_LINKS`](mass_spring_core::parallel::MIN_PARALLEL_LINKS) links and
-    /// [`MIN_PARALLEL_LEN`](mass_spring_core::parallel::MIN_PARALLEL_LEN) masses.
+    /// [`MIN_PARALLEL_LEN`](mass_spring_core::parallel::MIN_PARALLEL_LEN) masses. Between
+    /// frames the helpers park; [`MassSpringPlugin::helper_spin`] keeps them up instead.
     pub fn threads(mut self, threads: usize) -> Self {
         self.threads = threads;
         self
