@@ -15,8 +15,9 @@
 //! `cargo bench -p bevy_mass_spring --no-default-features --bench contacts [-- N ... [--csv
 //! PATH] [--only TEXT] [--rounds N]]` (`--csv`: the rows as `benches/step.rs` writes them, scene
 //! `particles`, one particle counted as one "link" of the chart: `scripts/perf.sh`; `--only`
-//! keeps the naive baseline and the variants whose name contains TEXT; `--rounds`, nine by
-//! default, for a profile)
+//! keeps the naive baseline and the variants whose name contains TEXT, or is TEXT without a
+//! final `$`, or either for any of several TEXTs between `|`; `--rounds`, nine by default, for
+//! a profile)
 
 mod common;
 
@@ -204,13 +205,11 @@ fn main() {
                 },
             ),
         ];
-        // `--only TEXT`: the naive baseline and the variants whose name contains TEXT.
+        // `--only TEXT`: the naive baseline and the variants `common::kept` keeps.
         let (labels, mut passes): (Vec<&str>, Vec<Pass>) = variants
             .into_iter()
             .enumerate()
-            .filter(|(i, (label, _))| {
-                *i == 0 || only.as_ref().is_none_or(|o| label.contains(o.as_str()))
-            })
+            .filter(|(i, (label, _))| *i == 0 || common::kept(only.as_deref(), label))
             .map(|(_, v)| v)
             .unzip();
         let results = interleaved(&mut passes, reps, rounds);

@@ -1088,21 +1088,12 @@ fn main() {
         // A multiple of a frame's steps, ≈ 2M link-steps a batch.
         let steps =
             (2_000_000 / c.links.len()).clamp(16, 2000) as u32 / STEPS_PER_FRAME * STEPS_PER_FRAME;
-        // `--only TEXT`: the naive baseline and the variants whose name contains TEXT, or is
-        // TEXT without its final `$` (for a profile of one variant).
+        // `--only TEXT`: the naive baseline and the variants `common::kept` keeps.
         let only = flag("--only");
         let (names, mut steppers): (Vec<_>, Vec<_>) = variants(&scene, c)
             .into_iter()
             .enumerate()
-            .filter(|(i, (name, _))| {
-                *i == 0
-                    || only.as_ref().is_none_or(|o| {
-                        o.split('|').any(|o| match o.strip_suffix('$') {
-                            Some(exact) => *name == exact,
-                            None => name.contains(o),
-                        })
-                    })
-            })
+            .filter(|(i, (name, _))| *i == 0 || common::kept(only.as_deref(), name))
             .map(|(_, v)| v)
             .unzip();
         let measured = interleaved(&mut steppers, steps, rounds);

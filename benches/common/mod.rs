@@ -42,6 +42,19 @@ impl Args {
     }
 }
 
+/// Whether `--only` (`only`) keeps the variant `name`: no `--only`, or a name that contains one
+/// of its texts between `|`, or is one exactly when it ends in `$` (for a profile of one
+/// variant). The naive baseline is kept whatever this says.
+#[allow(dead_code)] // not every benchmark filters
+pub fn kept(only: Option<&str>, name: &str) -> bool {
+    only.is_none_or(|o| {
+        o.split('|').any(|o| match o.strip_suffix('$') {
+            Some(exact) => name == exact,
+            None => name.contains(o),
+        })
+    })
+}
+
 /// Nanoseconds a variant spent in [`pause`]: taken out of its time.
 static UNTIMED: AtomicU64 = AtomicU64::new(0);
 
