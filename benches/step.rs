@@ -1047,10 +1047,17 @@ fn variants(scene: &str, c: &'static Net) -> Vec<(&'static str, Stepper<'static>
         ];
         v.extend(more);
     }
-    // Last: its warm-up and cool-down between the round's other rows.
+    // Last: their warm-ups and cool-downs between the round's other rows.
     v.push((
         "core Vec3A, 2 threads, the host's second core up to speed (20 ms of steps untimed before the batch: as a team whose helpers spin through the gaps)",
         core_helper_up(c),
+    ));
+    v.push((
+        "plugin, 2 threads, the host's second core up to speed (20 ms of frames untimed before the batch: as `helper_spin` through the gaps)",
+        {
+            let mut frames = plugin(c, 2, PluginRow::Default);
+            Box::new(move |n| common::second_core_up(|| frames(n)))
+        },
     ));
     v
 }

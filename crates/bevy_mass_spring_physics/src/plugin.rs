@@ -104,9 +104,10 @@ impl<V: PhysicsVector> MassSpringPlugin<V> {
     /// [`SPIN`], 50 µs: between two frames they park, and a paused game burns no core). A
     /// spin longer than the gap between frames keeps them up through it, a core kept busy,
     /// for a host where a parked thread comes back slowly: on the virtual machines
-    /// `docs/perf` was measured on, a 128² cloth's two-thread step took 1.4–1.6× less time
-    /// than one thread's with the helpers parking between batches of steps, 1.6–1.9× with the
-    /// host's second core kept up (`benches/step.rs`).
+    /// `docs/perf` was measured on, the core's 128² cloth stepped 1.4–1.6× faster on two
+    /// threads than on one with the helpers parking between batches, 1.6–1.9× with the host's
+    /// second core kept up; the plugin's, which already wakes its helpers as a frame starts,
+    /// gained less from it (1.51 → 1.59×, 1.83 → 1.89× in two runs of `benches/step.rs`).
     pub fn helper_spin(mut self, spin: Duration) -> Self {
         self.helper_spin = spin;
         self
