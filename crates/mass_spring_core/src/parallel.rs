@@ -98,11 +98,7 @@ impl<T> Shared<T> {
 impl Parallelism {
     /// `threads` workers in a [`Team`]: 1 means sequential, 0 means one per available core.
     pub fn with_threads(threads: usize) -> std::io::Result<Self> {
-        let threads = Self::resolve(threads);
-        if threads <= 1 {
-            return Ok(Parallelism::Sequential);
-        }
-        Ok(Parallelism::Team(Arc::new(Team::new(threads)?)))
+        Self::with_threads_and_spin(threads, crate::team::SPIN)
     }
 
     /// `threads` workers in a [`Team`] whose helpers spin `spin` for the next stage before
